@@ -1,0 +1,226 @@
+"""Fleet state as struct-of-arrays: every per-UAV quantity lives here, once.
+
+Rows are *slots*. A spawned UAV takes a free slot (the lowest one); a removed
+UAV frees its slot. Behaviours and models work on index arrays of live slots
+(``fleet.live()``), never on Python lists of UAV objects.
+
+Other modules register extra per-UAV columns with :meth:`Fleet.add_column`
+(resources, coalition membership, ...), so spawning and removal cascade to
+them without this module knowing about them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+#: Behaviour modes, stored in ``Fleet.mode`` (int8).
+MODE_IDLE = 0
+MODE_HOMING = 1
+MODE_AVOIDING = 2
+MODE_SEARCH = 3
+MODE_PROSECUTE = 4
+MODE_RENDEZVOUS = 5
+MODE_NAMES = {
+    MODE_IDLE: "idle",
+    MODE_HOMING: "homing",
+    MODE_AVOIDING: "avoiding",
+    MODE_SEARCH: "search",
+    MODE_PROSECUTE: "prosecute",
+    MODE_RENDEZVOUS: "rendezvous",
+}
+
+
+@dataclass(frozen=True)
+class _Column:
+    shape: tuple[int, ...]
+    dtype: Any
+    fill: Any
+
+
+class Fleet:
+    """Per-UAV state arrays, indexed by slot.
+
+    Attributes
+    ----------
+    pos : ndarray, shape (cap, 3), m
+        Position at the last tick ``t_tick``.
+    vel : ndarray, shape (cap, 3), m/s
+        Velocity at the last tick.
+    heading : ndarray, shape (cap,), rad
+        Heading in the horizontal plane, counter-clockwise from +x.
+    speed : ndarray, shape (cap,), m/s
+        Airspeed magnitude.
+    turn_rate_max : ndarray, shape (cap,), rad/s
+        Maximum turn rate; the minimum turn radius is ``speed / turn_rate_max``.
+    sensor_range : ndarray, shape (cap,), m
+    dest : ndarray, shape (cap, 3), m
+        Destination (NaN when the UAV has none).
+    cooperative : ndarray of bool
+        A non-cooperating UAV never deviates to avoid others.
+    alive : ndarray of bool
+        Slot holds a flying UAV.
+    mode : ndarray of int8
+        Last applied behaviour (``MODE_*``).
+    ids : ndarray of int64
+        The UAV's id as the scenario gives it (-1 for a free slot).
+    t_spawn : ndarray, s
+        Time the UAV entered.
+    """
+
+    def __init__(self, capacity: int = 16) -> None:
+        self._columns: dict[str, _Column] = {}
+        self._cap = max(int(capacity), 1)
+        self.t_tick = 0.0
+        self._next_id = 1
+        self._slot_of: dict[int, int] = {}
+        self.add_column("pos", (3,), np.float64, 0.0)
+        self.add_column("vel", (3,), np.float64, 0.0)
+        self.add_column("heading", (), np.float64, 0.0)
+        self.add_column("speed", (), np.float64, 0.0)
+        self.add_column("turn_rate_max", (), np.float64, 0.0)
+        self.add_column("sensor_range", (), np.float64, 0.0)
+        self.add_column("dest", (3,), np.float64, np.nan)
+        self.add_column("cooperative", (), np.bool_, True)
+        self.add_column("alive", (), np.bool_, False)
+        self.add_column("mode", (), np.int8, MODE_IDLE)
+        self.add_column("ids", (), np.int64, -1)
+        self.add_column("t_spawn", (), np.float64, np.nan)
+
+    # -- columns -----------------------------------------------------------
+    def add_column(self, name: str, shape: tuple[int, ...], dtype: Any, fill: Any) -> None:
+        """Register a per-UAV column ``name`` of trailing ``shape``.
+
+        Parameters
+        ----------
+        name : str
+            Attribute name on the fleet.
+        shape : tuple of int
+            Shape of one UAV's entry (``()`` for a scalar).
+        dtype : numpy dtype
+        fill : scalar
+            Value of free slots and the default for new UAVs.
+        """
+        if name in self._columns:
+            raise ValueError(f"fleet column {name!r} exists already")
+        self._columns[name] = _Column(tuple(shape), dtype, fill)
+        setattr(self, name, np.full((self._cap, *shape), fill, dtype=dtype))
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Names of all per-UAV columns."""
+        return tuple(self._columns)
+
+    @property
+    def capacity(self) -> int:
+        return self._cap
+
+    def _grow(self, need: int) -> None:
+        cap = self._cap
+        while cap < need:
+            cap *= 2
+        if cap == self._cap:
+            return
+        for name, col in self._columns.items():
+            old = getattr(self, name)
+            new = np.full((cap, *col.shape), col.fill, dtype=col.dtype)
+            new[: self._cap] = old
+            setattr(self, name, new)
+        self._cap = cap
+
+    # -- membership --------------------------------------------------------
+    def live(self) -> np.ndarray:
+        """Slots of the UAVs flying now, ascending (int64 array)."""
+        return np.flatnonzero(self.alive)
+
+    def __len__(self) -> int:
+        return int(np.count_nonzero(self.alive))
+
+    def slot(self, uav_id: int) -> int:
+        """Slot of the live UAV with scenario id ``uav_id``."""
+        try:
+            return self._slot_of[int(uav_id)]
+        except KeyError:
+            raise KeyError(f"no live UAV with id {uav_id}") from None
+
+    def spawn(self, t: float, **values: Any) -> int:
+        """Add one UAV and return its slot.
+
+        Parameters
+        ----------
+        t : float, s
+            Spawn time.
+        **values
+            Column values; ``id`` sets the UAV id (default: next free number,
+            starting at 1). ``heading`` and ``speed`` set ``vel`` when ``vel``
+            is not given.
+
+        Returns
+        -------
+        int
+            The slot.
+        """
+        uav_id = values.pop("id", None)
+        if uav_id is None:
+            while self._next_id in self._slot_of:
+                self._next_id += 1
+            uav_id = self._next_id
+            self._next_id += 1
+        uav_id = int(uav_id)
+        if uav_id in self._slot_of:
+            raise ValueError(f"UAV id {uav_id} is flying already")
+        free = np.flatnonzero(~self.alive)
+        if free.size == 0:
+            self._grow(self._cap + 1)
+            free = np.flatnonzero(~self.alive)
+        s = int(free[0])
+        for name, col in self._columns.items():
+            getattr(self, name)[s] = col.fill
+        unknown = set(values) - set(self._columns)
+        if unknown:
+            raise KeyError(f"unknown fleet columns: {sorted(unknown)}")
+        for name, v in values.items():
+            getattr(self, name)[s] = v
+        if "vel" not in values:
+            h, v = self.heading[s], self.speed[s]
+            self.vel[s] = (v * np.cos(h), v * np.sin(h), 0.0)
+        self.ids[s] = uav_id
+        self.alive[s] = True
+        self.t_spawn[s] = t
+        self._slot_of[uav_id] = s
+        return s
+
+    def remove(self, slots: np.ndarray | int) -> None:
+        """Remove the UAVs in ``slots``; their slots become free."""
+        for s in np.atleast_1d(np.asarray(slots, dtype=np.int64)):
+            if self.alive[s]:
+                self._slot_of.pop(int(self.ids[s]), None)
+                self.alive[s] = False
+                self.ids[s] = -1
+
+    # -- geometry ----------------------------------------------------------
+    def positions_at(self, t: float, slots: np.ndarray | None = None) -> np.ndarray:
+        """Positions extrapolated from the last tick with the current velocity.
+
+        Parameters
+        ----------
+        t : float, s
+            Time of interest (normally between two ticks).
+        slots : ndarray of int, optional
+            Which UAVs; all slots when omitted.
+
+        Returns
+        -------
+        ndarray, shape (n, 3), m
+        """
+        if slots is None:
+            return self.pos + self.vel * (t - self.t_tick)
+        return self.pos[slots] + self.vel[slots] * (t - self.t_tick)
+
+    @property
+    def r_min(self) -> np.ndarray:
+        """Minimum turn radius per slot, m (``speed / turn_rate_max``)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self.speed / self.turn_rate_max

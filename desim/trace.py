@@ -1,0 +1,196 @@
+"""The event trace: one flat row per event, in the schema of DESIGN.md.
+
+Columns: ``t, kind, uav, other, target, msg, origin, mtype, hops_left, data``.
+``data`` is a JSON object (keys sorted) with kind-specific details. Rows are
+kept in append order, which is simulation-time order because every producer
+runs on the one SimPy clock.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterable
+from typing import Any
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from desim.atomic import atomic_path
+
+COLUMNS: tuple[str, ...] = (
+    "t", "kind", "uav", "other", "target", "msg", "origin", "mtype", "hops_left", "data",
+)
+
+SCHEMA = pa.schema(
+    [
+        ("t", pa.float64()),
+        ("kind", pa.string()),
+        ("uav", pa.int64()),
+        ("other", pa.int64()),
+        ("target", pa.int64()),
+        ("msg", pa.int64()),
+        ("origin", pa.int64()),
+        ("mtype", pa.string()),
+        ("hops_left", pa.int64()),
+        ("data", pa.string()),
+    ]
+)
+
+
+def _dumps(data: dict[str, Any] | None) -> str:
+    if not data:
+        return "{}"
+    return json.dumps(data, sort_keys=True, separators=(",", ":"), default=_plain)
+
+
+def _plain(obj: Any) -> Any:
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    raise TypeError(f"cannot put {type(obj).__name__} in a trace row")
+
+
+class Trace:
+    """Append-only event log.
+
+    Examples
+    --------
+    >>> tr = Trace()
+    >>> tr.event(1.5, "spawn", uav=3, data={"x": 0.0})
+    >>> tr.to_pandas()[["t", "kind", "uav"]].values.tolist()
+    [[1.5, 'spawn', 3]]
+    """
+
+    def __init__(self) -> None:
+        self._cols: dict[str, list[Any]] = {c: [] for c in COLUMNS}
+
+    def __len__(self) -> int:
+        return len(self._cols["t"])
+
+    def event(
+        self,
+        t: float,
+        kind: str,
+        *,
+        uav: int = -1,
+        other: int = -1,
+        target: int = -1,
+        msg: int = -1,
+        origin: int = -1,
+        mtype: str = "",
+        hops_left: int = -1,
+        data: dict[str, Any] | None = None,
+    ) -> None:
+        """Append one event.
+
+        Parameters
+        ----------
+        t : float, s
+            Simulation time of the event.
+        kind : str
+            Event kind (``spawn``, ``arrive``, ``conflict``, ``send``, ...).
+        uav, other, target, msg, origin, hops_left : int
+            Ids per the trace schema; -1 when not applicable.
+        mtype : str
+            Message type for network events, else ``""``.
+        data : dict, optional
+            Kind-specific details, stored as sorted-key JSON.
+        """
+        c = self._cols
+        c["t"].append(float(t))
+        c["kind"].append(kind)
+        c["uav"].append(int(uav))
+        c["other"].append(int(other))
+        c["target"].append(int(target))
+        c["msg"].append(int(msg))
+        c["origin"].append(int(origin))
+        c["mtype"].append(mtype)
+        c["hops_left"].append(int(hops_left))
+        c["data"].append(_dumps(data))
+
+    def events(
+        self,
+        t: float,
+        kind: str,
+        uav: Iterable[int],
+        other: Iterable[int] | None = None,
+        data: Iterable[dict[str, Any]] | None = None,
+    ) -> None:
+        """Append several events of one kind at one time (vectorised producers).
+
+        Parameters
+        ----------
+        t : float, s
+        kind : str
+        uav : iterable of int
+        other : iterable of int, optional
+            Same length as ``uav``; -1 for all when omitted.
+        data : iterable of dict, optional
+            Same length as ``uav``.
+        """
+        uavs = [int(u) for u in uav]
+        n = len(uavs)
+        if n == 0:
+            return
+        others = [-1] * n if other is None else [int(o) for o in other]
+        datas = ["{}"] * n if data is None else [_dumps(d) for d in data]
+        if len(others) != n or len(datas) != n:
+            raise ValueError("uav, other and data must have the same length")
+        c = self._cols
+        c["t"].extend([float(t)] * n)
+        c["kind"].extend([kind] * n)
+        c["uav"].extend(uavs)
+        c["other"].extend(others)
+        for col in ("target", "msg", "origin", "hops_left"):
+            c[col].extend([-1] * n)
+        c["mtype"].extend([""] * n)
+        c["data"].extend(datas)
+
+    def to_arrow(self) -> pa.Table:
+        """The trace as a :class:`pyarrow.Table` with the fixed schema."""
+        return pa.table({c: self._cols[c] for c in COLUMNS}, schema=SCHEMA)
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The trace as a DataFrame (one row per event)."""
+        return self.to_arrow().to_pandas()
+
+    def count(self, kind: str) -> int:
+        """Number of events of ``kind``."""
+        return sum(1 for k in self._cols["kind"] if k == kind)
+
+    def write(self, path: str | os.PathLike[str]) -> None:
+        """Write ``trace.parquet`` atomically."""
+        write_table(self.to_arrow(), path)
+
+
+def write_table(table: pa.Table, path: str | os.PathLike[str]) -> None:
+    """Write a Parquet file atomically and deterministically (no timestamps)."""
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp, compression="zstd", write_statistics=True)
+
+
+def read_trace(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """Read a ``trace.parquet`` into a DataFrame."""
+    return pq.read_table(path).to_pandas()
+
+
+def decode_data(frame: pd.DataFrame) -> pd.DataFrame:
+    """Expand the ``data`` JSON column into columns (``data.<key>``).
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Rows of a trace.
+
+    Returns
+    -------
+    DataFrame
+        ``frame`` without ``data``, joined with one column per data key.
+    """
+    details = pd.json_normalize([json.loads(s) for s in frame["data"]]).add_prefix("data.")
+    details.index = frame.index
+    return pd.concat([frame.drop(columns="data"), details], axis=1)
+
+
+__all__ = ["COLUMNS", "SCHEMA", "Trace", "decode_data", "read_trace", "write_table"]
