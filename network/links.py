@@ -1,0 +1,122 @@
+"""Radio links as pure functions of positions and velocities (Section 5.1.1).
+
+Two UAVs are linked while their distance is at most ``comm_range`` (a unit-disk
+graph). One predicate, :func:`within`, decides every link in the package, so
+the radio, the dynamic graph and the invariance prediction agree at the
+boundary.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+#: Relative slack of KD-tree range queries; candidates are then checked exactly.
+_SLACK = 1e-9
+
+
+def within(d2: np.ndarray | float, comm_range: float) -> np.ndarray | bool:
+    """Link predicate on squared distances: ``d2 <= comm_range**2``.
+
+    Parameters
+    ----------
+    d2 : array_like, m^2
+        Squared distances.
+    comm_range : float, m
+
+    Returns
+    -------
+    ndarray of bool (or bool)
+    """
+    return d2 <= comm_range * comm_range
+
+
+def unit_disk_pairs(pos: np.ndarray, comm_range: float) -> np.ndarray:
+    """All pairs ``(i, j)``, ``i < j``, of rows of ``pos`` within ``comm_range``.
+
+    Uses :meth:`scipy.spatial.cKDTree.query_pairs`, then the exact predicate
+    :func:`within`.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (n, d), m
+    comm_range : float, m
+
+    Returns
+    -------
+    ndarray of int64, shape (k, 2)
+        Row indices, sorted lexicographically.
+
+    Examples
+    --------
+    >>> unit_disk_pairs(np.array([[0.0, 0], [1, 0], [3, 0]]), 2.0).tolist()
+    [[0, 1], [1, 2]]
+    """
+    pos = np.asarray(pos, dtype=np.float64)
+    if len(pos) < 2:
+        return np.empty((0, 2), dtype=np.int64)
+    pairs = cKDTree(pos).query_pairs(comm_range * (1 + _SLACK) + _SLACK, output_type="ndarray")
+    pairs = np.sort(pairs.astype(np.int64, copy=False), axis=1)
+    d = pos[pairs[:, 0]] - pos[pairs[:, 1]]
+    pairs = pairs[within(np.einsum("ij,ij->i", d, d), comm_range)]
+    if len(pairs):
+        pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    return pairs
+
+
+def stays_in_range(
+    dp: np.ndarray, dv: np.ndarray, comm_range: float, duration: float
+) -> np.ndarray:
+    """Whether straight-line motion keeps two UAVs within range for ``duration``.
+
+    The invariant sub-network rule of Section 5.2.2: a UAV relays (or answers)
+    a message only if it predicts staying within ``comm_range`` of the UAV it
+    heard it from until the go-ahead time. With relative position ``dp`` and
+    constant relative velocity ``dv`` the squared distance
+
+    ``f(s) = |dp + dv s|^2 = |dp|^2 + 2 s dp.dv + s^2 |dv|^2``
+
+    has ``f''(s) = 2 |dv|^2 >= 0``: it is convex, so its maximum over
+    ``[0, duration]`` is at an end point and checking both ends is exact.
+
+    Parameters
+    ----------
+    dp : ndarray, shape (..., d), m
+        Relative positions now.
+    dv : ndarray, shape (..., d), m/s
+        Relative velocities.
+    comm_range : float, m
+    duration : float, s
+        Look-ahead, ``>= 0``.
+
+    Returns
+    -------
+    ndarray of bool, shape (...)
+    """
+    dp = np.asarray(dp, dtype=np.float64)
+    end = dp + np.asarray(dv, dtype=np.float64) * max(float(duration), 0.0)
+    return within(np.sum(dp * dp, axis=-1), comm_range) & within(
+        np.sum(end * end, axis=-1), comm_range
+    )
+
+
+def link_key(a: np.ndarray | int, b: np.ndarray | int) -> np.ndarray | int:
+    """Encode the undirected link between UAV ids ``a`` and ``b`` as one int64.
+
+    ``min(a, b) << 32 | max(a, b)``; ids must lie in ``[0, 2**31)``.
+    """
+    if isinstance(a, int | np.integer) and isinstance(b, int | np.integer):
+        a, b = int(a), int(b)
+        return (a << 32) | b if a < b else (b << 32) | a
+    lo = np.minimum(a, b).astype(np.int64)
+    hi = np.maximum(a, b).astype(np.int64)
+    return (lo << 32) | hi
+
+
+def split_key(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of :func:`link_key`: the two UAV ids, smaller first."""
+    key = np.asarray(key, dtype=np.int64)
+    return key >> 32, key & 0xFFFFFFFF
+
+
+__all__ = ["link_key", "split_key", "stays_in_range", "unit_disk_pairs", "within"]
