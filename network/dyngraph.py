@@ -1,0 +1,217 @@
+"""The time-varying radio graph, kept as a change log (Section 5.1.1, 5.2).
+
+At every fleet tick :meth:`DynamicGraph.update` computes the link set of the
+UAVs whose radio works (flying, not failed) -- the unit-disk graph of the
+tick's positions, found with :func:`network.links.unit_disk_pairs` -- and
+appends only the differences to the previous tick: one record ``(t, link,
+up)`` per link that came up or went down, and one ``(t, uav, up)`` per UAV
+that joined or left. Memory grows with the number of changes, not of ticks.
+The graph between two ticks is the one of the earlier tick.
+
+:meth:`DynamicGraph.graph_at` replays the log to give the
+:class:`networkx.Graph` at any time. In global mode every pair of nodes is
+linked: only node changes are logged and edges are implied.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import networkx as nx
+import numpy as np
+import pandas as pd
+
+from network.channel import MODES
+from network.links import link_key, split_key, unit_disk_pairs
+
+_ID_LIMIT = 1 << 31
+
+
+class ChangeLog:
+    """Growable columns ``t`` (float64, s), ``key`` (int64), ``up`` (bool)."""
+
+    def __init__(self, capacity: int = 256) -> None:
+        self.size = 0
+        self.t = np.empty(capacity, dtype=np.float64)
+        self.key = np.empty(capacity, dtype=np.int64)
+        self.up = np.empty(capacity, dtype=np.bool_)
+
+    def append(self, t: float, keys: np.ndarray, up: bool) -> None:
+        """Append one record per key, all at time ``t``."""
+        n = len(keys)
+        if n == 0:
+            return
+        need = self.size + n
+        if need > len(self.t):
+            cap = max(need, 2 * len(self.t))
+            for name in ("t", "key", "up"):
+                old = getattr(self, name)
+                new = np.empty(cap, dtype=old.dtype)
+                new[: self.size] = old[: self.size]
+                setattr(self, name, new)
+        self.t[self.size : need] = t
+        self.key[self.size : need] = keys
+        self.up[self.size : need] = up
+        self.size = need
+
+    def __len__(self) -> int:
+        return self.size
+
+    def state_at(self, t: float) -> np.ndarray:
+        """Keys whose last record at or before ``t`` is *up*, ascending."""
+        n = int(np.searchsorted(self.t[: self.size], t, side="right"))
+        if n == 0:
+            return np.empty(0, dtype=np.int64)
+        keys = self.key[:n][::-1]
+        ups = self.up[:n][::-1]
+        uniq, first = np.unique(keys, return_index=True)
+        return uniq[ups[first]]
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the columns (allocated, including spare capacity)."""
+        return self.t.nbytes + self.key.nbytes + self.up.nbytes
+
+    @property
+    def nbytes_used(self) -> int:
+        """Bytes of the records written."""
+        return self.size * (self.t.itemsize + self.key.itemsize + self.up.itemsize)
+
+
+class DynamicGraph:
+    """Change log of the radio links of a fleet.
+
+    Parameters
+    ----------
+    fleet : agents.fleet.Fleet
+    comm_range : float, m
+    mode : {"limited", "global"}
+
+    Attributes
+    ----------
+    edges : ChangeLog
+        Link records; keys from :func:`network.links.link_key`.
+    nodes : ChangeLog
+        Node records; keys are UAV ids.
+    n_ticks : int
+        Number of updates.
+    """
+
+    def __init__(self, fleet: Any, *, comm_range: float, mode: str = "limited") -> None:
+        if mode not in MODES:
+            raise ValueError(f"network mode must be one of {MODES}, got {mode!r}")
+        self.fleet = fleet
+        self.comm_range = float(comm_range)
+        self.limited = mode == "limited"
+        self.edges = ChangeLog()
+        self.nodes = ChangeLog(64)
+        self.n_ticks = 0
+        self.t_last = -np.inf
+        self._ids = np.empty(0, dtype=np.int64)
+        self._keys = np.empty(0, dtype=np.int64)
+
+    def _radio_nodes(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        f = self.fleet
+        live = f.live()
+        if "failed" in f.columns:
+            live = live[~f.failed[live]]
+        ids = f.ids[live]
+        order = np.argsort(ids, kind="stable")
+        live, ids = live[order], ids[order]
+        if len(ids) and (ids[0] < 0 or ids[-1] >= _ID_LIMIT):
+            raise ValueError(f"UAV ids must lie in [0, 2**31) for link keys, got {ids[[0, -1]]}")
+        return ids, f.positions_at(t, live)
+
+    def update(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Record the link set at tick time ``t`` (s, non-decreasing).
+
+        Returns
+        -------
+        up, down : ndarray of int64
+            Keys of the links that came up and went down since the last update
+            (ascending). In global mode ``up`` is empty and ``down`` holds the
+            links of the nodes that left.
+        """
+        t = float(t)
+        if t < self.t_last:
+            raise ValueError(f"update at {t} s is before the last one ({self.t_last} s)")
+        ids, pos = self._radio_nodes(t)
+        old_ids = self._ids
+        joined = np.setdiff1d(ids, old_ids, assume_unique=True)
+        left = np.setdiff1d(old_ids, ids, assume_unique=True)
+        self.nodes.append(t, left, False)
+        self.nodes.append(t, joined, True)
+        if self.limited:
+            pairs = unit_disk_pairs(pos, self.comm_range)
+            keys = np.sort(link_key(ids[pairs[:, 0]], ids[pairs[:, 1]]))
+            up = np.setdiff1d(keys, self._keys, assume_unique=True)
+            down = np.setdiff1d(self._keys, keys, assume_unique=True)
+            self.edges.append(t, down, False)
+            self.edges.append(t, up, True)
+            self._keys = keys
+        else:
+            up = np.empty(0, dtype=np.int64)
+            if len(left):
+                a, b = np.meshgrid(left, old_ids, indexing="ij")
+                a, b = a.ravel(), b.ravel()
+                down = np.unique(link_key(a[a != b], b[a != b]))
+            else:
+                down = np.empty(0, dtype=np.int64)
+        self._ids = ids
+        self.t_last = t
+        self.n_ticks += 1
+        return up, down
+
+    # -- queries -----------------------------------------------------------
+    def nodes_at(self, t: float) -> np.ndarray:
+        """UAV ids with a working radio at time ``t`` (s), ascending."""
+        return self.nodes.state_at(t)
+
+    def edges_at(self, t: float) -> np.ndarray:
+        """Links at time ``t`` (s) as an ``(k, 2)`` int64 array of ids, rows ascending."""
+        if self.limited:
+            u, v = split_key(self.edges.state_at(t))
+            return np.stack([u, v], axis=1)
+        ids = self.nodes_at(t)
+        i, j = np.triu_indices(len(ids), k=1)
+        return np.stack([ids[i], ids[j]], axis=1)
+
+    def graph_at(self, t: float) -> nx.Graph:
+        """The radio graph at time ``t`` (s): nodes are UAV ids."""
+        g = nx.Graph()
+        g.add_nodes_from(self.nodes_at(t).tolist())
+        g.add_edges_from(self.edges_at(t).tolist())
+        return g
+
+    def link_up(self, u: int, v: int, t: float) -> bool:
+        """Whether UAVs ``u`` and ``v`` were linked at time ``t`` (s)."""
+        if not self.limited:
+            nodes = self.nodes_at(t)
+            return bool(np.isin([u, v], nodes).all()) and u != v
+        key = link_key(int(u), int(v))
+        log = self.edges
+        n = int(np.searchsorted(log.t[: log.size], t, side="right"))
+        hits = np.flatnonzero(log.key[:n] == key)
+        return bool(hits.size and log.up[hits[-1]])
+
+    @property
+    def n_changes(self) -> int:
+        """Number of link records (ups and downs)."""
+        return len(self.edges)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by both logs and the current link set."""
+        return self.edges.nbytes + self.nodes.nbytes + self._keys.nbytes + self._ids.nbytes
+
+    def changes(self) -> pd.DataFrame:
+        """The link log as a DataFrame with columns ``t, u, v, up`` (``u < v``)."""
+        e = self.edges
+        u, v = split_key(e.key[: e.size])
+        n = e.size
+        return pd.DataFrame({"t": e.t[:n].copy(), "u": u, "v": v, "up": e.up[:n].copy()})
+
+    to_pandas = changes
+
+
+__all__ = ["ChangeLog", "DynamicGraph"]

@@ -1,0 +1,228 @@
+"""The radio: one object giving protocol code and the world the whole network.
+
+It composes the broadcast channel (:mod:`network.channel`), flooding with
+TTL and relay logs (:mod:`network.flooding`), faults (:mod:`network.faults`),
+the dynamic graph (:mod:`network.dyngraph`) and the invariance monitor
+(:mod:`network.monitor`), all on the world's one SimPy clock.
+
+The world calls :meth:`Radio.on_tick` once per fleet tick, after integrating
+positions. Protocol processes call :meth:`Radio.broadcast`, wait on
+:meth:`Radio.inbox` (or register :meth:`Radio.subscribe`) and ask
+:meth:`Radio.predicts_in_range` before answering (Section 5.2.2).
+
+Examples
+--------
+>>> import simpy
+>>> from agents.fleet import Fleet
+>>> from network.messages import Request
+>>> env, fleet = simpy.Environment(), Fleet()
+>>> for i in range(4):
+...     _ = fleet.spawn(0.0, id=i + 1, pos=[100.0 * i, 0, 0])
+>>> radio = Radio(env, fleet, comm_range=150.0, hop_delay=0.1, hmax=2)
+>>> got = []
+>>> radio.subscribe(None, lambda d: got.append((d.uav, d.t)))
+>>> radio.broadcast(1, Request(origin=1, target=7, go_ahead=5.0))
+1
+>>> env.run()
+>>> got
+[(2, 0.1), (3, 0.2)]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from typing import Any
+
+import numpy as np
+import simpy
+
+from network.channel import Channel
+from network.dyngraph import DynamicGraph
+from network.faults import Faults, SeedLike
+from network.flooding import Flooding
+from network.messages import Delivery, Message
+from network.monitor import InvarianceMonitor, Violation
+from network.relaylog import RelayLog
+
+
+class Radio:
+    """Range-limited broadcast network of a fleet (Section 5.2).
+
+    Parameters
+    ----------
+    env : simpy.Environment
+        The only clock.
+    fleet : agents.fleet.Fleet
+    mode : {"limited", "global"}
+        ``limited``: unit-disk links of radius ``comm_range``; ``global``: every
+        pair linked, one hop (Chapter 4).
+    comm_range : float, m
+        ``R_comm``.
+    hop_delay : float, s
+        ``Delta_hop`` per hop, >= 0 (0 delivers at the same instant, still
+        through SimPy events in a fixed order).
+    hmax : int
+        Default hop limit ``H_max`` of a flood.
+    loss : float
+        Drop probability of each delivered copy.
+    failures : iterable, optional
+        ``(uav, t)`` pairs or ``{"uav", "t"}`` mappings: UAV failure times, s.
+    seed : None, int or numpy.random.Generator
+        The network-loss random stream.
+    trace : desim.trace.Trace, optional
+        Receives ``send``, ``recv``, ``relay``, ``drop``, ``failure`` and
+        ``invariance_violation`` events.
+    """
+
+    def __init__(
+        self,
+        env: simpy.Environment,
+        fleet: Any,
+        *,
+        mode: str = "limited",
+        comm_range: float = float("inf"),
+        hop_delay: float = 0.0,
+        hmax: int = 1,
+        loss: float = 0.0,
+        failures: Iterable[Any] = (),
+        seed: SeedLike = None,
+        trace: Any = None,
+    ) -> None:
+        self.env = env
+        self.fleet = fleet
+        self.mode = mode
+        self.trace = trace
+        self.faults = Faults(env, fleet, loss=loss, failures=failures, seed=seed, trace=trace)
+        self.channel = Channel(env, fleet, comm_range=comm_range, mode=mode, faults=self.faults,
+                               trace=trace)
+        self.graph = DynamicGraph(fleet, comm_range=comm_range, mode=mode)
+        self.monitor = InvarianceMonitor(env, trace=trace)
+        self.log = RelayLog(env)
+        self.flooding = Flooding(env, self.channel, hmax=hmax, hop_delay=hop_delay, log=self.log,
+                                 monitor=self.monitor, trace=trace)
+
+    # -- parameters ----------------------------------------------------------
+    @property
+    def comm_range(self) -> float:
+        """``R_comm``, m."""
+        return self.channel.comm_range
+
+    @property
+    def hop_delay(self) -> float:
+        """``Delta_hop``, s."""
+        return self.flooding.hop_delay
+
+    @property
+    def hmax(self) -> int:
+        """Default ``H_max``."""
+        return self.flooding.hmax
+
+    # -- world hook ------------------------------------------------------------
+    def on_tick(self, t: float | None = None) -> list[Violation]:
+        """Record the link set of tick ``t`` and check running floods against it.
+
+        Call once per fleet tick, after positions were integrated (so
+        ``fleet.pos`` is the state at ``t`` and ``fleet.t_tick == t``). Appends
+        the links that came up or went down to :attr:`graph` and traces an
+        ``invariance_violation`` for each link of a running flood that went
+        down (:class:`~network.monitor.InvarianceMonitor`).
+
+        Parameters
+        ----------
+        t : float, s, optional
+            Tick time; default ``env.now``.
+
+        Returns
+        -------
+        list of Violation
+            Violations found at this tick.
+        """
+        t = self.env.now if t is None else float(t)
+        _up, down = self.graph.update(t)
+        return self.monitor.check(t, down)
+
+    # -- protocol-facing ---------------------------------------------------------
+    def broadcast(self, uav: int, message: Message, *, hmax: int | None = None) -> int:
+        """Flood ``message`` from UAV ``uav`` now; returns its id ``msg``.
+
+        See :meth:`network.flooding.Flooding.broadcast`.
+        """
+        return self.flooding.broadcast(uav, message, hmax=hmax)
+
+    def inbox(self, uav: int) -> simpy.Store:
+        """SimPy store of the messages UAV ``uav`` accepts (``yield inbox.get()``)."""
+        return self.flooding.inbox(uav)
+
+    def subscribe(self, uav: int | None, callback: Callable[[Delivery], None]) -> None:
+        """Call ``callback(delivery)`` when UAV ``uav`` (every UAV: ``None``) accepts a message."""
+        self.flooding.subscribe(uav, callback)
+
+    def neighbours(self, uav: int, t: float | None = None) -> np.ndarray:
+        """Ids of the UAVs linked to ``uav`` at ``t`` (s, default now), ascending slot order."""
+        t = self.env.now if t is None else float(t)
+        f = self.fleet
+        return f.ids[self.channel.neighbours(f.slot(uav), t)]
+
+    def in_range(self, u: int, v: int, t: float | None = None) -> bool:
+        """Whether UAVs ``u`` and ``v`` are linked at ``t`` (s, default now)."""
+        t = self.env.now if t is None else float(t)
+        f = self.fleet
+        return bool(self.channel.in_range(f.slot(u), np.array([f.slot(v)]), t)[0])
+
+    def predicts_in_range(self, u: int, v: int, until: float, t: float | None = None) -> bool:
+        """Whether ``u`` predicts staying within range of ``v`` from ``t`` to ``until``.
+
+        The invariant sub-network rule (Section 5.2.2): a member answers a
+        request only under this prediction. Straight-line extrapolation of the
+        fleet state; the squared distance is convex in time, so the two end
+        points decide (:func:`network.links.stays_in_range`). Always true in
+        global mode.
+
+        Parameters
+        ----------
+        u, v : int
+            UAV ids.
+        until : float, s
+            End of the interval, normally the go-ahead time.
+        t : float, s, optional
+            Start; default now.
+        """
+        return bool(self.predicts_in_range_many(u, [v], until, t)[0])
+
+    def predicts_in_range_many(
+        self, u: int, others: Iterable[int], until: float, t: float | None = None
+    ) -> np.ndarray:
+        """Vector form of :meth:`predicts_in_range` over UAV ids ``others``."""
+        t = self.env.now if t is None else float(t)
+        f = self.fleet
+        slots = np.array([f.slot(v) for v in others], dtype=np.int64)
+        return self.channel.stays_in_range(f.slot(u), slots, t, max(float(until), t))
+
+    def fail(self, uav: int) -> None:
+        """Fail UAV ``uav`` now (it neither sends nor receives from now on)."""
+        self.faults.fail(uav)
+
+    def schedule_failure(self, uav: int, t: float) -> None:
+        """Fail UAV ``uav`` at time ``t`` (s)."""
+        self.faults.schedule(uav, t)
+
+    def is_failed(self, uav: int) -> bool:
+        return self.faults.is_failed(uav)
+
+    # -- counters ----------------------------------------------------------------
+    def stats(self) -> dict[str, int]:
+        """Counters: messages, transmissions, copies received / dropped, accepted, relays."""
+        c, fl = self.channel, self.flooding
+        return {
+            "messages": fl.n_messages,
+            "transmissions": c.n_sent,
+            "received": c.n_received,
+            "dropped": c.n_dropped,
+            "accepted": fl.n_accepted,
+            "relays": fl.n_relays,
+            "link_changes": self.graph.n_changes,
+            "violations": len(self.monitor.violations),
+        }
+
+
+__all__ = ["Radio"]
