@@ -1,0 +1,20 @@
+"""Collision-avoidance laws, chosen by ``avoidance.method``.
+
+Every law has the same array-in/array-out signature (see
+:class:`agents.avoidance.base.AvoidanceLaw`): it gets the true own state of
+each UAV and the *perceived* neighbour pairs, and returns an acceleration
+command, an active mask and the partner each active UAV avoids.
+"""
+
+from __future__ import annotations
+
+from agents.avoidance.base import AvoidanceLaw, AvoidanceResult
+from agents.avoidance.none import NoAvoidance
+from agents.avoidance.rca2d import RCA2D
+
+METHODS: dict[str, type[AvoidanceLaw]] = {
+    "none": NoAvoidance,
+    "rca2d": RCA2D,
+}
+
+__all__ = ["METHODS", "RCA2D", "AvoidanceLaw", "AvoidanceResult", "NoAvoidance"]

@@ -1,0 +1,133 @@
+"""The avoidance-law interface and the shared threat selection of Algorithm 2.1."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from agents.geometry.conflict import zem_tgo
+from agents.sensing import Sensed
+
+
+@dataclass(frozen=True)
+class OwnState:
+    """True state of the UAVs a law commands (one row each).
+
+    Attributes
+    ----------
+    pos, vel : ndarray, shape (n, 3), m and m/s
+    heading : ndarray, rad
+    speed : ndarray, m/s
+    r_min : ndarray, m
+        Minimum turn radius.
+    cooperative : ndarray of bool
+        False: the UAV never deviates.
+    """
+
+    pos: np.ndarray
+    vel: np.ndarray
+    heading: np.ndarray
+    speed: np.ndarray
+    r_min: np.ndarray
+    cooperative: np.ndarray
+
+
+@dataclass(frozen=True)
+class AvoidanceResult:
+    """What a law decided for each UAV.
+
+    Attributes
+    ----------
+    accel : ndarray, shape (n, 3), m/s^2
+    active : ndarray of bool, shape (n,)
+    partner : ndarray of int64, shape (n,)
+        Row of the neighbour being avoided, -1 where inactive.
+    zem : ndarray, m
+        Predicted miss with the partner (NaN where inactive).
+    tgo : ndarray, s
+        Time to go to that miss (NaN where inactive).
+    """
+
+    accel: np.ndarray
+    active: np.ndarray
+    partner: np.ndarray
+    zem: np.ndarray
+    tgo: np.ndarray
+
+    @staticmethod
+    def idle(n: int) -> AvoidanceResult:
+        nan = np.full(n, np.nan)
+        return AvoidanceResult(
+            np.zeros((n, 3)), np.zeros(n, bool), np.full(n, -1, np.int64), nan, nan.copy()
+        )
+
+
+class AvoidanceLaw(Protocol):
+    """A collision-avoidance strategy (``rca2d``, ``rca3d_o``, ``rca3d_i``, ``sgt``, ``none``)."""
+
+    name: str
+
+    def decide(self, own: OwnState, sensed: Sensed, dt: float) -> AvoidanceResult: ...
+
+
+@dataclass(frozen=True)
+class Threats:
+    """The most imminent conflict of each UAV (Algorithm 2.1, Steps 2-3 of 2.4.1).
+
+    Attributes
+    ----------
+    rows : ndarray of int64
+        UAVs with at least one predicted conflict.
+    pair : ndarray of int64
+        Index into the sensed pairs of the chosen (least ``tgo``) conflict.
+    zem, tgo : ndarray
+        Of that conflict, m and s.
+    """
+
+    rows: np.ndarray
+    pair: np.ndarray
+    zem: np.ndarray
+    tgo: np.ndarray
+
+
+def most_imminent(
+    own: OwnState, sensed: Sensed, r_des: np.ndarray | float, *, planar: bool
+) -> Threats:
+    """Pick, for every cooperative UAV, the conflict with the least positive time-to-go.
+
+    A neighbour is a threat when its zero-effort miss is at most ``r_des``
+    (Step 2) and the closest approach lies ahead (``tgo > 0``); among the
+    threats the one with the least ``tgo`` is chosen (Step 3).
+
+    Parameters
+    ----------
+    own : OwnState
+    sensed : Sensed
+    r_des : float or ndarray (per UAV), m
+        Desired separation.
+    planar : bool
+        Use only the horizontal components (RCA-2D) or all three.
+
+    Returns
+    -------
+    Threats
+    """
+    empty = np.empty(0, np.int64)
+    if len(sensed) == 0:
+        return Threats(empty, empty, np.empty(0), np.empty(0))
+    i = sensed.i
+    dp = -sensed.dp  # p_i - p_j
+    dv = own.vel[i] - sensed.vj
+    if planar:
+        dp, dv = dp[:, :2], dv[:, :2]
+    z, tgo = zem_tgo(dp, dv)
+    rd = np.broadcast_to(np.asarray(r_des, dtype=float), own.speed.shape)[i]
+    threat = np.flatnonzero((z <= rd) & (tgo > 0.0) & own.cooperative[i])
+    if threat.size == 0:
+        return Threats(empty, empty, np.empty(0), np.empty(0))
+    order = threat[np.lexsort((tgo[threat], i[threat]))]
+    rows, first = np.unique(i[order], return_index=True)
+    pick = order[first]
+    return Threats(rows.astype(np.int64), pick, z[pick], tgo[pick])

@@ -1,0 +1,162 @@
+"""The random-flights test case (thesis 2.5.1, Fig. 2.9).
+
+UAVs enter at uniformly random points of an outer circle, one every
+``spawn_interval`` seconds until ``count`` fly, each bound for a uniformly
+random point of an inner circle and heading straight at it. A UAV within
+``arrival_radius`` of its destination (checked at every tick) arrives: it is
+removed and a new one enters at once, so the density stays ``count``. The
+metrics are collected for ``measure`` seconds from the moment the density is
+first reached (the ``count``-th spawn).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from desim.world import World
+
+
+@dataclass
+class UAVTemplate:
+    """Properties given to every spawned UAV.
+
+    Attributes
+    ----------
+    speed : float, m/s
+    turn_rate_max : float, rad/s
+    sensor_range : float, m
+    """
+
+    speed: float
+    turn_rate_max: float
+    sensor_range: float
+
+
+@dataclass
+class Arrival:
+    """One arrival: ``t`` (s), the UAV id, ideal and actual flight times (s)."""
+
+    t: float
+    uav: int
+    ideal: float
+    ideal_distance: float
+    actual: float
+
+
+@dataclass
+class RandomFlights:
+    """Spawns, replaces and times the UAVs of the random-flights test case.
+
+    Parameters
+    ----------
+    count : int
+        Aircraft density (UAVs flying at once).
+    r_outer, r_inner : float, m
+        Radii of the entry and destination circles (120 and 100 mi in Ch. 2).
+    spawn_interval : float, s
+        Time between entries while the density builds up (5 s).
+    measure : float, s
+        Length of the measurement window (50 min in Ch. 2).
+    arrival_radius : float, m
+        Distance to the destination that counts as arrival.
+    uav : UAVTemplate
+
+    Notes
+    -----
+    The ideal flight time of a UAV is the time the same arrival rule would
+    record on the straight path: ``ceil((d - arrival_radius) / (V dt)) * dt``
+    for a start-to-destination distance ``d``, so that a UAV that never
+    deviates has efficiency exactly 100 %. ``ideal_distance`` keeps ``d / V``
+    too (see ``efficiency_distance`` in the summary).
+    """
+
+    count: int
+    r_outer: float
+    r_inner: float
+    spawn_interval: float
+    measure: float
+    arrival_radius: float
+    uav: UAVTemplate
+    arrivals: list[Arrival] = field(default_factory=list)
+    spawned: int = 0
+
+    def __post_init__(self) -> None:
+        if not 0 < self.r_inner < self.r_outer:
+            raise ValueError("need 0 < r_inner < r_outer")
+        if self.count < 1:
+            raise ValueError("count must be at least 1")
+
+    @property
+    def t_density(self) -> float:
+        """Time the density is first reached (the ``count``-th entry), s."""
+        return (self.count - 1) * self.spawn_interval
+
+    @property
+    def t_end(self) -> float:
+        """End of the measurement window, s."""
+        return self.t_density + self.measure
+
+    def attach(self, world: World) -> None:
+        """Register the ideal-time column, the entry process and the arrival hook."""
+        world.fleet.add_column("t_ideal", (), np.float64, np.nan)
+        world.fleet.add_column("d_ideal", (), np.float64, np.nan)
+        self._rng = world.rng.get("spawn")
+        world.env.process(self._entries(world))
+        world.add_hook(self._arrivals)
+
+    def _spawn_one(self, world: World) -> None:
+        a_out, a_in = self._rng.uniform(0.0, 2.0 * math.pi, size=2)
+        start = np.array([self.r_outer * math.cos(a_out), self.r_outer * math.sin(a_out), 0.0])
+        dest = np.array([self.r_inner * math.cos(a_in), self.r_inner * math.sin(a_in), 0.0])
+        d = float(np.linalg.norm(dest - start))
+        v = self.uav.speed
+        steps = max(0, math.ceil((d - self.arrival_radius) / (v * world.dt) - 1e-9))
+        world.spawn(
+            pos=start,
+            dest=dest,
+            heading=math.atan2(dest[1] - start[1], dest[0] - start[0]),
+            speed=v,
+            turn_rate_max=self.uav.turn_rate_max,
+            sensor_range=self.uav.sensor_range,
+            t_ideal=steps * world.dt,
+            d_ideal=d / v,
+        )
+        self.spawned += 1
+
+    def _entries(self, world: World):
+        for k in range(self.count):
+            self._spawn_one(world)
+            if k + 1 < self.count:
+                yield world.env.timeout(self.spawn_interval)
+
+    def _arrivals(self, world: World, t: float) -> None:
+        f = world.fleet
+        slots = f.live()
+        if slots.size == 0:
+            return
+        gap = f.pos[slots, :2] - f.dest[slots, :2]
+        done = slots[np.einsum("ij,ij->i", gap, gap) <= self.arrival_radius**2]
+        for s in done.tolist():
+            actual = t - float(f.t_spawn[s])
+            uid = int(f.ids[s])
+            self.arrivals.append(
+                Arrival(t, uid, float(f.t_ideal[s]), float(f.d_ideal[s]), actual)
+            )
+            world.trace.event(
+                t, "arrive", uav=uid,
+                data={"flight_time": actual, "ideal_time": float(f.t_ideal[s])},
+            )
+        if done.size:
+            world.remove(done)
+            if t < self.t_end:
+                for _ in range(done.size):
+                    self._spawn_one(world)
+
+    def measured(self) -> list[Arrival]:
+        """Arrivals inside the measurement window."""
+        return [a for a in self.arrivals if self.t_density <= a.t <= self.t_end]

@@ -1,0 +1,1 @@
+"""Pure geometry on arrays: conflict prediction, turning encounters, headings."""

@@ -1,0 +1,87 @@
+"""Safety and efficiency metrics measured on the true state (thesis 2.5.1)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+if TYPE_CHECKING:  # pragma: no cover
+    from desim.world import World
+
+
+def _pair_keys(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    return (lo.astype(np.int64) << 32) | hi.astype(np.int64)
+
+
+class NearMissMonitor:
+    """Counts entries of UAV pairs into the near-miss ball (Rnm, 5 mi in Ch. 2).
+
+    A pair counts once each time it comes inside the radius, not once per
+    step it stays inside (DESIGN.md). Every entry is traced as ``near_miss``
+    (``uav`` < ``other``, data: distance); only entries inside the measurement
+    window count in :attr:`count`.
+
+    Parameters
+    ----------
+    radius : float, m
+        Near-miss radius (a ball in 3-D, a disc for planar fleets).
+    window : (float, float), s
+        Measurement window ``[start, end]``.
+    """
+
+    def __init__(self, radius: float, window: tuple[float, float] = (0.0, np.inf)) -> None:
+        self.radius = float(radius)
+        self.window = (float(window[0]), float(window[1]))
+        self.count = 0
+        self.total = 0
+        self._inside = np.empty(0, np.int64)
+
+    def __call__(self, world: World, t: float) -> None:
+        f = world.fleet
+        slots = f.live()
+        if slots.size < 2:
+            self._inside = np.empty(0, np.int64)
+            return
+        pos = f.pos[slots]
+        pairs = cKDTree(pos).query_pairs(self.radius, output_type="ndarray")
+        if pairs.size == 0:
+            self._inside = np.empty(0, np.int64)
+            return
+        ids = f.ids[slots]
+        a, b = ids[pairs[:, 0]], ids[pairs[:, 1]]
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        keys = _pair_keys(lo, hi)
+        new = ~np.isin(keys, self._inside)
+        self._inside = np.sort(keys)
+        if not new.any():
+            return
+        order = np.flatnonzero(new)[np.argsort(keys[new])]
+        d = np.linalg.norm(pos[pairs[order, 0]] - pos[pairs[order, 1]], axis=1)
+        world.trace.events(
+            t, "near_miss", lo[order], hi[order], [{"distance": float(x)} for x in d]
+        )
+        self.total += order.size
+        if self.window[0] <= t <= self.window[1]:
+            self.count += order.size
+
+
+def efficiency(ideal: np.ndarray, actual: np.ndarray) -> float:
+    """Efficiency in percent, Eq. (2.17): ``100 * mean(T_ideal / T_actual)``.
+
+    Parameters
+    ----------
+    ideal, actual : array_like, s
+        Ideal and actual flight times of the UAVs that arrived.
+
+    Returns
+    -------
+    float
+        NaN when no UAV arrived.
+    """
+    ideal = np.asarray(ideal, dtype=float)
+    actual = np.asarray(actual, dtype=float)
+    if ideal.size == 0:
+        return float("nan")
+    return float(100.0 * np.mean(ideal / actual))

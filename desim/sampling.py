@@ -1,0 +1,84 @@
+"""Periodic samples of the fleet state (``states.parquet``)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pyarrow as pa
+
+from agents.fleet import MODE_NAMES
+
+if TYPE_CHECKING:  # pragma: no cover
+    from desim.world import World
+
+STATE_SCHEMA = pa.schema(
+    [
+        ("t", pa.float64()),
+        ("uav", pa.int64()),
+        ("x", pa.float64()),
+        ("y", pa.float64()),
+        ("z", pa.float64()),
+        ("heading", pa.float64()),
+        ("speed", pa.float64()),
+        ("mode", pa.dictionary(pa.int8(), pa.string())),
+    ]
+)
+
+
+class StateSampler:
+    """A tick hook that records every live UAV every ``every`` seconds.
+
+    Columns: ``t`` (s), ``uav``, ``x, y, z`` (m), ``heading`` (rad), ``speed``
+    (m/s), ``mode`` (the behaviour in control: ``homing``, ``avoiding``, ...).
+
+    Parameters
+    ----------
+    every : float, s
+        Sampling period; samples are taken at the first tick at or after each
+        multiple of it.
+    """
+
+    def __init__(self, every: float) -> None:
+        if not every > 0:
+            raise ValueError("every must be positive")
+        self.every = float(every)
+        self._next = 0.0
+        self._chunks: list[dict[str, np.ndarray]] = []
+
+    def __call__(self, world: World, t: float) -> None:
+        if t + 1e-9 < self._next:
+            return
+        self._next = (np.floor(t / self.every + 1e-9) + 1.0) * self.every
+        f = world.fleet
+        s = f.live()
+        self._chunks.append(
+            {
+                "t": np.full(s.size, t),
+                "uav": f.ids[s].copy(),
+                "x": f.pos[s, 0].copy(),
+                "y": f.pos[s, 1].copy(),
+                "z": f.pos[s, 2].copy(),
+                "heading": f.heading[s].copy(),
+                "speed": f.speed[s].copy(),
+                "mode": f.mode[s].copy(),
+            }
+        )
+
+    def to_arrow(self) -> pa.Table:
+        """The samples as a table with :data:`STATE_SCHEMA`."""
+        names = [MODE_NAMES[k] for k in sorted(MODE_NAMES)]
+        cols: dict[str, pa.Array] = {}
+        for name in STATE_SCHEMA.names:
+            if name == "mode":
+                codes = (np.concatenate([c["mode"] for c in self._chunks])
+                         if self._chunks else np.empty(0, np.int8))
+                cols[name] = pa.DictionaryArray.from_arrays(
+                    pa.array(codes.astype(np.int8)), pa.array(names)
+                )
+            else:
+                typ = STATE_SCHEMA.field(name).type
+                vals = (np.concatenate([c[name] for c in self._chunks])
+                        if self._chunks else np.empty(0))
+                cols[name] = pa.array(vals, type=typ)
+        return pa.table(cols, schema=STATE_SCHEMA)

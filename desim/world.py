@@ -1,0 +1,238 @@
+"""The World: one SimPy clock, the fleet, its tick, the trace.
+
+The whole fleet is stepped by **one** SimPy process every ``dt``. A tick at time
+``t``:
+
+1. integrates every live UAV from the last tick to ``t`` with the command
+   chosen at the last tick (a UAV spawned since then starts from its spawn
+   point with no command);
+2. runs the post-tick hooks (arrivals, near misses, radio links, samples) on
+   the state at ``t``;
+3. asks the behaviours for commands on the state at ``t``; per UAV the
+   highest-priority active behaviour wins (the arbiter) and its command is
+   held until the next tick.
+
+Between ticks, positions are extrapolated with the current velocity
+(:meth:`agents.fleet.Fleet.positions_at`), so an event at any instant sees
+consistent geometry. A UAV spawned between ticks is stored back-extrapolated
+to the last tick, so this holds for it too.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import simpy
+
+from agents.behaviours.base import Behaviour
+from agents.context import TickContext
+from agents.fleet import MODE_IDLE, Fleet
+from agents.vehicles import MODELS
+from agents.vehicles.base import VehicleModel
+from desim.rng import Streams
+from desim.trace import Trace
+
+TickHook = Callable[["World", float], None]
+
+
+class World:
+    """A simulation: clock, fleet, behaviours, vehicle model, trace and RNG streams.
+
+    Parameters
+    ----------
+    dt : float, s
+        Tick of the fleet process.
+    seed : int
+        Run seed; every random stream derives from it.
+    model : str or VehicleModel
+        Vehicle model name in :data:`agents.vehicles.MODELS`, or an instance.
+    sigma_pos : float, m
+        Sensing noise on neighbour positions.
+    sigma_heading : float, rad
+        Sensing noise on neighbour headings.
+
+    Attributes
+    ----------
+    env : simpy.Environment
+    fleet : Fleet
+    trace : Trace
+    rng : Streams
+    behaviours : list of Behaviour
+        Sorted by descending priority.
+    timers : dict of str to float
+        Wall-clock seconds spent per behaviour, plus ``integrate``, ``hooks``
+        and ``sensing`` (the neighbour search, also counted in the behaviour
+        that first asked for it).
+    uav_seconds : float
+        Sum over ticks of live UAVs times ``dt`` (UAV-seconds flown).
+    """
+
+    def __init__(
+        self,
+        dt: float,
+        seed: int = 0,
+        model: str | VehicleModel = "kinematic2d",
+        *,
+        sigma_pos: float = 0.0,
+        sigma_heading: float = 0.0,
+    ) -> None:
+        if not dt > 0:
+            raise ValueError("dt must be positive")
+        self.dt = float(dt)
+        self.seed = int(seed)
+        self.env = simpy.Environment()
+        self.fleet = Fleet()
+        self.trace = Trace()
+        self.rng = Streams(self.seed)
+        self.model: VehicleModel = MODELS[model]() if isinstance(model, str) else model
+        self.model.attach(self.fleet)
+        self.fleet.add_column("cmd", (3,), np.float64, 0.0)
+        self.sigma_pos = float(sigma_pos)
+        self.sigma_heading = float(sigma_heading)
+        self.behaviours: list[Behaviour] = []
+        self.hooks: list[TickHook] = []
+        self.late_hooks: list[TickHook] = []
+        self.timers: dict[str, float] = {"integrate": 0.0, "hooks": 0.0, "sensing": 0.0}
+        self.uav_seconds = 0.0
+        self.ticks = 0
+        self.ctx: TickContext | None = None
+        self._started = False
+
+    # -- assembly ----------------------------------------------------------
+    def add_behaviour(self, behaviour: Behaviour) -> None:
+        """Add a behaviour; the list stays sorted by descending priority."""
+        self.behaviours.append(behaviour)
+        self.behaviours.sort(key=lambda b: -b.priority)
+        self.timers.setdefault(behaviour.name, 0.0)
+
+    def add_hook(self, hook: TickHook, *, after_decide: bool = False) -> None:
+        """Run ``hook(world, t)`` at every tick, in the order added.
+
+        Parameters
+        ----------
+        hook : callable
+        after_decide : bool
+            False (default): after the integration, before the behaviours
+            decide (arrivals, near misses, radio links). True: after the
+            decision, when ``fleet.mode`` says who is in control (samplers).
+        """
+        (self.late_hooks if after_decide else self.hooks).append(hook)
+
+    @property
+    def now(self) -> float:
+        """Simulation time, s."""
+        return float(self.env.now)
+
+    # -- fleet changes -----------------------------------------------------
+    def spawn(self, **values: Any) -> int:
+        """Add a UAV now and trace ``spawn``; returns its slot.
+
+        ``pos`` is the position at the current time; it is stored
+        back-extrapolated to the last tick (see the module notes).
+        """
+        t = self.now
+        f = self.fleet
+        s = f.spawn(t, **values)
+        if t != f.t_tick:
+            f.pos[s] -= f.vel[s] * (t - f.t_tick)
+        p = f.positions_at(t, np.array([s]))[0]
+        self.trace.event(
+            t, "spawn", uav=int(f.ids[s]),
+            data={"x": float(p[0]), "y": float(p[1]), "z": float(p[2]),
+                  "heading": float(f.heading[s]), "speed": float(f.speed[s])},
+        )
+        return s
+
+    def remove(self, slots: np.ndarray | int) -> None:
+        """Remove UAVs (their slots are reused by later spawns)."""
+        self.fleet.remove(slots)
+
+    # -- running -----------------------------------------------------------
+    def start(self) -> None:
+        """Start the fleet process (done by :meth:`run` when needed)."""
+        if not self._started:
+            self._started = True
+            self.env.process(self._tick_process())
+
+    def run(self, until: float) -> None:
+        """Run the simulation up to and including the tick at ``until`` (s)."""
+        self.start()
+        self.env.run(until=until + 0.5 * self.dt)
+
+    def _tick_process(self):
+        k = 0
+        self._after_integration(self.now)
+        while True:
+            k += 1
+            yield self.env.timeout(max(0.0, k * self.dt - self.env.now))
+            t = self.now
+            self._integrate(t)
+            self._after_integration(t)
+
+    def _integrate(self, t: float) -> None:
+        f = self.fleet
+        t0 = time.perf_counter()
+        slots = f.live()
+        h = t - f.t_tick
+        if slots.size and h > 0:
+            self.model.step(f, slots, f.cmd[slots], h)
+        f.t_tick = t
+        self.timers["integrate"] += time.perf_counter() - t0
+        self.uav_seconds += slots.size * h
+        self.ticks += 1
+
+    def _after_integration(self, t: float) -> None:
+        self._run_hooks(self.hooks, t)
+        self._decide(t)
+        self._run_hooks(self.late_hooks, t)
+
+    def _run_hooks(self, hooks: list[TickHook], t: float) -> None:
+        t0 = time.perf_counter()
+        for hook in hooks:
+            hook(self, t)
+        self.timers["hooks"] += time.perf_counter() - t0
+
+    def _decide(self, t: float) -> None:
+        f = self.fleet
+        slots = f.live()
+        ctx = TickContext(
+            t=t, dt=self.dt, fleet=f, slots=slots,
+            sensor_rng=self.rng.get("sensor"),
+            sigma_pos=self.sigma_pos, sigma_heading=self.sigma_heading,
+        )
+        self.ctx = ctx
+        n = slots.size
+        if n == 0:
+            return
+        accel = np.zeros((n, 3))
+        mode = np.full(n, MODE_IDLE, dtype=np.int8)
+        pending = np.arange(n)
+        for b in self.behaviours:
+            if pending.size == 0:
+                break
+            t0 = time.perf_counter()
+            cmd, active = b.command(ctx, pending)
+            self.timers[b.name] += time.perf_counter() - t0
+            take = pending[active]
+            accel[take] = cmd[active]
+            mode[take] = b.mode
+            pending = pending[~active]
+        self.timers["sensing"] += ctx.sensing_wall
+        f.cmd[slots] = accel
+        f.mode[slots] = mode
+        for b in self.behaviours:
+            for uid, other, z, tgo in getattr(b, "new_conflicts", ()):
+                self.trace.event(t, "conflict", uav=uid, other=other,
+                                 data={"zem": z, "tgo": tgo})
+
+    @property
+    def decision_time(self) -> float:
+        """Wall seconds spent choosing commands (all behaviours, sensing included), s.
+
+        This is the thesis' *decision time* (2.5.1): the guidance loop without
+        the trajectory update.
+        """
+        return sum(self.timers[b.name] for b in self.behaviours)

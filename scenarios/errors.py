@@ -1,0 +1,49 @@
+"""The one error type for bad scenario and sweep input."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class ScenarioError(ValueError):
+    """Bad input in a scenario or sweep file, or in a ``--set`` override.
+
+    The message names the file, the key path, the value found and what was
+    expected, e.g.::
+
+        table-2.1.toml: avoidance.method = "rca9": expected one of "none", "rca2d"
+
+    Parameters
+    ----------
+    source : str
+        The file (or ``--set``) the value came from.
+    key : str
+        Dotted key path (``""`` for the file as a whole).
+    expected : str
+        What would have been accepted.
+    value : Any, optional
+        The value found; omitted for a missing key.
+    """
+
+    _MISSING = object()
+
+    def __init__(self, source: str, key: str, expected: str, value: Any = _MISSING) -> None:
+        self.source, self.key, self.expected, self.value = source, key, expected, value
+        where = f"{source}: {key}" if key else source
+        if value is ScenarioError._MISSING:
+            msg = f"{where}: missing: expected {expected}"
+            if not key:
+                msg = f"{where}: expected {expected}"
+        else:
+            msg = f"{where} = {_show(value)}: expected {expected}"
+        super().__init__(msg)
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, str):
+        return '"' + value + '"'
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, dict):
+        return "a table"
+    return repr(value)

@@ -1,0 +1,189 @@
+"""Load a scenario file: parse TOML, apply overrides, validate, convert to SI."""
+
+from __future__ import annotations
+
+import copy
+import os
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from scenarios.errors import ScenarioError
+from scenarios.kinds import KINDS, Kind
+from scenarios.schema import Checked, Section, check
+from scenarios.units import LENGTH
+
+
+@dataclass
+class Scenario:
+    """A validated scenario.
+
+    Attributes
+    ----------
+    path : Path or None
+        The file it came from.
+    source : str
+        How messages name it (the path as given).
+    kind : Kind
+    given : dict
+        Values as written, defaults filled in (file units).
+    si : dict
+        The same in SI units; ``_deg`` keys lose the suffix.
+    overrides : dict of str to Any
+        ``--set`` values applied on top of the file.
+    """
+
+    path: Path | None
+    source: str
+    kind: Kind
+    given: dict[str, Any]
+    si: dict[str, Any]
+    overrides: dict[str, Any]
+
+    @property
+    def name(self) -> str:
+        """Run name: ``scenario.name`` or the file's stem."""
+        n = self.given["scenario"]["name"]
+        if n:
+            return str(n)
+        return self.path.stem if self.path else "scenario"
+
+    @property
+    def seed(self) -> int:
+        return int(self.given["scenario"]["seed"])
+
+    @property
+    def dt(self) -> float:
+        """Fleet tick, s."""
+        return float(self.si["scenario"]["dt"])
+
+    def with_seed(self, seed: int) -> Scenario:
+        """A copy with another seed (validated like the file's)."""
+        return load_document(
+            self._document(), self.source, path=self.path, overrides={"scenario.seed": seed}
+        )
+
+    def _document(self) -> dict[str, Any]:
+        return copy.deepcopy(self._doc)  # type: ignore[attr-defined]
+
+
+def parse_value(text: str) -> Any:
+    """Parse a ``--set`` value as a TOML value; a bare word is a string.
+
+    Examples
+    --------
+    >>> parse_value("3"), parse_value("0.5"), parse_value("rca2d"), parse_value("[1, 2]")
+    (3, 0.5, 'rca2d', [1, 2])
+    """
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_overrides(items: list[str] | None) -> dict[str, Any]:
+    """Turn ``["section.key=value", ...]`` into a dict, checking the form."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or key.count(".") != 1 or not all(key.split(".")):
+            raise ScenarioError("--set", item, "section.key=value")
+        out[key] = parse_value(value.strip())
+    return out
+
+
+def _apply(doc: dict[str, Any], overrides: dict[str, Any], kind: Kind) -> None:
+    for key, value in overrides.items():
+        sec, _, name = key.partition(".")
+        spec = kind.schema.get(sec)
+        if not isinstance(spec, Section) or name not in spec.fields:
+            known = sorted(
+                f"{s}.{k}" for s, t in kind.schema.items() if isinstance(t, Section)
+                for k in t.fields
+            )
+            raise ScenarioError("--set", key, "a key of this scenario kind: " + ", ".join(known),
+                                value)
+        table = doc.setdefault(sec, {})
+        if not isinstance(table, dict):
+            raise ScenarioError("--set", key, f"[{sec}] to be a table", table)
+        table[name] = value
+
+
+def load_document(
+    doc: dict[str, Any],
+    source: str,
+    *,
+    path: Path | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> Scenario:
+    """Validate an already-parsed document (see :func:`load`)."""
+    overrides = dict(overrides or {})
+    original = copy.deepcopy(doc)
+    doc = copy.deepcopy(doc)
+    scen = doc.get("scenario")
+    if not isinstance(scen, dict):
+        raise ScenarioError(source, "scenario", "a [scenario] table with kind = ...",
+                            scen if scen is not None else ScenarioError._MISSING)
+    kind_name = overrides.get("scenario.kind", scen.get("kind"))
+    if kind_name not in KINDS:
+        raise ScenarioError(
+            source, "scenario.kind", "one of " + ", ".join(f'"{k}"' for k in sorted(KINDS)),
+            kind_name if kind_name is not None else ScenarioError._MISSING,
+        )
+    kind = KINDS[kind_name]
+    _apply(doc, overrides, kind)
+    units = doc.get("units", {})
+    unit = units.get("length", "m") if isinstance(units, dict) else "m"
+    if unit not in LENGTH:
+        raise ScenarioError(
+            source, "units.length", "one of " + ", ".join(f'"{u}"' for u in LENGTH), unit
+        )
+    checked: Checked = check(doc, kind.schema, source, LENGTH[unit])
+    if kind.validate:
+        kind.validate(checked, source)
+    sc = Scenario(path, source, kind, checked.given, checked.si, overrides)
+    sc._doc = original  # type: ignore[attr-defined]
+    return sc
+
+
+def load(
+    path: str | os.PathLike[str], overrides: dict[str, Any] | list[str] | None = None
+) -> Scenario:
+    """Read and validate a scenario file.
+
+    Parameters
+    ----------
+    path : path-like
+        A TOML scenario file.
+    overrides : dict or list of str, optional
+        ``{"section.key": value}`` or ``["section.key=value"]`` applied on top
+        of the file and validated like its own values.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        On any unreadable file, TOML syntax error, unknown key, wrong type or
+        out-of-range value; the message names the file, the key and what was
+        expected.
+    """
+    p = Path(path)
+    source = str(path)
+    if isinstance(overrides, list):
+        overrides = parse_overrides(overrides)
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(source, "", f"a readable file ({exc.strerror})") from None
+    try:
+        doc = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ScenarioError(source, "", "a UTF-8 text file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, "", f"valid TOML ({exc})") from None
+    return load_document(doc, source, path=p, overrides=overrides)

@@ -1,0 +1,126 @@
+"""Scenario kind ``random_flights``: the Ch. 2 random-flights test case (2.5.1)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from agents.avoidance import METHODS
+from agents.behaviours.avoidance import Avoidance
+from agents.behaviours.homing import Homing
+from agents.flights import RandomFlights, UAVTemplate
+from desim.metrics import NearMissMonitor, efficiency
+from desim.world import World
+from scenarios.common import TRACE, UNITS, scenario_section
+from scenarios.errors import ScenarioError
+from scenarios.kinds import Built, Kind, register
+from scenarios.loader import Scenario
+from scenarios.schema import REQUIRED, Checked, Field, Section
+
+SCHEMA = {
+    "scenario": scenario_section(dt=1.0),
+    "units": UNITS,
+    "random_flights": Section(
+        {
+            "count": Field("int", REQUIRED, positive=True, doc="aircraft density (UAVs at once)"),
+            "r_outer": Field("length", REQUIRED, positive=True, doc="entry circle radius"),
+            "r_inner": Field("length", REQUIRED, positive=True, doc="destination circle radius"),
+            "spawn_interval": Field("time", 5.0, positive=True, doc="s between entries"),
+            "measure": Field("time", REQUIRED, positive=True,
+                             doc="measured s after the density is reached"),
+            "arrival_radius": Field("length", None, positive=True,
+                                    doc="distance that counts as arrival (default: one step)"),
+        },
+        doc="the test case of 2.5.1",
+        required=True,
+    ),
+    "uav": Section(
+        {
+            "speed": Field("speed", REQUIRED, positive=True, doc="airspeed"),
+            "turn_rate_max_deg": Field("rate", REQUIRED, positive=True,
+                                       doc="maximum turn rate, deg/s"),
+            "sensor_range": Field("length", REQUIRED, positive=True, doc="sensor range"),
+            "homing_gain": Field("float", 1.0, positive=True,
+                                 doc="proportional homing gain near the desired heading, 1/s"),
+        },
+        required=True,
+    ),
+    "avoidance": Section(
+        {
+            "method": Field("str", "rca2d", choices=tuple(sorted(METHODS)),
+                            doc="avoidance law"),
+            "r_des": Field("length", None, positive=True, doc="desired separation"),
+            "lam": Field("float", 0.5, nonnegative=True, doc="gain lambda of Eq. 2.8"),
+        },
+    ),
+    "sensing": Section(
+        {
+            "sigma_pos": Field("length", 0.0, nonnegative=True,
+                               doc="std. dev. of sensed neighbour x and y"),
+            "sigma_heading_deg": Field("angle", 0.0, nonnegative=True,
+                                       doc="std. dev. of sensed neighbour heading, deg"),
+        },
+    ),
+    "metrics": Section(
+        {"near_miss": Field("length", REQUIRED, positive=True, doc="near-miss radius")},
+        required=True,
+    ),
+    "trace": TRACE,
+}
+
+
+def _validate(c: Checked, src: str) -> None:
+    rf = c.given["random_flights"]
+    if rf["r_inner"] >= rf["r_outer"]:
+        raise ScenarioError(src, "random_flights.r_inner",
+                            f"less than random_flights.r_outer ({rf['r_outer']:g})",
+                            rf["r_inner"])
+    av = c.given["avoidance"]
+    if av["method"] != "none" and av["r_des"] is None:
+        raise ScenarioError(src, "avoidance.r_des",
+                            f'a positive length (method "{av["method"]}" needs it)')
+
+
+def build(sc: Scenario) -> Built:
+    """Assemble the world of a random-flights scenario."""
+    si = sc.si
+    rf, uav, av, sen = si["random_flights"], si["uav"], si["avoidance"], si["sensing"]
+    world = World(
+        dt=sc.dt, seed=sc.seed, model="kinematic2d",
+        sigma_pos=sen["sigma_pos"], sigma_heading=sen["sigma_heading"],
+    )
+    arrival = rf["arrival_radius"] or uav["speed"] * sc.dt
+    flights = RandomFlights(
+        count=rf["count"], r_outer=rf["r_outer"], r_inner=rf["r_inner"],
+        spawn_interval=rf["spawn_interval"], measure=rf["measure"], arrival_radius=arrival,
+        uav=UAVTemplate(uav["speed"], uav["turn_rate_max"], uav["sensor_range"]),
+    )
+    world.add_behaviour(Avoidance(av["method"], r_des=av["r_des"] or 1.0, lam=av["lam"]))
+    world.add_behaviour(Homing(gain=uav["homing_gain"]))
+    flights.attach(world)
+    near = NearMissMonitor(si["metrics"]["near_miss"], (flights.t_density, flights.t_end))
+    world.add_hook(near)
+
+    def summary() -> dict[str, Any]:
+        done = flights.measured()
+        ideal = [a.ideal for a in done]
+        ideal_d = [a.ideal_distance for a in done]
+        actual = [a.actual for a in done]
+        measured_s = flights.measure
+        return {
+            "near_misses": near.count,
+            "near_misses_total": near.total,
+            "efficiency": efficiency(ideal, actual),
+            "efficiency_distance": efficiency(ideal_d, actual),
+            "finished": len(done),
+            "spawned": flights.spawned,
+            "conflicts": world.trace.count("conflict"),
+            "t_density_s": flights.t_density,
+            "measured_s": measured_s,
+            "arrival_radius_m": arrival,
+        }
+
+    return Built(world=world, until=flights.t_end, summary=summary)
+
+
+KIND = register(Kind("random_flights", SCHEMA, build, _validate,
+                     doc="UAVs fly from an outer to an inner circle (2.5.1)"))

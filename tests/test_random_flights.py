@@ -1,0 +1,104 @@
+"""The random-flights test case (2.5.1) end to end."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from desim.run import run
+from desim.trace import COLUMNS, decode_data
+from scenarios import load
+from tests.conftest import SCENARIOS
+
+TABLE = SCENARIOS / "table-2.1.toml"
+SHORT = {"random_flights.count": 12, "random_flights.measure": 400.0}
+
+
+def test_density_is_kept_and_metrics_are_sane():
+    res = run(load(TABLE, SHORT))
+    s = res.summary
+    w = res.world
+    assert len(w.fleet) == 12  # replaced on arrival
+    assert s["finished"] > 0
+    assert 50.0 < s["efficiency"] <= 100.0
+    assert s["near_misses"] >= 0
+    assert s["decision_time_s"] > 0 and s["wall_time_s"] >= s["decision_time_s"]
+    tr = res.to_pandas()
+    assert list(tr.columns) == list(COLUMNS)
+    assert tr["t"].is_monotonic_increasing
+    assert (tr["kind"] == "spawn").sum() == s["spawned"]
+    arrivals = decode_data(tr[tr["kind"] == "arrive"])
+    assert (arrivals["data.flight_time"] >= arrivals["data.ideal_time"] - 1e-9).all()
+
+
+def test_no_avoidance_flies_straight_at_full_efficiency():
+    """With method "none" every UAV flies its straight line: efficiency is exactly 100 %."""
+    res = run(load(TABLE, {**SHORT, "avoidance.method": "none"}))
+    assert res.summary["efficiency"] == pytest.approx(100.0)
+    assert res.summary["conflicts"] == 0
+
+
+def test_avoidance_reduces_near_misses():
+    over = {"random_flights.count": 40, "random_flights.measure": 1500.0}
+    base = run(load(TABLE, {**over, "avoidance.method": "none"})).summary["near_misses"]
+    rca = run(load(TABLE, over)).summary["near_misses"]
+    assert rca < base
+
+
+def test_near_misses_count_entries_not_steps():
+    res = run(load(TABLE, {**SHORT, "avoidance.method": "none"}))
+    tr = res.to_pandas()
+    nm = tr[tr["kind"] == "near_miss"]
+    # a pair appears again only after it left the ball; without avoidance pairs on
+    # straight lines meet once
+    pairs = list(zip(nm["uav"], nm["other"], strict=True))
+    assert len(pairs) == len(set(pairs))
+    assert (nm["uav"] < nm["other"]).all()
+    assert res.summary["near_misses_total"] == len(nm)
+
+
+def test_same_seed_gives_byte_identical_trace(tmp_path):
+    a = run(load(TABLE, SHORT), tmp_path / "a")
+    b = run(load(TABLE, SHORT), tmp_path / "b")
+    assert (tmp_path / "a" / "trace.parquet").read_bytes() == (
+        tmp_path / "b" / "trace.parquet"
+    ).read_bytes()
+    assert (tmp_path / "a" / "states.parquet").read_bytes() == (
+        tmp_path / "b" / "states.parquet"
+    ).read_bytes()
+    assert a.summary["near_misses"] == b.summary["near_misses"]
+
+
+def test_other_seed_gives_another_run():
+    a = run(load(TABLE, SHORT)).to_pandas()
+    b = run(load(TABLE, {**SHORT, "scenario.seed": 2})).to_pandas()
+    assert not a.equals(b)
+
+
+def test_run_folder_contents(tmp_path):
+    run(load(TABLE, SHORT), tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("near_misses", "efficiency", "finished", "decision_time_s", "wall_time_s",
+                "seed", "version", "parameters"):
+        assert key in summary
+    assert summary["parameters"]["avoidance"]["r_des"] == 6.0  # as written (miles)
+    states = pq.read_table(tmp_path / "states.parquet").to_pandas()
+    assert set(states.columns) == {"t", "uav", "x", "y", "z", "heading", "speed", "mode"}
+    # sampled every 10 s
+    assert np.allclose(np.diff(np.unique(states["t"])), 10.0)
+    assert set(states["mode"].astype(str)) <= {"homing", "avoiding"}
+    assert not list(tmp_path.glob(".*.tmp"))  # no temporary files left
+
+
+def test_sensing_noise_is_seeded_and_zero_noise_is_exact():
+    noisy = {**SHORT, "sensing.sigma_pos": 0.3}
+    a = run(load(TABLE, noisy)).to_pandas()
+    b = run(load(TABLE, noisy)).to_pandas()
+    assert a.equals(b)
+    clean = run(load(TABLE, SHORT)).to_pandas()
+    zero = run(load(TABLE, {**SHORT, "sensing.sigma_pos": 0.0})).to_pandas()
+    assert clean.equals(zero)
+    assert not a.equals(clean)

@@ -1,0 +1,150 @@
+"""Scenario files: every file smoke-runs, bad input is refused with a clear message."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+
+import pytest
+
+import scenarios
+from desim.run import run
+from scenarios import ScenarioError, load, load_document
+from tests.conftest import MILE, SCENARIOS
+
+TABLE = SCENARIOS / "table-2.1.toml"
+
+
+def _doc() -> dict:
+    return tomllib.loads(TABLE.read_text())
+
+
+def _short(sc_path: Path, **extra):
+    """Shorten a file's run so the smoke test stays fast, whatever its kind."""
+    sc = load(sc_path)
+    over = {}
+    if sc.kind.name == "random_flights":
+        over = {"random_flights.measure": 200.0, "random_flights.count": 10}
+    return load(sc_path, {**over, **extra})
+
+
+@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("**/*.toml")), ids=lambda p: p.name)
+def test_every_scenario_file_smoke_runs(path, tmp_path):
+    res = run(_short(path), tmp_path / "run")
+    for name in ("trace.parquet", "states.parquet", "summary.json"):
+        assert (tmp_path / "run" / name).stat().st_size > 0
+    assert res.summary["seed"] == load(path).seed
+
+
+def test_table_file_converts_to_si():
+    sc = load(TABLE)
+    assert sc.kind.name == "random_flights"
+    assert sc.si["random_flights"]["r_outer"] == pytest.approx(120 * MILE)
+    assert sc.si["uav"]["speed"] == pytest.approx(0.1388889 * MILE)
+    assert sc.si["uav"]["turn_rate_max"] == pytest.approx(5 * 3.141592653589793 / 180)
+    assert sc.si["metrics"]["near_miss"] == pytest.approx(5 * MILE)
+    assert sc.name == "table-2.1" and sc.seed == 1
+
+
+def _error(doc: dict, **over) -> str:
+    with pytest.raises(ScenarioError) as ei:
+        load_document(doc, "bad.toml", overrides=over or None)
+    msg = str(ei.value)
+    assert msg.startswith("bad.toml")
+    return msg
+
+
+def test_unknown_key():
+    d = _doc()
+    d["avoidance"]["rdes"] = 6.0
+    msg = _error(d)
+    assert "avoidance.rdes" in msg and "r_des" in msg
+
+
+def test_unknown_section():
+    d = _doc()
+    d["avoidence"] = {"method": "rca2d"}
+    assert "avoidence" in _error(d)
+
+
+def test_wrong_type():
+    d = _doc()
+    d["random_flights"]["count"] = "twenty"
+    msg = _error(d)
+    assert 'random_flights.count = "twenty"' in msg and "integer" in msg
+
+
+def test_bool_is_not_a_number():
+    d = _doc()
+    d["uav"]["speed"] = True
+    assert "uav.speed" in _error(d)
+
+
+@pytest.mark.parametrize(("section", "key"), [("uav", "speed"), ("random_flights", "r_outer"),
+                                              ("scenario", "dt"), ("metrics", "near_miss"),
+                                              ("random_flights", "measure"),
+                                              ("uav", "sensor_range")])
+@pytest.mark.parametrize("value", [0.0, -1.0])
+def test_non_positive_lengths_and_times(section, key, value):
+    d = _doc()
+    d[section][key] = value
+    msg = _error(d)
+    assert f"{section}.{key} = {value!r}" in msg and "positive" in msg
+
+
+def test_inner_circle_must_be_inside():
+    d = _doc()
+    d["random_flights"]["r_inner"] = 130.0
+    msg = _error(d)
+    assert "random_flights.r_inner = 130.0" in msg and "r_outer" in msg
+
+
+def test_unknown_method():
+    d = _doc()
+    d["avoidance"]["method"] = "rca9"
+    msg = _error(d)
+    assert 'avoidance.method = "rca9"' in msg and '"rca2d"' in msg
+
+
+def test_unknown_kind_and_unit():
+    d = _doc()
+    d["scenario"]["kind"] = "dogfight"
+    assert "scenario.kind" in _error(d)
+    d = _doc()
+    d["units"]["length"] = "furlong"
+    assert "units.length" in _error(d)
+
+
+def test_missing_required_key():
+    d = _doc()
+    del d["uav"]["speed"]
+    assert "uav.speed: missing" in _error(d)
+
+
+def test_overrides_are_validated_like_file_values():
+    d = _doc()
+    sc = load_document(copy.deepcopy(d), "ok.toml", overrides={"random_flights.count": 7})
+    assert sc.given["random_flights"]["count"] == 7
+    with pytest.raises(ScenarioError, match=r"random_flights\.count = -3"):
+        load_document(copy.deepcopy(d), "ok.toml", overrides={"random_flights.count": -3})
+    with pytest.raises(ScenarioError, match=r"--set: uav\.sped"):
+        load_document(copy.deepcopy(d), "ok.toml", overrides={"uav.sped": 1.0})
+
+
+def test_parse_overrides_form():
+    assert scenarios.parse_overrides(["a.b=1", "c.d=x"]) == {"a.b": 1, "c.d": "x"}
+    with pytest.raises(ScenarioError, match=r"section\.key=value"):
+        scenarios.parse_overrides(["nodot=1"])
+
+
+def test_toml_syntax_error_names_the_file(tmp_path):
+    p = tmp_path / "broken.toml"
+    p.write_text("[scenario\nkind = 1\n")
+    with pytest.raises(ScenarioError, match=r"broken\.toml: expected valid TOML"):
+        load(p)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ScenarioError, match="readable file"):
+        load(tmp_path / "nope.toml")
