@@ -9,10 +9,12 @@ runs on the one SimPy clock.
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Iterable
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -43,6 +45,21 @@ def _dumps(data: dict[str, Any] | None) -> str:
     if not data:
         return "{}"
     return json.dumps(data, sort_keys=True, separators=(",", ":"), default=_plain)
+
+
+def _encode_fields(fields: dict[str, np.ndarray], n: int) -> list[str]:
+    """JSON objects, one per row, from columns of numbers (keys sorted, as ``_dumps``)."""
+    keys = sorted(fields)
+    cols = [np.asarray(fields[k]).tolist() for k in keys]
+    if any(len(c) != n for c in cols):
+        raise ValueError("every field must have one value per event")
+    if not all(isinstance(x, int) or math.isfinite(x) for c in cols for x in c):
+        return [_dumps(dict(zip(keys, row, strict=True))) for row in zip(*cols, strict=True)]
+    # float and int repr are what json.dumps writes for finite numbers
+    head = ["{" if i == 0 else "," for i in range(len(keys))]
+    parts = [f'{h}"{k}":' for h, k in zip(head, keys, strict=True)]
+    return ["".join(p + repr(x) for p, x in zip(parts, row, strict=True)) + "}"
+            for row in zip(*cols, strict=True)]
 
 
 def _plain(obj: Any) -> Any:
@@ -97,6 +114,7 @@ class Trace:
         data : dict, optional
             Kind-specific details, stored as sorted-key JSON.
         """
+        encoded = _dumps(data)  # first, so a bad value leaves no partial row
         c = self._cols
         c["t"].append(float(t))
         c["kind"].append(kind)
@@ -107,7 +125,7 @@ class Trace:
         c["origin"].append(int(origin))
         c["mtype"].append(mtype)
         c["hops_left"].append(int(hops_left))
-        c["data"].append(_dumps(data))
+        c["data"].append(encoded)
 
     def events(
         self,
@@ -116,6 +134,8 @@ class Trace:
         uav: Iterable[int],
         other: Iterable[int] | None = None,
         data: Iterable[dict[str, Any]] | None = None,
+        *,
+        fields: dict[str, np.ndarray] | None = None,
     ) -> None:
         """Append several events of one kind at one time (vectorised producers).
 
@@ -128,13 +148,22 @@ class Trace:
             Same length as ``uav``; -1 for all when omitted.
         data : iterable of dict, optional
             Same length as ``uav``.
+        fields : dict of str to ndarray, optional
+            Columnar alternative to ``data`` for numeric details: one array per
+            key, same length as ``uav``. Encoded to the same JSON as ``data``
+            would give, much faster.
         """
         uavs = [int(u) for u in uav]
         n = len(uavs)
         if n == 0:
             return
         others = [-1] * n if other is None else [int(o) for o in other]
-        datas = ["{}"] * n if data is None else [_dumps(d) for d in data]
+        if fields is not None:
+            datas = _encode_fields(fields, n)
+        elif data is not None:
+            datas = [_dumps(d) for d in data]
+        else:
+            datas = ["{}"] * n
         if len(others) != n or len(datas) != n:
             raise ValueError("uav, other and data must have the same length")
         c = self._cols

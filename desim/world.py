@@ -103,7 +103,14 @@ class World:
 
     # -- assembly ----------------------------------------------------------
     def add_behaviour(self, behaviour: Behaviour) -> None:
-        """Add a behaviour; the list stays sorted by descending priority."""
+        """Add a behaviour; the list stays sorted by descending priority.
+
+        A behaviour with an ``attach(fleet)`` method is given the fleet first,
+        to register the per-UAV columns it keeps.
+        """
+        attach = getattr(behaviour, "attach", None)
+        if attach is not None:
+            attach(self.fleet)
         self.behaviours.append(behaviour)
         self.behaviours.sort(key=lambda b: -b.priority)
         self.timers.setdefault(behaviour.name, 0.0)
@@ -224,9 +231,10 @@ class World:
         f.cmd[slots] = accel
         f.mode[slots] = mode
         for b in self.behaviours:
-            for uid, other, z, tgo in getattr(b, "new_conflicts", ()):
-                self.trace.event(t, "conflict", uav=uid, other=other,
-                                 data={"zem": z, "tgo": tgo})
+            starts = getattr(b, "new_conflicts", None)
+            if starts is not None and starts.uav.size:
+                self.trace.events(t, "conflict", starts.uav, starts.other,
+                                  fields={"zem": starts.zem, "tgo": starts.tgo})
 
     @property
     def decision_time(self) -> float:

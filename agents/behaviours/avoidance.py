@@ -2,13 +2,30 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from agents.avoidance import METHODS
 from agents.avoidance.base import AvoidanceLaw, AvoidanceResult, OwnState
 from agents.behaviours.base import PRIORITY
 from agents.context import TickContext
-from agents.fleet import MODE_AVOIDING
+from agents.fleet import MODE_AVOIDING, Fleet
+
+
+@dataclass(frozen=True)
+class ConflictStarts:
+    """Ids of UAVs that start avoiding, their partners, and ZEM (m) / tgo (s) then."""
+
+    uav: np.ndarray
+    other: np.ndarray
+    zem: np.ndarray
+    tgo: np.ndarray
+
+    @staticmethod
+    def none() -> ConflictStarts:
+        e = np.empty(0)
+        return ConflictStarts(e.astype(np.int64), e.astype(np.int64), e, e)
 
 
 class Avoidance:
@@ -25,9 +42,9 @@ class Avoidance:
     ----------
     last : AvoidanceResult or None
         This tick's decision (rows of ``ctx.slots``).
-    new_conflicts : list of tuple
-        ``(uav_id, other_id, zem, tgo)`` for UAVs that started avoiding a new
-        partner at this tick; the world turns them into ``conflict`` events.
+    new_conflicts : ConflictStarts
+        UAVs that started avoiding a partner at this tick (after not avoiding,
+        or avoiding another); the world turns them into ``conflict`` events.
     """
 
     name = "avoidance"
@@ -37,8 +54,11 @@ class Avoidance:
     def __init__(self, law: AvoidanceLaw | str, **params: float) -> None:
         self.law: AvoidanceLaw = METHODS[law](**params) if isinstance(law, str) else law
         self.last: AvoidanceResult | None = None
-        self._partner_id: dict[int, int] = {}
-        self.new_conflicts: list[tuple[int, int, float, float]] = []
+        self.new_conflicts = ConflictStarts.none()
+
+    def attach(self, fleet: Fleet) -> None:
+        """Register the ``avoiding`` column: id of the UAV being avoided, -1 if none."""
+        fleet.add_column("avoiding", (), np.int64, -1)
 
     def command(self, ctx: TickContext, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Commands for ``rows`` (avoidance sees every UAV as a possible threat)."""
@@ -53,15 +73,10 @@ class Avoidance:
         return res.accel[rows], res.active[rows]
 
     def _note_conflicts(self, ctx: TickContext, res: AvoidanceResult) -> None:
-        ids = ctx.fleet.ids[ctx.slots]
-        act = np.flatnonzero(res.active)
-        partner_ids = ids[res.partner[act]]
-        new: list[tuple[int, int, float, float]] = []
-        current: dict[int, int] = {}
-        for r, pid in zip(act.tolist(), partner_ids.tolist(), strict=True):
-            uid = int(ids[r])
-            current[uid] = pid
-            if self._partner_id.get(uid) != pid:
-                new.append((uid, pid, float(res.zem[r]), float(res.tgo[r])))
-        self._partner_id = current
-        self.new_conflicts = new
+        f, s = ctx.fleet, ctx.slots
+        ids = f.ids[s]
+        now = np.where(res.active, ids[np.maximum(res.partner, 0)], -1)
+        new = res.active & (f.avoiding[s] != now)
+        f.avoiding[s] = now
+        rows = np.flatnonzero(new)
+        self.new_conflicts = ConflictStarts(ids[rows], now[rows], res.zem[rows], res.tgo[rows])

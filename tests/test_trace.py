@@ -1,0 +1,66 @@
+"""The event trace: schema, fast columnar encoding, atomic writing."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from desim.atomic import atomic_path, write_json
+from desim.trace import COLUMNS, SCHEMA, Trace, decode_data
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True),
+                          st.integers(-10**12, 10**12)), min_size=1, max_size=8))
+def test_columnar_fields_encode_like_json(rows):
+    a, b = Trace(), Trace()
+    xs = np.array([r[0] for r in rows], dtype=float)
+    ks = np.array([r[1] for r in rows], dtype=np.int64)
+    a.events(1.0, "k", range(len(rows)), fields={"zem": xs, "n": ks})
+    b.events(1.0, "k", range(len(rows)),
+             data=[{"zem": float(x), "n": int(k)} for x, k in zip(xs, ks, strict=True)])
+    assert a.to_pandas().equals(b.to_pandas())
+    for s in a.to_pandas()["data"]:
+        json.loads(s)
+
+
+def test_schema_and_defaults(tmp_path):
+    tr = Trace()
+    tr.event(0.5, "send", uav=1, msg=7, origin=1, mtype="request", hops_left=2,
+             data={"go_ahead": 3.0})
+    tr.event(1.0, "spawn", uav=2)
+    tr.write(tmp_path / "trace.parquet")
+    table = pq.read_table(tmp_path / "trace.parquet")
+    assert table.schema.equals(SCHEMA)
+    df = table.to_pandas()
+    assert list(df.columns) == list(COLUMNS)
+    assert df.loc[1, "other"] == -1 and df.loc[1, "mtype"] == "" and df.loc[1, "data"] == "{}"
+    wide = decode_data(df)
+    assert wide.loc[0, "data.go_ahead"] == 3.0
+
+
+def test_bad_data_is_refused_at_once():
+    tr = Trace()
+    with pytest.raises(TypeError, match="cannot put object"):
+        tr.event(0.0, "spawn", uav=1, data={"bad": object()})
+    assert len(tr) == 0
+
+
+def test_interrupted_write_leaves_the_old_file(tmp_path):
+    dest = tmp_path / "summary.json"
+    write_json(dest, {"a": 1})
+    with pytest.raises(RuntimeError), atomic_path(dest) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("killed")
+    assert json.loads(dest.read_text()) == {"a": 1}
+    assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
+
+
+def test_summary_json_writes_nan_as_null(tmp_path):
+    write_json(tmp_path / "s.json", {"x": float("nan"), "y": [1.0, float("inf")]})
+    assert json.loads((tmp_path / "s.json").read_text()) == {"x": None, "y": [1.0, None]}
