@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -56,7 +57,7 @@ def test_missing_file_exits_2(tmp_path, capsys):
 
 def test_bad_file_from_a_real_process_has_no_traceback(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text(open(TABLE).read().replace('method = "rca2d"', 'method = "rca9"'))
+    bad.write_text(Path(TABLE).read_text().replace('method = "rca2d"', 'method = "rca9"'))
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     p = subprocess.run([sys.executable, "-m", "desim", "run", str(bad)], capture_output=True,
                        text=True, env=env, cwd=tmp_path, check=False)

@@ -54,9 +54,13 @@ def test_bad_data_is_refused_at_once():
 def test_interrupted_write_leaves_the_old_file(tmp_path):
     dest = tmp_path / "summary.json"
     write_json(dest, {"a": 1})
-    with pytest.raises(RuntimeError), atomic_path(dest) as tmp:
-        tmp.write_text("half")
-        raise RuntimeError("killed")
+    def killed_mid_write() -> None:
+        with atomic_path(dest) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("killed")
+
+    with pytest.raises(RuntimeError):
+        killed_mid_write()
     assert json.loads(dest.read_text()) == {"a": 1}
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
 
