@@ -2,33 +2,33 @@
 
 A transmission at time ``t`` reaches every UAV linked to the transmitter at
 ``t`` (unit disk of radius ``comm_range`` on positions extrapolated from the
-last fleet tick; every other UAV in global mode). Each copy arrives at a time
-the caller fixes (``t + hop_delay`` for flooding) as one SimPy event per
-transmission, and is received only if, at arrival,
+last fleet tick; every other UAV in global mode). Its copies arrive at a time
+the caller fixes (``t0 + h * hop_delay`` for flooding) and are received only
+if, at arrival,
 
 1. the receiver is still flying and has not failed (else ``drop``, reason
    ``failed``; a UAV that left the fleet counts as ``out_of_range``),
-2. the link still exists (else ``out_of_range``),
+2. the link still exists (else ``out_of_range``, with ``data.distance``),
 3. the loss draw keeps it (else ``lost``).
 
-Receivers are handled in ascending fleet-slot order, so runs are
-reproducible. Neighbours are found with a KD-tree built on the positions of
-the last tick and queried with a radius widened by the largest relative
-displacement since then, then filtered with the exact link predicate; the
-tree is rebuilt only when the fleet state changes.
+All transmissions due at the same instant are delivered by one SimPy event,
+in the order they were made, each to its receivers in ascending fleet-slot
+order, so runs are reproducible; the checks are vectorised over the whole
+batch. Neighbours come from a :class:`~network.neighbours.NeighbourIndex`
+(KD-tree Verlet list), never from all-pairs loops.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 import simpy
-from scipy.spatial import cKDTree
 
 from network.faults import Faults
 from network.links import stays_in_range, within
+from network.neighbours import NeighbourIndex
 from network.timing import exact_delay
 
 MODES = ("limited", "global")
@@ -54,19 +54,30 @@ class Transmission:
         self.t_sent = t_sent
 
 
-class _Index:
-    """KD-tree over the live UAVs for one fleet state."""
+class Reception:
+    """The copies of one delivery batch that reached their receivers.
 
-    __slots__ = ("alive", "live", "pos", "ref", "t_ref", "t_tick", "tree", "vel", "vrel")
+    Attributes
+    ----------
+    t : float, s
+    transmissions : list of Transmission
+    tx : ndarray of int64
+        Per copy, index into ``transmissions`` (non-decreasing).
+    slots, ids : ndarray of int64
+        Receivers.
+    sender_slots : ndarray of int64
+    """
 
-    def matches(self, fleet: Any) -> bool:
-        return (
-            self.t_tick == fleet.t_tick
-            and self.alive.shape == fleet.alive.shape
-            and np.array_equal(self.alive, fleet.alive)
-            and np.array_equal(self.pos, fleet.pos)
-            and np.array_equal(self.vel, fleet.vel)
-        )
+    __slots__ = ("ids", "sender_slots", "slots", "t", "transmissions", "tx")
+
+    def __init__(self, t: float, transmissions: list[Transmission], tx: np.ndarray,
+                 slots: np.ndarray, ids: np.ndarray, sender_slots: np.ndarray) -> None:
+        self.t = t
+        self.transmissions = transmissions
+        self.tx = tx
+        self.slots = slots
+        self.ids = ids
+        self.sender_slots = sender_slots
 
 
 class Channel:
@@ -82,9 +93,8 @@ class Channel:
     faults : network.faults.Faults
     trace : desim.trace.Trace, optional
     on_receive : callable, optional
-        ``on_receive(t, copy, sender_slot, slots, ids)`` with the slots and ids
-        of the UAVs that received ``copy`` (ascending slots), once per
-        transmission; set by :class:`~network.flooding.Flooding`.
+        ``on_receive(reception)`` with a :class:`Reception`, once per delivery
+        batch that reached anyone; set by :class:`~network.flooding.Flooding`.
     """
 
     def __init__(
@@ -96,7 +106,7 @@ class Channel:
         mode: str = "limited",
         faults: Faults,
         trace: Any = None,
-        on_receive: Callable[..., None] | None = None,
+        on_receive: Callable[[Reception], None] | None = None,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"network mode must be one of {MODES}, got {mode!r}")
@@ -111,58 +121,36 @@ class Channel:
         self.faults = faults
         self.trace = trace
         self.on_receive = on_receive
-        self._index: _Index | None = None
+        self.index = NeighbourIndex(fleet, comm_range) if self.limited else None
+        self._due: dict[float, list[Transmission]] = {}
         #: Counters: transmissions, copies delivered, copies dropped.
         self.n_sent = 0
         self.n_received = 0
         self.n_dropped = 0
 
     # -- geometry ----------------------------------------------------------
-    def _tree(self, t: float) -> _Index:
-        f = self.fleet
-        ix = self._index
-        if ix is None or not ix.matches(f):
-            ix = _Index()
-            ix.t_tick = f.t_tick
-            ix.alive = f.alive.copy()
-            ix.pos = f.pos.copy()
-            ix.vel = f.vel.copy()
-            ix.live = f.live()
-            speed = np.linalg.norm(f.vel[ix.live], axis=1) if len(ix.live) else np.zeros(1)
-            ix.vrel = 2.0 * float(speed.max(initial=0.0))
-            ix.t_ref = None
-            self._index = ix
-        if ix.t_ref is None or ix.vrel * abs(t - ix.t_ref) > self.comm_range:
-            ix.t_ref = t
-            ix.ref = self.fleet.positions_at(t, ix.live)
-            ix.tree = cKDTree(ix.ref) if len(ix.live) else None
-        return ix
-
-    def neighbours(self, slot: int, t: float) -> np.ndarray:
-        """Slots linked to ``slot`` at time ``t`` (ascending, without ``slot``).
-
-        Parameters
-        ----------
-        slot : int
-        t : float, s
+    def neighbours_many(self, slots: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Linked slots of each of ``slots`` at time ``t`` (s).
 
         Returns
         -------
-        ndarray of int64
+        nbrs, bounds : ndarray of int64
+            The neighbours of ``slots[k]`` are ``nbrs[bounds[k]:bounds[k + 1]]``,
+            ascending, without ``slots[k]``.
         """
-        f = self.fleet
-        if not self.limited:
-            live = f.live()
-            return live[live != slot]
-        ix = self._tree(t)
-        i = int(np.searchsorted(ix.live, slot))
-        if i >= len(ix.live) or ix.live[i] != slot:
-            return np.empty(0, dtype=np.int64)
-        r = (self.comm_range + ix.vrel * abs(t - ix.t_ref)) * (1 + 1e-9) + 1e-9
-        cand = ix.live[ix.tree.query_ball_point(ix.ref[i], r, return_sorted=True)]
-        cand = cand[cand != slot]
-        d = f.positions_at(t, cand) - f.positions_at(t, slot)
-        return cand[within(np.einsum("ij,ij->i", d, d), self.comm_range)]
+        slots = np.asarray(slots, dtype=np.int64)
+        if self.limited:
+            return self.index.query(slots, t)
+        live = self.fleet.live()
+        parts = [live[live != s] if self.fleet.alive[s] else live[:0] for s in slots.tolist()]
+        counts = [len(p) for p in parts]
+        nbrs = np.concatenate(parts) if parts else np.empty(0, dtype=np.int64)
+        return nbrs, np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+
+    def neighbours(self, slot: int, t: float) -> np.ndarray:
+        """Slots linked to ``slot`` at time ``t`` (s), ascending, without ``slot``."""
+        nbrs, _bounds = self.neighbours_many(np.array([slot]), t)
+        return nbrs
 
     def in_range(self, slot: int, slots: np.ndarray, t: float) -> np.ndarray:
         """Whether each of ``slots`` is linked to ``slot`` at time ``t`` (bool array)."""
@@ -171,8 +159,10 @@ class Channel:
         d = self.fleet.positions_at(t, slots) - self.fleet.positions_at(t, slot)
         return within(np.einsum("ij,ij->i", d, d), self.comm_range)
 
-    def stays_in_range(self, slot: int, slots: np.ndarray, t: float, until: float) -> np.ndarray:
-        """Predict by straight-line motion the links ``slot``--``slots`` up over ``[t, until]``.
+    def stays_in_range(
+        self, a: np.ndarray | int, b: np.ndarray, t: float, until: np.ndarray | float
+    ) -> np.ndarray:
+        """Predict by straight-line motion whether links ``a``--``b`` stay up over ``[t, until]``.
 
         The invariant sub-network test of Section 5.2.2; exact for constant
         velocities because the squared distance is convex in time
@@ -180,71 +170,102 @@ class Channel:
 
         Parameters
         ----------
-        slot : int
-        slots : ndarray of int
+        a : int or ndarray of int
+            Slot(s) of one end (broadcast against ``b``).
+        b : ndarray of int
+            Slots of the other ends.
         t : float, s
             Now.
-        until : float, s
-            End of the interval (the go-ahead time).
+        until : float or ndarray, s
+            End(s) of the interval (the go-ahead time).
 
         Returns
         -------
         ndarray of bool
         """
+        b = np.asarray(b, dtype=np.int64)
         if not self.limited:
-            return np.ones(len(slots), dtype=bool)
+            return np.ones(len(b), dtype=bool)
         f = self.fleet
-        dp = f.positions_at(t, slots) - f.positions_at(t, slot)
-        dv = f.vel[slots] - f.vel[slot]
-        return stays_in_range(dp, dv, self.comm_range, until - t)
+        dp = f.positions_at(t, b) - f.positions_at(t, a)
+        dv = f.vel[b] - f.vel[a]
+        duration = np.maximum(np.asarray(until, dtype=np.float64) - t, 0.0)
+        return stays_in_range(dp, dv, self.comm_range, duration)
 
     # -- transmission ------------------------------------------------------
-    def transmit(self, slot: int, copy: Any, t_arrival: float) -> int:
-        """Broadcast ``copy`` from ``slot`` now; it arrives at ``t_arrival`` (s).
+    def transmit(self, slot: int, copy: Any, t_arrival: float) -> None:
+        """Broadcast ``copy`` from ``slot`` now; its copies arrive at ``t_arrival`` (s).
 
-        ``copy`` needs the attributes ``msg``, ``origin``, ``mtype`` and
+        See :meth:`transmit_many`.
+        """
+        self.transmit_many([slot], [copy], [t_arrival])
+
+    def transmit_many(
+        self, slots: Sequence[int], copies: Sequence[Any], t_arrivals: Sequence[float]
+    ) -> None:
+        """Broadcast ``copies[k]`` from ``slots[k]`` now, arriving at ``t_arrivals[k]`` (s).
+
+        Each copy needs the attributes ``msg``, ``origin``, ``mtype`` and
         ``hops_left`` (for the trace). A failed transmitter sends nothing
-        (``drop``, reason ``failed``).
-
-        Returns
-        -------
-        int
-            Number of UAVs in range at transmission time.
+        (``drop``, reason ``failed``); the others are traced as ``send``.
         """
         env, f, tr = self.env, self.fleet, self.trace
         t = env.now
-        sender = int(f.ids[slot])
-        if f.failed[slot]:
-            self.n_dropped += 1
+        failed = f.failed
+        keep = []
+        for k, (slot, c) in enumerate(zip(slots, copies, strict=True)):
+            if failed[slot]:
+                self.n_dropped += 1
+                if tr is not None:
+                    tr.event(t, "drop", uav=int(f.ids[slot]), msg=c.msg, origin=c.origin,
+                             mtype=c.mtype, hops_left=c.hops_left, data={"reason": "failed"})
+                continue
+            keep.append(k)
             if tr is not None:
-                tr.event(t, "drop", uav=sender, msg=copy.msg, origin=copy.origin,
-                         mtype=copy.mtype, hops_left=copy.hops_left, data={"reason": "failed"})
-            return 0
-        slots = self.neighbours(slot, t)
-        self.n_sent += 1
-        if tr is not None:
-            tr.event(t, "send", uav=sender, msg=copy.msg, origin=copy.origin, mtype=copy.mtype,
-                     hops_left=copy.hops_left)
-        if len(slots):
-            tx = Transmission(copy, slot, sender, slots, f.ids[slots], t)
-            env.timeout(exact_delay(t, t_arrival), tx).callbacks.append(self._deliver)
-        return len(slots)
+                tr.event(t, "send", uav=int(f.ids[slot]), msg=c.msg, origin=c.origin,
+                         mtype=c.mtype, hops_left=c.hops_left)
+        if not keep:
+            return
+        self.n_sent += len(keep)
+        senders = np.asarray([slots[k] for k in keep], dtype=np.int64)
+        nbrs, bounds = self.neighbours_many(senders, t)
+        nbr_ids = f.ids[nbrs]
+        due = self._due
+        sender_ids = f.ids[senders].tolist()
+        b = bounds.tolist()
+        for j, k in enumerate(keep):
+            lo, hi = b[j], b[j + 1]
+            if lo == hi:
+                continue
+            ta = t_arrivals[k]
+            batch = due.get(ta)
+            if batch is None:
+                batch = due[ta] = []
+                env.timeout(exact_delay(t, ta), ta).callbacks.append(self._deliver)
+            batch.append(Transmission(copies[k], int(senders[j]), sender_ids[j], nbrs[lo:hi],
+                                      nbr_ids[lo:hi], t))
 
     def _deliver(self, event: simpy.Event) -> None:
-        tx: Transmission = event.value
+        txs = self._due.pop(event.value)
         t = self.env.now
         f = self.fleet
-        slots, s = tx.slots, tx.sender_slot
-        present = f.alive[slots] & (f.ids[slots] == tx.ids)
-        if not (f.alive[s] and f.ids[s] == tx.sender):
-            present[:] = False
+        counts = [len(tx.slots) for tx in txs]
+        slots = np.concatenate([tx.slots for tx in txs])
+        ids = np.concatenate([tx.ids for tx in txs])
+        ntx = len(txs)
+        tx_of = np.repeat(np.arange(ntx), counts)
+        s_slot = np.array([tx.sender_slot for tx in txs], dtype=np.int64)
+        s_id = np.array([tx.sender for tx in txs], dtype=np.int64)
+        s_ok = f.alive[s_slot] & (f.ids[s_slot] == s_id)
+        sender_slots = s_slot[tx_of]
+        present = f.alive[slots] & (f.ids[slots] == ids) & s_ok[tx_of]
         failed = present & f.failed[slots]
         status = np.full(len(slots), _OUT, dtype=np.int8)
         status[failed] = _FAILED
         cand = present & ~failed
         d2 = None
         if self.limited:
-            d = f.positions_at(t, slots) - f.positions_at(t, s)
+            d = f.positions_at(t, slots) - f.positions_at(t, sender_slots)
             d2 = np.einsum("ij,ij->i", d, d)
             cand &= within(d2, self.comm_range)
         status[cand] = _OK
@@ -255,23 +276,32 @@ class Channel:
         n_ok = int(np.count_nonzero(ok))
         self.n_received += n_ok
         self.n_dropped += len(slots) - n_ok
-        tr = self.trace
-        if tr is not None:
+        if self.trace is not None:
+            self._trace_arrivals(t, txs, ids, status, present, d2)
+        if n_ok and self.on_receive is not None:
+            self.on_receive(Reception(t, txs, tx_of[ok], slots[ok], ids[ok], sender_slots[ok]))
+
+    def _trace_arrivals(self, t: float, txs: list[Transmission], ids: np.ndarray,
+                        status: np.ndarray, present: np.ndarray, d2: np.ndarray | None) -> None:
+        ev = self.trace.event
+        codes = status.tolist()
+        uids = ids.tolist()
+        i = 0
+        for tx in txs:
             c = tx.copy
-            ev, sid, hl = tr.event, tx.sender, c.hops_left
-            msg, origin, mtype = c.msg, c.origin, c.mtype
-            for k, (uid, code) in enumerate(zip(tx.ids.tolist(), status.tolist(), strict=True)):
+            sid, hl, msg, origin, mtype = tx.sender, c.hops_left, c.msg, c.origin, c.mtype
+            for _ in range(len(tx.slots)):
+                code = codes[i]
                 if code == _OK:
-                    ev(t, "recv", uav=uid, other=sid, msg=msg, origin=origin, mtype=mtype,
+                    ev(t, "recv", uav=uids[i], other=sid, msg=msg, origin=origin, mtype=mtype,
                        hops_left=hl)
                 else:
                     data: dict[str, Any] = {"reason": _REASON[code]}
-                    if code == _OUT and d2 is not None and present[k]:
-                        data["distance"] = float(np.sqrt(d2[k]))
-                    ev(t, "drop", uav=uid, other=sid, msg=msg, origin=origin, mtype=mtype,
+                    if code == _OUT and d2 is not None and present[i]:
+                        data["distance"] = float(np.sqrt(d2[i]))
+                    ev(t, "drop", uav=uids[i], other=sid, msg=msg, origin=origin, mtype=mtype,
                        hops_left=hl, data=data)
-        if n_ok and self.on_receive is not None:
-            self.on_receive(t, tx.copy, s, slots[ok], tx.ids[ok])
+                i += 1
 
 
-__all__ = ["MODES", "Channel", "Transmission"]
+__all__ = ["MODES", "Channel", "Reception", "Transmission"]

@@ -195,6 +195,11 @@ class DynamicGraph:
         return bool(hits.size and log.up[hits[-1]])
 
     @property
+    def n_links(self) -> int:
+        """Number of links at the last update (limited mode)."""
+        return len(self._keys)
+
+    @property
     def n_changes(self) -> int:
         """Number of link records (ups and downs)."""
         return len(self.edges)

@@ -34,9 +34,10 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import simpy
 
-from network.channel import Channel
+from network.channel import Channel, Reception
 from network.messages import Delivery, Message
 from network.relaylog import RelayLog
 
@@ -189,57 +190,69 @@ class Flooding:
         self.log.open(msg, go_ahead).add(uav)
         if self.monitor is not None:
             self.monitor.open(flood)
-        self.channel.transmit(slot, Copy(flood, uav, 1), t + self.hop_delay)
+        self.channel.transmit(slot, Copy(flood, uav, 1), t + 1 * self.hop_delay)
         return msg
 
     # -- relay decisions -----------------------------------------------------
-    def _on_receive(self, t: float, copy: Copy, sender_slot: int, slots: Any, ids: Any) -> None:
-        flood = copy.flood
-        handled = self.log.handlers(flood.msg)
-        expired = handled is None or t > flood.go_ahead
-        tr = self.trace
-        msg, origin, mtype = flood.msg, flood.origin, flood.mtype
-        hl, sender = copy.hops_left, copy.sender
-        if expired:
-            if tr is not None:
-                for uid in ids.tolist():
-                    tr.event(t, "drop", uav=uid, other=sender, msg=msg, origin=origin, mtype=mtype,
-                             hops_left=hl, data={"reason": "ttl", "after_go_ahead": True})
-            return
-        fresh = [k for k, uid in enumerate(ids.tolist()) if uid not in handled]
-        if fresh and flood.go_ahead > t:
-            keep = self.channel.stays_in_range(sender_slot, slots[fresh], t, flood.go_ahead)
-            invariant = dict(zip(fresh, keep.tolist(), strict=True))
-        else:
-            invariant = dict.fromkeys(fresh, True)
-        monitor = self.monitor
-        for k, (slot, uid) in enumerate(zip(slots.tolist(), ids.tolist(), strict=True)):
-            ok = invariant.get(k)
-            if ok is None or uid in handled:
+    def _on_receive(self, rec: Reception) -> None:
+        t = rec.t
+        txs = rec.transmissions
+        go_ahead = np.array([tx.copy.flood.go_ahead for tx in txs])[rec.tx]
+        invariant = self.channel.stays_in_range(rec.sender_slots, rec.slots, t, go_ahead).tolist()
+        tr, monitor, log = self.trace, self.monitor, self.log
+        relays: list[int] = []
+        relay_copies: list[Copy] = []
+        arrivals: list[float] = []
+        handed: list[Delivery] = []
+        last = -1
+        for i, (k, slot, uid) in enumerate(
+            zip(rec.tx.tolist(), rec.slots.tolist(), rec.ids.tolist(), strict=True)
+        ):
+            if k != last:
+                last = k
+                copy = txs[k].copy
+                flood = copy.flood
+                msg, origin, mtype = flood.msg, flood.origin, flood.mtype
+                hl, sender = copy.hops_left, copy.sender
+                handled = log.handlers(msg)
+                expired = handled is None or t > flood.go_ahead
+            if expired:
                 if tr is not None:
-                    tr.event(t, "drop", uav=uid, other=sender, msg=msg, origin=origin, mtype=mtype,
-                             hops_left=hl, data={"reason": "duplicate"})
+                    tr.event(t, "drop", uav=uid, other=sender, msg=msg, origin=origin,
+                             mtype=mtype, hops_left=hl,
+                             data={"reason": "ttl", "after_go_ahead": True})
                 continue
-            if not ok:
+            if uid in handled:
                 if tr is not None:
-                    tr.event(t, "drop", uav=uid, other=sender, msg=msg, origin=origin, mtype=mtype,
-                             hops_left=hl, data={"reason": "not_invariant"})
+                    tr.event(t, "drop", uav=uid, other=sender, msg=msg, origin=origin,
+                             mtype=mtype, hops_left=hl, data={"reason": "duplicate"})
+                continue
+            if not invariant[i]:
+                if tr is not None:
+                    tr.event(t, "drop", uav=uid, other=sender, msg=msg, origin=origin,
+                             mtype=mtype, hops_left=hl, data={"reason": "not_invariant"})
                 continue
             handled.add(uid)
-            self.n_accepted += 1
             if monitor is not None:
                 monitor.watch(flood, sender, uid, t)
             if hl > 0:
-                self.n_relays += 1
                 if tr is not None:
-                    tr.event(t, "relay", uav=uid, other=sender, msg=msg, origin=origin, mtype=mtype,
-                             hops_left=hl - 1)
+                    tr.event(t, "relay", uav=uid, other=sender, msg=msg, origin=origin,
+                             mtype=mtype, hops_left=hl - 1)
                 hop = copy.hop + 1
-                self.channel.transmit(slot, Copy(flood, uid, hop), flood.t0 + hop * self.hop_delay)
+                relays.append(slot)
+                relay_copies.append(Copy(flood, uid, hop))
+                arrivals.append(flood.t0 + hop * self.hop_delay)
             elif tr is not None:
                 tr.event(t, "drop", uav=uid, other=sender, msg=msg, origin=origin, mtype=mtype,
                          hops_left=hl, data={"reason": "ttl"})
-            self._hand_over(Delivery(t, uid, sender, msg, hl, flood.message))
+            handed.append(Delivery(t, uid, sender, msg, hl, flood.message))
+        self.n_accepted += len(handed)
+        self.n_relays += len(relays)
+        if relays:
+            self.channel.transmit_many(relays, relay_copies, arrivals)
+        for d in handed:
+            self._hand_over(d)
 
     def _hand_over(self, d: Delivery) -> None:
         store = self._stores.get(d.uav)

@@ -86,15 +86,16 @@ def stays_in_range(
     dv : ndarray, shape (..., d), m/s
         Relative velocities.
     comm_range : float, m
-    duration : float, s
-        Look-ahead, ``>= 0``.
+    duration : float or ndarray, shape (...), s
+        Look-ahead (negative values count as 0).
 
     Returns
     -------
     ndarray of bool, shape (...)
     """
     dp = np.asarray(dp, dtype=np.float64)
-    end = dp + np.asarray(dv, dtype=np.float64) * max(float(duration), 0.0)
+    duration = np.maximum(np.asarray(duration, dtype=np.float64), 0.0)
+    end = dp + np.asarray(dv, dtype=np.float64) * duration[..., None]
     return within(np.sum(dp * dp, axis=-1), comm_range) & within(
         np.sum(end * end, axis=-1), comm_range
     )

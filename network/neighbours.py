@@ -1,0 +1,134 @@
+"""Neighbour lists for the unit-disk radio, kept valid between fleet ticks.
+
+A Verlet list (as in molecular dynamics): the KD-tree pairs within
+``comm_range + skin`` of the positions at a reference time, stored as CSR
+arrays. It stays a superset of the true links while no UAV has moved more
+than ``skin / 2`` from its reference position (two UAVs within range now
+were within ``comm_range + skin`` then), so a query takes the candidates
+from the list and keeps those the exact link predicate accepts. The list is
+rebuilt when a UAV moved farther, or when the set of live slots changed;
+the check costs one vectorised pass over the fleet per batch of queries and
+is robust to velocities or positions changed between ticks.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from network.links import within
+
+#: Skin of the list as a fraction of ``comm_range``.
+SKIN = 0.25
+
+
+def _gather(indptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Concatenated CSR ranges of ``rows``: (positions in the index array, owner row number)."""
+    starts, ends = indptr[rows], indptr[rows + 1]
+    counts = ends - starts
+    total = int(counts.sum())
+    owner = np.repeat(np.arange(len(rows)), counts)
+    offsets = np.cumsum(counts) - counts
+    pos = np.arange(total) - np.repeat(offsets, counts) + np.repeat(starts, counts)
+    return pos, owner
+
+
+class NeighbourIndex:
+    """Unit-disk neighbours of fleet slots at any time, from a Verlet list.
+
+    Parameters
+    ----------
+    fleet : agents.fleet.Fleet
+    comm_range : float, m
+    skin : float, m, optional
+        Default ``SKIN * comm_range``.
+    """
+
+    def __init__(self, fleet: Any, comm_range: float, skin: float | None = None) -> None:
+        self.fleet = fleet
+        self.comm_range = float(comm_range)
+        self.skin = SKIN * self.comm_range if skin is None else float(skin)
+        if not np.isfinite(self.skin):
+            self.skin = np.inf
+        self._alive: np.ndarray | None = None
+        self._live = np.empty(0, dtype=np.int64)
+        self._ref = np.empty((0, 3))
+        self._row = np.empty(0, dtype=np.int64)
+        self._indptr = np.zeros(1, dtype=np.int64)
+        self._nbr = np.empty(0, dtype=np.int64)
+        #: Number of list rebuilds.
+        self.builds = 0
+
+    def _valid(self, t: float) -> bool:
+        f = self.fleet
+        if self._alive is None or self._alive.shape != f.alive.shape:
+            return False
+        if not np.array_equal(self._alive, f.alive):
+            return False
+        if not len(self._live) or self.skin == np.inf:
+            return True
+        d = f.positions_at(t, self._live) - self._ref
+        return float(np.einsum("ij,ij->i", d, d).max()) <= 0.25 * self.skin * self.skin
+
+    def _build(self, t: float) -> None:
+        f = self.fleet
+        live = f.live()
+        ref = f.positions_at(t, live)
+        n = len(live)
+        if n >= 2 and np.isfinite(self.comm_range + self.skin):
+            r = (self.comm_range + self.skin) * (1 + 1e-9) + 1e-9
+            pairs = cKDTree(ref).query_pairs(r, output_type="ndarray").astype(np.int64)
+        elif n >= 2:
+            i, j = np.triu_indices(n, k=1)
+            pairs = np.stack([i, j], axis=1).astype(np.int64)
+        else:
+            pairs = np.empty((0, 2), dtype=np.int64)
+        src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+        order = np.lexsort((dst, src))
+        src, dst = src[order], dst[order]
+        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n))])
+        self._nbr = live[dst]
+        row = np.full(len(f.alive), -1, dtype=np.int64)
+        row[live] = np.arange(n)
+        self._row = row
+        self._live, self._ref = live, ref
+        self._alive = f.alive.copy()
+        self.builds += 1
+
+    def query(self, senders: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Neighbours of several slots at time ``t`` (s).
+
+        Parameters
+        ----------
+        senders : ndarray of int
+            Fleet slots (a slot that is not flying has no neighbours).
+        t : float, s
+
+        Returns
+        -------
+        nbrs : ndarray of int64
+            Neighbour slots, grouped by sender in the order of ``senders``,
+            ascending within a group.
+        bounds : ndarray of int64, shape (len(senders) + 1,)
+            Group ``k`` is ``nbrs[bounds[k]:bounds[k + 1]]``.
+        """
+        senders = np.asarray(senders, dtype=np.int64)
+        if not self._valid(t):
+            self._build(t)
+        rows = self._row[senders] if len(self._row) else np.full(len(senders), -1)
+        rows = np.where(rows >= 0, rows, len(self._live))  # unknown slot -> empty range
+        indptr = np.concatenate([self._indptr, self._indptr[-1:]])
+        at, owner = _gather(indptr, rows)
+        cand = self._nbr[at]
+        f = self.fleet
+        d = f.positions_at(t, cand) - f.positions_at(t, senders)[owner]
+        keep = within(np.einsum("ij,ij->i", d, d), self.comm_range)
+        nbrs, owner = cand[keep], owner[keep]
+        bounds = np.searchsorted(owner, np.arange(len(senders) + 1))
+        return nbrs, bounds
+
+
+__all__ = ["SKIN", "NeighbourIndex"]
