@@ -204,6 +204,8 @@ class Flooding:
         relay_copies: list[Copy] = []
         arrivals: list[float] = []
         handed: list[Delivery] = []
+        listening = bool(self._stores or self._callbacks or self._any)
+        n_acc = 0
         last = -1
         for i, (k, slot, uid) in enumerate(
             zip(rec.tx.tolist(), rec.slots.tolist(), rec.ids.tolist(), strict=True)
@@ -246,8 +248,10 @@ class Flooding:
             elif tr is not None:
                 tr.event(t, "drop", uav=uid, other=sender, msg=msg, origin=origin, mtype=mtype,
                          hops_left=hl, data={"reason": "ttl"})
-            handed.append(Delivery(t, uid, sender, msg, hl, flood.message))
-        self.n_accepted += len(handed)
+            n_acc += 1
+            if listening:
+                handed.append(Delivery(t, uid, sender, msg, hl, flood.message))
+        self.n_accepted += n_acc
         self.n_relays += len(relays)
         if relays:
             self.channel.transmit_many(relays, relay_copies, arrivals)

@@ -104,3 +104,18 @@ def test_constructor_validates():
         Radio(env, fleet, comm_range=1.0, hmax=0)
     with pytest.raises(ValueError, match="hop_delay"):
         Radio(env, fleet, comm_range=1.0, hop_delay=-1.0)
+
+
+def test_neighbours_follow_state_changed_between_ticks():
+    env, fleet = simpy.Environment(), Fleet()
+    for i in range(5):
+        fleet.spawn(0.0, id=i + 1, pos=[100.0 * i, 0.0, 0.0])
+    radio = Radio(env, fleet, comm_range=150.0)
+    assert radio.neighbours(3).tolist() == [2, 4]
+    fleet.vel[fleet.slot(4)] = [0.0, 500.0, 0.0]  # a new command, same tick
+    assert radio.neighbours(3, t=1.0).tolist() == [2]
+    fleet.pos[fleet.slot(5)] = [200.0, 10.0, 0.0]  # moved in place
+    assert radio.neighbours(3, t=0.0).tolist() == [2, 4, 5]
+    fleet.remove(fleet.slot(2))
+    assert radio.neighbours(3, t=0.0).tolist() == [4, 5]
+    assert radio.channel.index.builds >= 3

@@ -1,0 +1,182 @@
+"""Benchmarks of the network layer.
+
+1. Flooding throughput: delivered copies per second of wall time in a
+   1000-node static unit-disk formation flooded many times, against raw SimPy
+   timeouts per second measured in the same process.
+2. Dynamic-graph memory: bytes per link change over a 1-hour run of 100 UAVs
+   on a random walk (bouncing in a square), ticked every second.
+
+Run from the repository root::
+
+    PYTHONPATH=. python bench/flooding.py            # full size
+    PYTHONPATH=. python bench/flooding.py --quick    # a smoke run
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import time
+
+import numpy as np
+import simpy
+
+from agents.fleet import Fleet
+from desim.trace import Trace
+from network.dyngraph import DynamicGraph
+from network.messages import Request
+from network.radio import Radio
+
+
+def best_of(repeats: int, fn):
+    """Smallest wall time of ``repeats`` calls of ``fn() -> (seconds, result)``."""
+    best = None
+    for _ in range(repeats):
+        gc.collect()
+        out = fn()
+        if best is None or out[0] < best[0]:
+            best = out
+    return best
+
+
+def raw_timeouts_process(n: int) -> tuple[float, int]:
+    """One process yielding ``n`` timeouts."""
+    env = simpy.Environment()
+
+    def proc():
+        for _ in range(n):
+            yield env.timeout(0.001)
+
+    env.process(proc())
+    t0 = time.perf_counter()
+    env.run()
+    return time.perf_counter() - t0, n
+
+
+def raw_timeouts_callbacks(n: int) -> tuple[float, int]:
+    """A chain of ``n`` timeouts, each scheduled by the callback of the previous one."""
+    env = simpy.Environment()
+    left = [n]
+
+    def cb(_ev):
+        left[0] -= 1
+        if left[0]:
+            env.timeout(0.001).callbacks.append(cb)
+
+    env.timeout(0.001).callbacks.append(cb)
+    t0 = time.perf_counter()
+    env.run()
+    return time.perf_counter() - t0, n
+
+
+def formation(n: int, side: float, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(0, side, (n, 2)), np.zeros(n)])
+
+
+def flood_run(n: int, floods: int, *, traced: bool, seed: int = 1) -> tuple[float, dict]:
+    """Flood a static formation ``floods`` times; returns wall time and counters."""
+    env, fleet = simpy.Environment(), Fleet(capacity=n)
+    pos = formation(n, 6000.0, seed)
+    for i in range(n):
+        fleet.spawn(0.0, id=i + 1, pos=pos[i])
+    trace = Trace() if traced else None
+    radio = Radio(env, fleet, comm_range=400.0, hop_delay=0.05, hmax=5, trace=trace,
+                  seed=seed)
+    rng = np.random.default_rng(seed + 1)
+    origins = rng.integers(1, n + 1, floods)
+
+    def leaders():
+        for k in range(floods):
+            yield env.timeout(0.01)
+            o = int(origins[k])
+            radio.broadcast(o, Request(origin=o, target=k, go_ahead=env.now + 2.0))
+
+    env.process(leaders())
+    t0 = time.perf_counter()
+    env.run()
+    wall = time.perf_counter() - t0
+    stats = radio.stats()
+    stats["trace_rows"] = len(trace) if trace is not None else 0
+    return wall, stats
+
+
+def walk_memory(n: int = 100, hours: float = 1.0, dt: float = 1.0, side: float = 3000.0,
+                comm_range: float = 400.0, speed: float = 20.0, seed: int = 2) -> dict:
+    """Dynamic-graph memory for a random walk bouncing in a square, one update per tick."""
+    rng = np.random.default_rng(seed)
+    fleet = Fleet(capacity=n)
+    for i in range(n):
+        fleet.spawn(0.0, id=i + 1, pos=[*rng.uniform(0, side, 2), 0.0],
+                    heading=rng.uniform(0, 2 * np.pi), speed=speed)
+    graph = DynamicGraph(fleet, comm_range=comm_range)
+    ticks = round(hours * 3600 / dt)
+    links_per_tick = 0
+    t0 = time.perf_counter()
+    for k in range(ticks + 1):
+        graph.update(k * dt)
+        links_per_tick += graph.n_links
+        live = fleet.live()
+        p = fleet.pos[live] + fleet.vel[live] * dt
+        v = fleet.vel[live].copy()
+        for ax in (0, 1):
+            low, high = p[:, ax] < 0, p[:, ax] > side
+            p[low, ax] = -p[low, ax]
+            p[high, ax] = 2 * side - p[high, ax]
+            v[low | high, ax] *= -1
+        turn = rng.normal(0.0, 0.2, len(live))
+        c, s = np.cos(turn), np.sin(turn)
+        v[:, 0], v[:, 1] = c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]
+        fleet.pos[live], fleet.vel[live] = p, v
+        fleet.t_tick = (k + 1) * dt
+    wall = time.perf_counter() - t0
+    changes = graph.n_changes
+    return {
+        "uavs": n,
+        "ticks": ticks + 1,
+        "changes": changes,
+        "bytes_allocated": graph.nbytes,
+        "bytes_used": graph.edges.nbytes_used,
+        "bytes_per_change": graph.nbytes / max(changes, 1),
+        "bytes_used_per_change": graph.edges.nbytes_used / max(changes, 1),
+        "mean_links": links_per_tick / (ticks + 1),
+        "snapshot_bytes": links_per_tick * 8,
+        "update_ms": 1e3 * wall / (ticks + 1),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes, for a smoke run")
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args(argv)
+    n_raw = 20_000 if args.quick else 1_000_000
+    floods = 10 if args.quick else 200
+    repeats = 1 if args.quick else args.repeats
+
+    w, n = best_of(repeats, lambda: raw_timeouts_process(n_raw))
+    raw_proc = n / w
+    w, n = best_of(repeats, lambda: raw_timeouts_callbacks(n_raw))
+    raw_cb = n / w
+    print(f"raw SimPy, one process yielding timeouts : {raw_proc:12,.0f} timeouts/s")
+    print(f"raw SimPy, timeouts with a callback      : {raw_cb:12,.0f} timeouts/s")
+    raw = max(raw_proc, raw_cb)
+    for traced in (True, False):
+        w, s = best_of(repeats, lambda traced=traced: flood_run(1000, floods, traced=traced))
+        rate = s["received"] / w
+        label = "with trace" if traced else "no trace  "
+        print(f"flooding 1000 UAVs x {floods} floods, {label}: {rate:12,.0f} copies/s "
+              f"= {100 * rate / raw:5.1f} % of raw ({s['received']:,} copies, "
+              f"{s['transmissions']:,} transmissions, {s['accepted']:,} accepted, "
+              f"{s['trace_rows']:,} trace rows, {w:.2f} s)")
+    m = walk_memory(hours=0.05 if args.quick else 1.0)
+    print(f"dynamic graph, {m['uavs']} UAVs, {m['ticks']:,} ticks of 1 s: "
+          f"{m['changes']:,} link changes, {m['bytes_allocated']:,} bytes allocated "
+          f"= {m['bytes_per_change']:.1f} bytes/change "
+          f"({m['bytes_used_per_change']:.0f} used); mean {m['mean_links']:.0f} links/tick, "
+          f"a snapshot per tick would take {m['snapshot_bytes']:,} bytes; "
+          f"{m['update_ms']:.2f} ms/update")
+
+
+if __name__ == "__main__":
+    main()
