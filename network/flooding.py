@@ -178,7 +178,8 @@ class Flooding:
         go_ahead = float(message.go_ahead)
         if not math.isfinite(go_ahead) or go_ahead < t:
             raise ValueError(f"go_ahead must be finite and >= now ({t} s), got {go_ahead}")
-        h = int(hmax or message.hmax or self.hmax)
+        h = int(hmax if hmax is not None else message.hmax if message.hmax is not None
+                else self.hmax)
         if h < 1:
             raise ValueError(f"hmax must be >= 1, got {h}")
         if not self.channel.limited:

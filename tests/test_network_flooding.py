@@ -328,3 +328,11 @@ def test_same_seed_gives_an_identical_trace(tmp_path):
     assert {"duplicate", "lost", "not_invariant", "failed", "out_of_range"} <= drops
     c = run_random_mission(6, 0.3)
     assert not a.to_pandas().equals(c.to_pandas())
+
+
+def test_explicit_zero_hmax_is_rejected():
+    _env, _f, radio, _trace = make([(0, 0), (0.5, 0)])
+    with pytest.raises(ValueError, match="hmax"):
+        radio.broadcast(1, Request(origin=1, target=1, go_ahead=1.0), hmax=0)
+    with pytest.raises(ValueError, match="hmax"):
+        radio.broadcast(1, Request(origin=1, target=1, go_ahead=1.0, hmax=0))
