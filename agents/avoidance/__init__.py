@@ -11,10 +11,21 @@ from __future__ import annotations
 from agents.avoidance.base import AvoidanceLaw, AvoidanceResult
 from agents.avoidance.none import NoAvoidance
 from agents.avoidance.rca2d import RCA2D
+from agents.avoidance.rca3d import RCA3DI, RCA3DO
 
 METHODS: dict[str, type[AvoidanceLaw]] = {
     "none": NoAvoidance,
     "rca2d": RCA2D,
+    "rca3d_o": RCA3DO,
+    "rca3d_i": RCA3DI,
 }
 
-__all__ = ["METHODS", "RCA2D", "AvoidanceLaw", "AvoidanceResult", "NoAvoidance"]
+__all__ = [
+    "METHODS",
+    "RCA2D",
+    "RCA3DI",
+    "RCA3DO",
+    "AvoidanceLaw",
+    "AvoidanceResult",
+    "NoAvoidance",
+]

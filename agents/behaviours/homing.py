@@ -64,6 +64,71 @@ def dubins_heading_change(
     return np.where(near, prop, dpsi)
 
 
+def dubins_accel_3d(
+    pos: np.ndarray,
+    vel: np.ndarray,
+    dest: np.ndarray,
+    r_min: np.ndarray,
+    turn_rate_max: np.ndarray,
+    dt: float,
+    gain: float = 1.0,
+) -> np.ndarray:
+    """Acceleration that follows the Dubins path in the plane of velocity and destination.
+
+    Step 7 of 2.4.2: in the plane through the UAV, its velocity and the
+    destination, with x along ``d = p_t - p``, the heading is
+    ``psi = arccos(v . d / (|v| |d|))`` and C+ is centred at
+    ``(Rmin sin psi, -Rmin cos psi)``. The UAV turns at ``V^2 / Rmin`` toward the
+    destination (along ``d_perp``, the part of ``d`` normal to ``v``) unless the
+    destination lies strictly inside C+, when it turns away (C-). Within one
+    step of turn of the destination's direction the proportional law of
+    :func:`dubins_heading_change` applies. (The thesis writes the C+ test as
+    ``|(x_c, y_c - |d|)| > Rmin``; the destination is at ``(|d|, 0)``, so the
+    distance ``|(x_c - |d|, y_c)|`` is used.) For planar motion this is exactly
+    the 2-D law.
+
+    Parameters
+    ----------
+    pos, vel, dest : ndarray, shape (n, 3)
+        m, m/s, m.
+    r_min : ndarray, m
+    turn_rate_max : ndarray, rad/s
+    dt : float, s
+    gain : float, 1/s
+
+    Returns
+    -------
+    ndarray, shape (n, 3), m/s^2
+    """
+    d = dest - pos
+    dist = np.linalg.norm(d, axis=1)
+    V = np.linalg.norm(vel, axis=1)
+    safe_v = np.where(V > 0, V, 1.0)
+    u = vel / safe_v[:, None]
+    along = np.einsum("ij,ij->i", d, u)
+    perp = d - along[:, None] * u
+    pn = np.linalg.norm(perp, axis=1)
+    behind = pn <= 1e-9 * np.maximum(dist, 1.0)
+    if behind.any():  # destination dead ahead or dead behind: pick the horizontal normal
+        z = np.broadcast_to([0.0, 0.0, 1.0], u[behind].shape)
+        alt = np.cross(z, u[behind])
+        alt_n = np.linalg.norm(alt, axis=1)
+        alt[alt_n <= 1e-12] = [1.0, 0.0, 0.0]
+        perp[behind] = alt
+        pn[behind] = np.linalg.norm(alt, axis=1)
+    dperp = perp / pn[:, None]
+    psi = np.arccos(np.clip(along / np.where(dist > 0, dist, 1.0), -1.0, 1.0))
+    xc, yc = r_min * np.sin(psi), -r_min * np.cos(psi)
+    # frame: x along d, heading psi above the x axis; C+ (turning toward the axis) is
+    # centred on the right of the velocity; the destination is at (dist, 0)
+    inside = np.hypot(xc - dist, yc) <= r_min
+    step = turn_rate_max * dt
+    rate = np.where(inside, -turn_rate_max, turn_rate_max)
+    near = (psi <= step) & (along > 0)
+    rate = np.where(near, np.minimum(gain * psi, turn_rate_max), rate)
+    return dperp * (V * rate)[:, None]
+
+
 class Homing:
     """Fly to ``fleet.dest`` along the Dubins path (Algorithm 2.2).
 
@@ -74,14 +139,18 @@ class Homing:
     ----------
     gain : float, 1/s
         Proportional gain near the desired heading (thesis: 1).
+    planar : bool
+        True: the heading law of Step 5 of 2.4.1 (horizontal plane). False: the
+        3-D law of Step 7 of 2.4.2, in the plane of velocity and destination.
     """
 
     name = "homing"
     priority = PRIORITY["homing"]
     mode = MODE_HOMING
 
-    def __init__(self, gain: float = 1.0) -> None:
+    def __init__(self, gain: float = 1.0, *, planar: bool = True) -> None:
         self.gain = float(gain)
+        self.planar = bool(planar)
 
     def command(self, ctx: TickContext, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Commands for ``rows``."""
@@ -89,6 +158,13 @@ class Homing:
         s = ctx.slots[rows]
         dest = f.dest[s]
         active = ~np.isnan(dest[:, 0])
+        if not self.planar:
+            accel = dubins_accel_3d(
+                f.pos[s], f.vel[s], np.where(active[:, None], dest, f.pos[s]),
+                f.r_min[s], f.turn_rate_max[s], ctx.dt, self.gain,
+            )
+            accel[~active] = 0.0
+            return accel, active
         psi = f.heading[s]
         dpsi = dubins_heading_change(
             f.pos[s], psi, np.where(active[:, None], dest, f.pos[s]),

@@ -1,0 +1,161 @@
+"""RCA-3D-O and RCA-3D-I: reactive collision avoidance in space (2.3.2, 2.4.2-2.4.3).
+
+Both use the *collision plane* of UAV i against its most imminent threat j: the
+plane through i, j and j's velocity, with normal ``n = v_j x (p_j - p_i)``
+(Step 4 of 2.4.2). RCA-3D-O pulls i out of that plane; RCA-3D-I runs the
+RCA-2D rule inside it. Threat selection (Steps 1-3) is shared with RCA-2D but
+uses the full 3-D zero-effort miss (Eq. 2.16).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.avoidance.base import AvoidanceResult, OwnState, most_imminent
+from agents.avoidance.rca2d import turn_radius
+from agents.sensing import Sensed
+
+_TINY = 1e-9
+
+
+def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors of the rows of ``v`` and their norms (zero rows stay zero)."""
+    n = np.linalg.norm(v, axis=1)
+    return v / np.where(n > 0, n, 1.0)[:, None], n
+
+
+def collision_plane_normal(vj: np.ndarray, dp: np.ndarray, vi: np.ndarray) -> np.ndarray:
+    """Unit normal of the collision plane, Step 4 of 2.4.2: ``n = v_j x (p_j - p_i)``.
+
+    Parameters
+    ----------
+    vj : ndarray, shape (n, 3), m/s
+        Velocity of the threat.
+    dp : ndarray, shape (n, 3), m
+        ``p_j - p_i``.
+    vi : ndarray, shape (n, 3), m/s
+        Own velocity (used only where the plane is undefined).
+
+    Returns
+    -------
+    ndarray, shape (n, 3)
+        Unit normal. Where ``v_j`` is parallel to the line of sight (an exact
+        head-on or tail chase) every plane through the LOS is a collision
+        plane; the one through the LOS and the vertical's normal is taken then
+        (for level flight: the horizontal plane, normal +z), or the one through
+        the LOS and ``v_i`` when the LOS is vertical.
+    """
+    n = np.cross(vj, dp)
+    u, norm = _unit(n)
+    scale = np.linalg.norm(vj, axis=1) * np.linalg.norm(dp, axis=1)
+    bad = norm <= _TINY * np.maximum(scale, 1.0)
+    if bad.any():
+        d, _ = _unit(dp[bad])
+        z = np.array([0.0, 0.0, 1.0])
+        alt = z - (d @ z)[:, None] * d  # vertical, made normal to the LOS
+        alt_u, alt_n = _unit(alt)
+        vertical_los = alt_n <= _TINY
+        if vertical_los.any():
+            w = np.cross(vi[bad][vertical_los], d[vertical_los])
+            alt_u[vertical_los] = _unit(w)[0]
+        u[bad] = alt_u
+    return u
+
+
+def _perp(a: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Part of the rows of ``a`` normal to the unit rows of ``u``."""
+    return a - np.einsum("ij,ij->i", a, u)[:, None] * u
+
+
+class _RCA3D:
+    name = "rca3d"
+
+    def __init__(self, r_des: float, lam: float = 0.5, **_unused: float) -> None:
+        if r_des <= 0:
+            raise ValueError("r_des must be positive")
+        self.r_des = float(r_des)
+        self.lam = float(lam)
+
+    def decide(self, own: OwnState, sensed: Sensed, dt: float) -> AvoidanceResult:
+        n_uav = own.speed.size
+        th = most_imminent(own, sensed, self.r_des, planar=False)
+        result = AvoidanceResult.idle(n_uav)
+        if th.rows.size == 0:
+            return result
+        rows = th.rows
+        vi = own.vel[rows]
+        vj = sensed.vj[th.pair]
+        dp = sensed.dp[th.pair]
+        V = own.speed[rows]
+        R = turn_radius(own.r_min[rows], th.zem, self.r_des, self.lam)
+        direction = self._direction(vi, vj, dp)
+        result.accel[rows] = direction * (V * V / R)[:, None]
+        result.active[rows] = True
+        result.partner[rows] = sensed.j[th.pair]
+        result.zem[rows] = th.zem
+        result.tgo[rows] = th.tgo
+        return result
+
+    def _direction(self, vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+
+class RCA3DO(_RCA3D):
+    """Pull out of the collision plane (RCA-3D-O, Steps 4-6 of 2.4.2).
+
+    With ``n = v_j x (p_j - p_i)`` and ``a`` the part of ``n`` normal to ``v_i``,
+    the command is ``+a_hat V^2/R`` when ``n . v_i > 0`` and ``-a_hat V^2/R``
+    otherwise, with ``R`` of Eq. (2.8) on the 3-D ZEM. Where ``n`` is parallel
+    to ``v_i`` (no normal part) the LOS-normal vertical is used for ``a``.
+
+    Parameters
+    ----------
+    r_des : float, m
+    lam : float
+    """
+
+    name = "rca3d_o"
+
+    def _direction(self, vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
+        n = collision_plane_normal(vj, dp, vi)
+        ui, _ = _unit(vi)
+        a, a_norm = _unit(_perp(n, ui))
+        flat = a_norm <= _TINY
+        if flat.any():  # n along v_i: any normal pulls out of the plane; take the vertical one
+            z = np.broadcast_to([0.0, 0.0, 1.0], ui[flat].shape)
+            a[flat] = _unit(_perp(z, ui[flat]))[0]
+        sign = np.where(np.einsum("ij,ij->i", n, vi) > 0.0, 1.0, -1.0)
+        return a * sign[:, None]
+
+
+class RCA3DI(_RCA3D):
+    """Run the RCA-2D rule inside the collision plane (RCA-3D-I, Steps 4-8 of 2.4.3).
+
+    The own velocity is projected on the collision plane, ``v_ic = v_i -
+    (n . v_i) n``; the LOS rate in the plane is taken about the plane normal,
+    ``theta_dot = ((p_j - p_i) x (v_j - v_ic)) . n / |p_j - p_i|^2``; the command
+    is ``+(v_ic_hat x n) V^2/R`` (a clockwise turn about ``n``) when
+    ``theta_dot >= 0`` and the opposite otherwise.
+
+    Notes
+    -----
+    Step 6 of 2.4.3 writes the LOS rate as a vector and Step 8 branches on its
+    sign; the sign is taken about ``n`` and oriented so that for a planar
+    engagement (``n`` vertical) the command is exactly RCA-2D's, which the
+    thesis calls the limiting case of this algorithm (2.1.2). The command is
+    normal to both ``v_ic`` and ``v_i``.
+    """
+
+    name = "rca3d_i"
+
+    def _direction(self, vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
+        n = collision_plane_normal(vj, dp, vi)
+        vic = _perp(vi, n)
+        rel = vj - vic
+        rate = np.einsum("ij,ij->i", np.cross(dp, rel), n)
+        side, side_norm = _unit(np.cross(vic, n))
+        flat = side_norm <= _TINY
+        if flat.any():  # v_i normal to the plane: no in-plane velocity; turn about the LOS
+            side[flat] = _unit(np.cross(vi[flat], dp[flat]))[0]
+        sign = np.where(rate >= 0.0, 1.0, -1.0)
+        return side * sign[:, None]

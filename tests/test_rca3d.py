@@ -1,0 +1,151 @@
+"""RCA-3D-O and RCA-3D-I (2.4.2-2.4.3) and 3-D homing."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agents.avoidance.base import OwnState
+from agents.avoidance.rca2d import RCA2D
+from agents.avoidance.rca3d import RCA3DI, RCA3DO, collision_plane_normal
+from agents.behaviours.avoidance import Avoidance
+from agents.behaviours.homing import Homing, dubins_accel_3d, dubins_heading_change
+from agents.sensing import sense
+from desim.world import World
+from tests.conftest import MILE, V500
+
+W5 = math.radians(5.0)
+angle = st.floats(-math.pi, math.pi)
+
+
+def _own(pos, headings, climb=None):
+    pos = np.asarray(pos, float)
+    h = np.asarray(headings, float)
+    g = np.zeros_like(h) if climb is None else np.asarray(climb, float)
+    vel = V500 * np.stack([np.cos(h) * np.cos(g), np.sin(h) * np.cos(g), np.sin(g)], 1)
+    n = h.size
+    return OwnState(pos=pos, vel=vel, heading=h, speed=np.full(n, V500),
+                    r_min=np.full(n, V500 / W5), cooperative=np.ones(n, bool))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.floats(-8, 8), st.floats(-8, 8), angle), min_size=2, max_size=6))
+def test_rca3d_i_equals_rca2d_for_planar_engagements(uavs):
+    pos = np.array([[x * MILE, y * MILE, 0.0] for x, y, _ in uavs])
+    if len({(round(p[0]), round(p[1])) for p in pos}) < len(uavs):
+        return  # coincident UAVs
+    own = _own(pos, [h for *_, h in uavs])
+    sensed = sense(own.pos, own.vel, np.full(len(uavs), 10 * MILE))
+    a2 = RCA2D(r_des=6 * MILE).decide(own, sensed, 1.0)
+    a3 = RCA3DI(r_des=6 * MILE).decide(own, sensed, 1.0)
+    np.testing.assert_array_equal(a3.active, a2.active)
+    np.testing.assert_array_equal(a3.partner, a2.partner)
+    np.testing.assert_allclose(a3.accel, a2.accel, atol=1e-9)
+
+
+def test_collision_plane_normal_step_4():
+    vj = np.array([[-1.0, 0.0, 0.0]])
+    dp = np.array([[10.0, 0.0, 5.0]])
+    n = collision_plane_normal(vj, dp, np.array([[1.0, 0.0, 0.0]]))
+    np.testing.assert_allclose(n, np.cross(vj, dp) / np.linalg.norm(np.cross(vj, dp)))
+
+
+def test_degenerate_head_on_plane_is_horizontal():
+    n = collision_plane_normal(np.array([[-1.0, 0, 0]]), np.array([[10.0, 0, 0]]),
+                               np.array([[1.0, 0, 0]]))
+    np.testing.assert_allclose(np.abs(n), [[0, 0, 1]])
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(st.floats(-8, 8), st.floats(-8, 8), st.floats(-2, 2), angle,
+                          st.floats(-0.5, 0.5)), min_size=2, max_size=5))
+def test_3d_commands_are_normal_to_velocity_and_bounded(uavs):
+    pos = np.array([[x * MILE, y * MILE, z * MILE] for x, y, z, *_ in uavs])
+    own = _own(pos, [u[3] for u in uavs], [u[4] for u in uavs])
+    sensed = sense(own.pos, own.vel, np.full(len(uavs), 10 * MILE))
+    for law in (RCA3DO(r_des=6 * MILE), RCA3DI(r_des=6 * MILE)):
+        res = law.decide(own, sensed, 1.0)
+        dot = np.einsum("ij,ij->i", res.accel, own.vel)
+        np.testing.assert_allclose(dot, 0.0, atol=1e-6 * V500**2)
+        mag = np.linalg.norm(res.accel, axis=1)
+        assert (mag <= V500 * W5 * (1 + 1e-9)).all()
+        assert (mag[res.active] > 0).all()
+
+
+def test_rca3d_o_pulls_a_planar_crossing_pair_to_opposite_sides():
+    # right-angle crossing with equal time to the crossing point: a collision course
+    own = _own([[0.0, -5 * MILE, 0.0], [-5 * MILE, 0.0, 0.0]], [math.pi / 2, 0.0])
+    res = RCA3DO(r_des=6 * MILE).decide(own, sense(own.pos, own.vel, np.full(2, 10 * MILE)),
+                                        1.0)
+    assert res.active.all()
+    assert res.accel[0, 2] * res.accel[1, 2] < 0  # one climbs, the other dives
+    np.testing.assert_allclose(res.accel[:, :2], 0.0, atol=1e-9)
+
+
+def _pair_world_3d(method: str, theta2_deg: float = 0.0) -> World:
+    w = World(dt=1.0, model="kinematic3d")
+    h2 = math.pi - math.radians(theta2_deg)
+    for uid, p, h in ((1, (0.0, 0.0, 0.0), 0.0), (2, (10 * MILE, 0.0, 0.0), h2)):
+        far = np.array(p) + 60 * MILE * np.array([math.cos(h), math.sin(h), 0.0])
+        w.spawn(id=uid, pos=p, heading=h, speed=V500, turn_rate_max=W5,
+                sensor_range=10 * MILE, dest=far)
+    w.add_behaviour(Avoidance(method, r_des=6 * MILE, lam=0.5))
+    w.add_behaviour(Homing(planar=False))
+    return w
+
+
+@pytest.mark.parametrize("theta2", [0.0, 20.0, 45.0])
+@pytest.mark.parametrize("method", ["rca3d_o", "rca3d_i"])
+def test_planar_pairs_keep_separation_in_3d(method, theta2):
+    w = _pair_world_3d(method, theta2)
+    best, zmax = [math.inf], [0.0]
+
+    def hook(world, t):
+        p = world.fleet.pos[world.fleet.live()]
+        best[0] = min(best[0], float(np.linalg.norm(p[0] - p[1])))
+        zmax[0] = max(zmax[0], float(np.abs(p[:, 2]).max()))
+
+    w.add_hook(hook)
+    w.run(150.0)
+    assert best[0] > 5 * MILE
+    if method == "rca3d_o":
+        assert zmax[0] > 0.5 * MILE  # left the plane
+    else:
+        assert zmax[0] == pytest.approx(0.0, abs=1e-6)  # stays in the plane
+
+
+@settings(max_examples=100, deadline=None)
+@given(angle, st.floats(-3000, 3000), st.floats(-3000, 3000))
+def test_3d_homing_equals_2d_homing_in_the_plane(h, x, y):
+    if math.hypot(x, y) < 1.0:
+        return
+    pos = np.zeros((1, 3))
+    vel = np.array([[20 * math.cos(h), 20 * math.sin(h), 0.0]])
+    dest = np.array([[x, y, 0.0]])
+    dpsi = dubins_heading_change(pos[:, :2], np.array([h]), dest[:, :2], np.array([200.0]),
+                                 np.array([0.1]), 1.0)
+    err = math.atan2(y, x) - h
+    if abs(abs(math.remainder(err, 2 * math.pi)) - math.pi) < 1e-6:
+        return  # dead behind: both pick a side, not necessarily the same
+    a = dubins_accel_3d(pos, vel, dest, np.array([200.0]), np.array([0.1]), 1.0)
+    left = np.array([-math.sin(h), math.cos(h), 0.0])
+    assert float(a[0] @ left) / 20.0 == pytest.approx(dpsi[0], abs=1e-9)
+    assert a[0, 2] == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("dest", [(2000.0, 500.0, 800.0), (-500.0, 300.0, -400.0),
+                                  (50.0, 150.0, 60.0)])
+def test_3d_homing_reaches_destinations(dest):
+    w = World(dt=0.5, model="kinematic3d")
+    w.spawn(id=1, pos=[0.0, 0.0, 0.0], heading=0.0, speed=20.0, turn_rate_max=0.1,
+            dest=list(dest))
+    w.add_behaviour(Homing(planar=False))
+    best = [math.inf]
+    w.add_hook(lambda world, t: best.__setitem__(
+        0, min(best[0], float(np.linalg.norm(world.fleet.pos[0] - np.array(dest))))))
+    w.run(600.0)
+    assert best[0] < 20.0 * 0.5
