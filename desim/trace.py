@@ -9,6 +9,7 @@ runs on the one SimPy clock.
 from __future__ import annotations
 
 import json
+import json.encoder
 import math
 import os
 from collections.abc import Iterable
@@ -41,10 +42,44 @@ SCHEMA = pa.schema(
 )
 
 
+_encode_str = json.encoder.encode_basestring  # the escaping json.dumps uses (ensure_ascii off)
+
+
+def _scalar(v: Any) -> str | None:
+    """JSON text of a plain scalar as json.dumps writes it, or None if not plain."""
+    t = type(v)
+    if t is float:
+        return repr(v) if math.isfinite(v) else None
+    if t is int:
+        return str(v)
+    if t is str:
+        return None
+    if t is bool:
+        return "true" if v else "false"
+    if v is None:
+        return "null"
+    return None
+
+
 def _dumps(data: dict[str, Any] | None) -> str:
+    """Sorted-key compact JSON; a fast path for flat dicts of plain scalars."""
     if not data:
         return "{}"
-    return json.dumps(data, sort_keys=True, separators=(",", ":"), default=_plain)
+    parts = []
+    for k in sorted(data):
+        v = data[k]
+        text = _scalar(v)
+        if text is None:
+            if type(v) is str and type(k) is str:
+                text = _encode_str(v)
+            else:
+                return json.dumps(data, sort_keys=True, separators=(",", ":"), default=_plain,
+                                  ensure_ascii=False)
+        if type(k) is not str:
+            return json.dumps(data, sort_keys=True, separators=(",", ":"), default=_plain,
+                              ensure_ascii=False)
+        parts.append(_encode_str(k) + ":" + text)
+    return "{" + ",".join(parts) + "}"
 
 
 def _encode_fields(fields: dict[str, np.ndarray], n: int) -> list[str]:

@@ -68,3 +68,20 @@ def test_interrupted_write_leaves_the_old_file(tmp_path):
 def test_summary_json_writes_nan_as_null(tmp_path):
     write_json(tmp_path / "s.json", {"x": float("nan"), "y": [1.0, float("inf")]})
     assert json.loads((tmp_path / "s.json").read_text()) == {"x": None, "y": [1.0, None]}
+
+
+json_scalar = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False), st.integers(-10**18, 10**18),
+    st.text(max_size=12), st.booleans(), st.none(),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.dictionaries(st.text(max_size=8),
+                       st.one_of(json_scalar, st.lists(json_scalar, max_size=3)), max_size=6))
+def test_fast_row_encoding_equals_json_dumps(d):
+    from desim.trace import _dumps
+
+    expected = json.dumps(d, sort_keys=True, separators=(",", ":"), ensure_ascii=False) if d \
+        else "{}"
+    assert _dumps(d) == expected
