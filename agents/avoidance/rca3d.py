@@ -67,8 +67,77 @@ def _perp(a: np.ndarray, u: np.ndarray) -> np.ndarray:
     return a - np.einsum("ij,ij->i", a, u)[:, None] * u
 
 
-class _RCA3D:
+def out_of_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
+    """Unit command direction of RCA-3D-O, Steps 4-6 of 2.4.2.
+
+    With ``n = v_j x (p_j - p_i)`` and ``a`` the part of ``n`` normal to ``v_i``:
+    ``+a_hat`` when ``n . v_i > 0``, ``-a_hat`` otherwise. Where ``n`` is parallel
+    to ``v_i`` (no normal part) the vertical normal to ``v_i`` is used for ``a``.
+
+    Parameters
+    ----------
+    vi, vj : ndarray, shape (n, 3), m/s
+        Own and threat velocities.
+    dp : ndarray, shape (n, 3), m
+        ``p_j - p_i``.
+
+    Returns
+    -------
+    ndarray, shape (n, 3)
+        Unit vectors normal to ``v_i``.
+    """
+    n = collision_plane_normal(vj, dp, vi)
+    ui, _ = _unit(vi)
+    a, a_norm = _unit(_perp(n, ui))
+    flat = a_norm <= _TINY
+    if flat.any():
+        z = np.broadcast_to([0.0, 0.0, 1.0], ui[flat].shape)
+        a[flat] = _unit(_perp(z, ui[flat]))[0]
+    sign = np.where(np.einsum("ij,ij->i", n, vi) > 0.0, 1.0, -1.0)
+    return a * sign[:, None]
+
+
+def in_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
+    """Unit command direction of RCA-3D-I, Steps 4-8 of 2.4.3.
+
+    The own velocity is projected on the collision plane, ``v_ic = v_i -
+    (n . v_i) n``; the LOS rate in the plane is taken about the plane normal,
+    ``theta_dot = ((p_j - p_i) x (v_j - v_ic)) . n / |p_j - p_i|^2``; the
+    direction is ``+(v_ic_hat x n)`` (a clockwise turn about ``n``) when
+    ``theta_dot >= 0`` and the opposite otherwise.
+
+    Notes
+    -----
+    Step 6 of 2.4.3 writes the LOS rate as a vector and Step 8 branches on its
+    sign; the sign is taken about ``n`` and oriented so that for a planar
+    engagement (``n`` vertical) the command is exactly RCA-2D's, which the
+    thesis calls the limiting case of this algorithm (2.1.2). The direction is
+    normal to both ``v_ic`` and ``v_i``.
+    """
+    n = collision_plane_normal(vj, dp, vi)
+    vic = _perp(vi, n)
+    rate = np.einsum("ij,ij->i", np.cross(dp, vj - vic), n)
+    side, side_norm = _unit(np.cross(vic, n))
+    flat = side_norm <= _TINY
+    if flat.any():  # v_i normal to the plane: no in-plane velocity; turn about the LOS
+        side[flat] = _unit(np.cross(vi[flat], dp[flat]))[0]
+    sign = np.where(rate >= 0.0, 1.0, -1.0)
+    return side * sign[:, None]
+
+
+class CollisionPlaneLaw:
+    """A 3-D reactive law: the threat of Algorithm 2.1, a direction, and ``V^2/R``.
+
+    Parameters
+    ----------
+    r_des : float, m
+        Desired separation.
+    lam : float
+        Gain of Eq. (2.8), on the 3-D ZEM.
+    """
+
     name = "rca3d"
+    direction = staticmethod(out_of_plane)
 
     def __init__(self, r_des: float, lam: float = 0.5, **_unused: float) -> None:
         if r_des <= 0:
@@ -77,85 +146,32 @@ class _RCA3D:
         self.lam = float(lam)
 
     def decide(self, own: OwnState, sensed: Sensed, dt: float) -> AvoidanceResult:
-        n_uav = own.speed.size
+        """Commands for every UAV in ``own`` against its most imminent threat."""
         th = most_imminent(own, sensed, self.r_des, planar=False)
-        result = AvoidanceResult.idle(n_uav)
+        result = AvoidanceResult.idle(own.speed.size)
         if th.rows.size == 0:
             return result
         rows = th.rows
-        vi = own.vel[rows]
-        vj = sensed.vj[th.pair]
-        dp = sensed.dp[th.pair]
         V = own.speed[rows]
         R = turn_radius(own.r_min[rows], th.zem, self.r_des, self.lam)
-        direction = self._direction(vi, vj, dp)
-        result.accel[rows] = direction * (V * V / R)[:, None]
+        d = self.direction(own.vel[rows], sensed.vj[th.pair], sensed.dp[th.pair])
+        result.accel[rows] = d * (V * V / R)[:, None]
         result.active[rows] = True
         result.partner[rows] = sensed.j[th.pair]
         result.zem[rows] = th.zem
         result.tgo[rows] = th.tgo
         return result
 
-    def _direction(self, vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
 
-
-class RCA3DO(_RCA3D):
-    """Pull out of the collision plane (RCA-3D-O, Steps 4-6 of 2.4.2).
-
-    With ``n = v_j x (p_j - p_i)`` and ``a`` the part of ``n`` normal to ``v_i``,
-    the command is ``+a_hat V^2/R`` when ``n . v_i > 0`` and ``-a_hat V^2/R``
-    otherwise, with ``R`` of Eq. (2.8) on the 3-D ZEM. Where ``n`` is parallel
-    to ``v_i`` (no normal part) the LOS-normal vertical is used for ``a``.
-
-    Parameters
-    ----------
-    r_des : float, m
-    lam : float
-    """
+class RCA3DO(CollisionPlaneLaw):
+    """Pull out of the collision plane (RCA-3D-O, 2.4.2); see :func:`out_of_plane`."""
 
     name = "rca3d_o"
-
-    def _direction(self, vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
-        n = collision_plane_normal(vj, dp, vi)
-        ui, _ = _unit(vi)
-        a, a_norm = _unit(_perp(n, ui))
-        flat = a_norm <= _TINY
-        if flat.any():  # n along v_i: any normal pulls out of the plane; take the vertical one
-            z = np.broadcast_to([0.0, 0.0, 1.0], ui[flat].shape)
-            a[flat] = _unit(_perp(z, ui[flat]))[0]
-        sign = np.where(np.einsum("ij,ij->i", n, vi) > 0.0, 1.0, -1.0)
-        return a * sign[:, None]
+    direction = staticmethod(out_of_plane)
 
 
-class RCA3DI(_RCA3D):
-    """Run the RCA-2D rule inside the collision plane (RCA-3D-I, Steps 4-8 of 2.4.3).
-
-    The own velocity is projected on the collision plane, ``v_ic = v_i -
-    (n . v_i) n``; the LOS rate in the plane is taken about the plane normal,
-    ``theta_dot = ((p_j - p_i) x (v_j - v_ic)) . n / |p_j - p_i|^2``; the command
-    is ``+(v_ic_hat x n) V^2/R`` (a clockwise turn about ``n``) when
-    ``theta_dot >= 0`` and the opposite otherwise.
-
-    Notes
-    -----
-    Step 6 of 2.4.3 writes the LOS rate as a vector and Step 8 branches on its
-    sign; the sign is taken about ``n`` and oriented so that for a planar
-    engagement (``n`` vertical) the command is exactly RCA-2D's, which the
-    thesis calls the limiting case of this algorithm (2.1.2). The command is
-    normal to both ``v_ic`` and ``v_i``.
-    """
+class RCA3DI(CollisionPlaneLaw):
+    """Turn inside the collision plane (RCA-3D-I, 2.4.3); see :func:`in_plane`."""
 
     name = "rca3d_i"
-
-    def _direction(self, vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
-        n = collision_plane_normal(vj, dp, vi)
-        vic = _perp(vi, n)
-        rel = vj - vic
-        rate = np.einsum("ij,ij->i", np.cross(dp, rel), n)
-        side, side_norm = _unit(np.cross(vic, n))
-        flat = side_norm <= _TINY
-        if flat.any():  # v_i normal to the plane: no in-plane velocity; turn about the LOS
-            side[flat] = _unit(np.cross(vi[flat], dp[flat]))[0]
-        sign = np.where(rate >= 0.0, 1.0, -1.0)
-        return side * sign[:, None]
+    direction = staticmethod(in_plane)
