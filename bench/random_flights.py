@@ -151,16 +151,22 @@ def pairwise() -> None:
         print(f"| {t1}, {t2} | {best[0] / MILE:.2f} | {pure[0]:.2f} | {pure[1]:.2f} |")
 
 
-def scaling(sizes: list[int], seeds: int) -> None:
-    print("Scaling (RCA-2D, dt = 1 s, one process, sampling off)\n")
+def scaling(sizes: list[int], seeds: int, constant_density: bool = False) -> None:
+    """Cost against fleet size; ``constant_density`` grows the circles as sqrt(n / 200)."""
+    where = ("circles grown as sqrt(n/200): constant density" if constant_density
+             else "one sector: r_outer 120 mi, r_inner 100 mi")
+    print(f"Scaling (RCA-2D, dt = 1 s, one process, sampling off; {where})\n")
     print("| UAVs | measured s | spawn interval s | wall s per run | decision µs per UAV per "
           "sim s | step µs per UAV-tick | near misses | efficiency % |")
     print("|---|---|---|---|---|---|---|---|")
     for n in sizes:
         measure = 3000.0 if n <= 200 else (600.0 if n <= 1000 else 200.0)
         interval = 5.0 if n <= 200 else 5.0 * 200 / n
+        grow = math.sqrt(n / 200) if constant_density and n > 200 else 1.0
         rows = [_one({"random_flights.count": n, "random_flights.measure": measure,
-                      "random_flights.spawn_interval": interval, "scenario.seed": s})
+                      "random_flights.spawn_interval": interval, "scenario.seed": s,
+                      "random_flights.r_outer": 120.0 * grow,
+                      "random_flights.r_inner": 100.0 * grow})
                 for s in range(1, seeds + 1)]
         wall = statistics.mean(r["wall_time_s"] for r in rows)
         dec = statistics.mean(r["decision_time_per_uav_s"] for r in rows) * 1e6
@@ -176,6 +182,8 @@ def main() -> None:
     p.add_argument("--seeds", type=int, default=None)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--sizes", type=int, nargs="+", default=[20, 60, 200, 1000, 5000])
+    p.add_argument("--constant-density", action="store_true",
+                   help="scaling: grow the circles with the fleet (constant density)")
     p.add_argument("--arrival-radius", type=float, default=None,
                    help="table: arrival radius in miles (default: one step of travel)")
     a = p.parse_args()
@@ -186,7 +194,7 @@ def main() -> None:
     elif a.study == "pairwise":
         pairwise()
     else:
-        scaling(a.sizes, a.seeds or 1)
+        scaling(a.sizes, a.seeds or 1, a.constant_density)
 
 
 if __name__ == "__main__":
