@@ -24,6 +24,17 @@ class OwnState:
         Minimum turn radius.
     cooperative : ndarray of bool
         False: the UAV never deviates.
+    dest : ndarray, shape (n, 3), m, optional
+        Destination (NaN rows: none).
+    t_spawn : ndarray, s, optional
+        Time each UAV entered.
+    t_expected : ndarray, s, optional
+        Flight time to the destination without avoidance (NaN: unknown).
+    t : float, s, optional
+        Current time.
+
+    The optional fields are for laws that weigh progress to the destination
+    (``sgt``); the others ignore them.
     """
 
     pos: np.ndarray
@@ -32,6 +43,10 @@ class OwnState:
     speed: np.ndarray
     r_min: np.ndarray
     cooperative: np.ndarray
+    dest: np.ndarray | None = None
+    t_spawn: np.ndarray | None = None
+    t_expected: np.ndarray | None = None
+    t: float | None = None
 
 
 @dataclass(frozen=True)

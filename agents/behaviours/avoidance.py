@@ -63,9 +63,11 @@ class Avoidance:
     def command(self, ctx: TickContext, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Commands for ``rows`` (avoidance sees every UAV as a possible threat)."""
         f, s = ctx.fleet, ctx.slots
+        expected = f.d_ideal[s] if "d_ideal" in f.columns else np.full(s.size, np.nan)
         own = OwnState(
             pos=f.pos[s], vel=f.vel[s], heading=f.heading[s], speed=f.speed[s],
             r_min=f.r_min[s], cooperative=f.cooperative[s],
+            dest=f.dest[s], t_spawn=f.t_spawn[s], t_expected=expected, t=ctx.t,
         )
         res = self.law.decide(own, ctx.sensed(), ctx.dt)
         self.last = res
