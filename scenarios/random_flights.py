@@ -50,6 +50,8 @@ SCHEMA = {
                             doc="avoidance law"),
             "r_des": Field("length", None, positive=True, doc="desired separation"),
             "lam": Field("float", 0.5, nonnegative=True, doc="gain lambda of Eq. 2.8"),
+            "r_nm": Field("length", None, positive=True,
+                          doc="near-miss radius the law avoids (sgt; default: metrics.near_miss)"),
         },
     ),
     "sensing": Section(
@@ -68,6 +70,10 @@ SCHEMA = {
 }
 
 
+#: Laws that do not use ``avoidance.r_des``.
+_NO_R_DES = ("none", "sgt")
+
+
 def _validate(c: Checked, src: str) -> None:
     rf = c.given["random_flights"]
     if rf["r_inner"] >= rf["r_outer"]:
@@ -75,7 +81,7 @@ def _validate(c: Checked, src: str) -> None:
                             f"less than random_flights.r_outer ({rf['r_outer']:g})",
                             rf["r_inner"])
     av = c.given["avoidance"]
-    if av["method"] != "none" and av["r_des"] is None:
+    if av["method"] not in _NO_R_DES and av["r_des"] is None:
         raise ScenarioError(src, "avoidance.r_des",
                             f'a positive length (method "{av["method"]}" needs it)')
 
@@ -94,7 +100,10 @@ def build(sc: Scenario) -> Built:
         spawn_interval=rf["spawn_interval"], measure=rf["measure"], arrival_radius=arrival,
         uav=UAVTemplate(uav["speed"], uav["turn_rate_max"], uav["sensor_range"]),
     )
-    world.add_behaviour(Avoidance(av["method"], r_des=av["r_des"] or 1.0, lam=av["lam"]))
+    r_nm = av["r_nm"] or si["metrics"]["near_miss"]
+    world.add_behaviour(
+        Avoidance(av["method"], r_des=av["r_des"] or 1.0, lam=av["lam"], r_nm=r_nm)
+    )
     world.add_behaviour(Homing(gain=uav["homing_gain"]))
     flights.attach(world)
     near = NearMissMonitor(si["metrics"]["near_miss"], (flights.t_density, flights.t_end))
