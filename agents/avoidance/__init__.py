@@ -12,12 +12,14 @@ from agents.avoidance.base import AvoidanceLaw, AvoidanceResult
 from agents.avoidance.none import NoAvoidance
 from agents.avoidance.rca2d import RCA2D
 from agents.avoidance.rca3d import RCA3DI, RCA3DO
+from agents.avoidance.sgt import SGT
 
 METHODS: dict[str, type[AvoidanceLaw]] = {
     "none": NoAvoidance,
     "rca2d": RCA2D,
     "rca3d_o": RCA3DO,
     "rca3d_i": RCA3DI,
+    "sgt": SGT,
 }
 
 __all__ = [
@@ -25,6 +27,7 @@ __all__ = [
     "RCA2D",
     "RCA3DI",
     "RCA3DO",
+    "SGT",
     "AvoidanceLaw",
     "AvoidanceResult",
     "NoAvoidance",
