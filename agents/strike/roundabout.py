@@ -1,0 +1,263 @@
+"""Roundabout path to a point and its length, Eqs. (4.11)-(4.15).
+
+The roundabout path (Fig. 4.3a) first turns *away* from the target on a circle
+of radius ``R`` tangent to the velocity, goes round until the tangent from the
+circle points at the target, then flies straight to it. Unlike the shortest
+Dubins path, its length grows continuously with ``R``, so any arrival time at
+or after the minimum-radius one can be met by widening the turn (4.3).
+
+Conventions
+-----------
+SI units (m, s, rad); headings counter-clockwise from +x. In the UAV's own
+frame (origin at the UAV, +x along the heading) let the target be at
+``(a, b)``.
+
+* Case (a), ``b < 0`` (target on the right): counter-clockwise turn, centre
+  ``c = p + R (-sin psi, cos psi)`` (Eq. 4.11).
+* Case (b), ``b > 0`` (target on the left): clockwise turn, centre
+  ``c = p + R (sin psi, -cos psi)`` (Eq. 4.12).
+* ``b = 0`` and ``a > 0`` (dead ahead): no turn, the path is the straight
+  segment (arc 0). ``b = 0`` and ``a <= 0`` (dead astern): case (a).
+
+With ``d = |T - c|``, ``theta1 = arccos(R / d)`` and ``theta3`` the bearing of
+``T - c`` (Eq. 4.13), the straight leg is ``R tan(theta1) = sqrt(d^2 - R^2)``
+and the arc swept is
+
+* case (a): ``mod(theta3 - theta1 - psi + pi/2, 2 pi)``,
+* case (b): ``mod(psi + pi/2 - theta3 - theta1, 2 pi)``.
+
+These are Eqs. (4.14)/(4.15) in this package's angle convention (the printed
+equations measure the angles in the opposite sense, ``theta2 = pi/2 - psi``;
+negating ``psi`` and ``theta3`` turns one form into the other, modulo 2 pi).
+Off the heading line the arc lies in ``(pi, 2 pi)``; the path length is
+``R * arc + sqrt(d^2 - R^2)`` and the ETA is that over the speed (Eq. 4.14).
+Since the centre sits on the side away from the target, ``d >= R`` always, so
+the path exists for every radius and every target.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+_TWO_PI = 2.0 * np.pi
+
+
+class RoundaboutPath(NamedTuple):
+    """Geometry of a roundabout path; every field broadcasts like the inputs.
+
+    Attributes
+    ----------
+    turn : ndarray of int
+        +1 counter-clockwise (case a), -1 clockwise (case b), 0 straight.
+    center : ndarray, shape (..., 2), m
+        Centre of the turning circle, Eqs. (4.11)/(4.12).
+    arc : ndarray, rad
+        Angle swept on the circle, in ``[0, 2 pi]``.
+    straight : ndarray, m
+        Length of the final straight leg, ``R tan(theta1)``.
+    length : ndarray, m
+        ``radius * arc + straight``.
+    tangent_point : ndarray, shape (..., 2), m
+        Where the path leaves the circle.
+    exit_heading : ndarray, rad
+        Heading on the straight leg (and at the target), wrapped to ``[-pi, pi)``.
+    """
+
+    turn: np.ndarray
+    center: np.ndarray
+    arc: np.ndarray
+    straight: np.ndarray
+    length: np.ndarray
+    tangent_point: np.ndarray
+    exit_heading: np.ndarray
+
+
+def roundabout_path(
+    position: np.ndarray,
+    heading: np.ndarray | float,
+    radius: np.ndarray | float,
+    target: np.ndarray,
+    *,
+    loop_ahead: np.ndarray | bool = False,
+) -> RoundaboutPath:
+    """Roundabout path from a pose to a point, Eqs. (4.11)-(4.15).
+
+    Parameters
+    ----------
+    position : array_like, shape (..., 2), m
+        UAV position ``(x_i, y_i)``.
+    heading : array_like, shape (...), rad
+        UAV heading ``psi_i``, counter-clockwise from +x.
+    radius : array_like, shape (...), m
+        Turn radius ``R > 0``.
+    target : array_like, shape (..., 2), m
+        Target position ``(x_T, y_T)``.
+    loop_ahead : array_like of bool, shape (...), optional
+        For a target exactly dead ahead, go once round a counter-clockwise
+        circle (arc ``2 pi``) instead of flying straight. This is the limit of
+        the path as the target approaches the heading line from the right; the
+        simultaneous-strike planner uses it to lengthen a dead-ahead path.
+
+    Returns
+    -------
+    RoundaboutPath
+        Broadcast over the leading axes of all inputs.
+    """
+    p = np.asarray(position, dtype=float)
+    t = np.asarray(target, dtype=float)
+    psi = np.asarray(heading, dtype=float)
+    R = np.asarray(radius, dtype=float)
+    if np.any(R <= 0.0):
+        raise ValueError("turn radius must be positive")
+    shape = np.broadcast_shapes(p.shape[:-1], t.shape[:-1], psi.shape, R.shape,
+                                np.shape(loop_ahead))
+    p = np.broadcast_to(p, (*shape, 2))
+    t = np.broadcast_to(t, (*shape, 2))
+    psi = np.broadcast_to(psi, shape)
+    R = np.broadcast_to(R, shape)
+    loop = np.broadcast_to(np.asarray(loop_ahead, dtype=bool), shape)
+
+    cos_psi, sin_psi = np.cos(psi), np.sin(psi)
+    dx, dy = t[..., 0] - p[..., 0], t[..., 1] - p[..., 1]
+    a = cos_psi * dx + sin_psi * dy          # along the heading
+    b = -sin_psi * dx + cos_psi * dy         # to the left of the heading
+    ahead = (b == 0.0) & (a > 0.0)
+    turn = np.where(b > 0.0, -1, 1)          # case (b) clockwise, else case (a)
+
+    # Work in the UAV frame: centre at (0, turn * R); mirror case (b) onto
+    # case (a) by flipping the sign of the lateral coordinate.
+    bm = np.where(turn == 1, b, -b)          # <= 0: target on the right
+    ex, ey = a, bm - R                       # target relative to the centre
+    d = np.hypot(ex, ey)
+    ratio = np.clip(R / np.maximum(d, np.finfo(float).tiny), -1.0, 1.0)
+    theta1 = np.arccos(ratio)
+    straight = np.sqrt(np.maximum(d * d - R * R, 0.0))
+    arc = np.mod(np.arctan2(ey, ex) - theta1 + 0.5 * np.pi, _TWO_PI)
+    # Off the heading line the arc lies in (pi, 2 pi); a value near 0 there is
+    # round-off of a value near 2 pi.
+    arc = np.where(arc < 0.5 * np.pi, arc + _TWO_PI, arc)
+    arc = np.minimum(arc, _TWO_PI)
+    straight = np.where(ahead, a, straight)
+    arc = np.where(ahead, np.where(loop, _TWO_PI, 0.0), arc)
+    turn = np.where(ahead & ~loop, 0, turn)
+    at_target = (dx == 0.0) & (dy == 0.0)
+    arc = np.where(at_target, 0.0, arc)
+    straight = np.where(at_target, 0.0, straight)
+    turn = np.where(at_target, 0, turn)
+
+    s = np.where(turn == 0, 1.0, turn.astype(float))
+    nx, ny = -sin_psi * s, cos_psi * s       # unit vector from UAV to centre
+    center = np.stack([p[..., 0] + R * nx, p[..., 1] + R * ny], axis=-1)
+    phi0 = np.arctan2(-ny, -nx)              # UAV's angle seen from the centre
+    phit = phi0 + s * arc
+    tangent = np.stack([center[..., 0] + R * np.cos(phit),
+                        center[..., 1] + R * np.sin(phit)], axis=-1)
+    tangent = np.where((turn == 0)[..., None], p, tangent)
+    exit_heading = np.mod(psi + s * arc + np.pi, _TWO_PI) - np.pi
+    length = R * arc + straight
+    return RoundaboutPath(turn, center, arc, straight, length, tangent, exit_heading)
+
+
+def roundabout_length(
+    position: np.ndarray,
+    heading: np.ndarray | float,
+    radius: np.ndarray | float,
+    target: np.ndarray,
+) -> np.ndarray:
+    """Length of the roundabout path, m (the numerator of Eqs. 4.14/4.15).
+
+    Parameters are as in :func:`roundabout_path`.
+    """
+    return roundabout_path(position, heading, radius, target).length
+
+
+def roundabout_eta(
+    position: np.ndarray,
+    heading: np.ndarray | float,
+    speed: np.ndarray | float,
+    radius: np.ndarray | float,
+    target: np.ndarray,
+) -> np.ndarray:
+    """Earliest time of arrival along the roundabout path, s, Eqs. (4.14)/(4.15).
+
+    Parameters
+    ----------
+    position : array_like, shape (..., 2), m
+    heading : array_like, shape (...), rad
+        Counter-clockwise from +x.
+    speed : array_like, shape (...), m/s
+        Constant ground speed ``V_i > 0``.
+    radius : array_like, shape (...), m
+        Turn radius (the minimum turn radius gives the ETA a UAV proposes).
+    target : array_like, shape (..., 2), m
+
+    Returns
+    -------
+    ndarray, shape (...), s
+        Path length over speed. Continuous and non-decreasing in ``radius``
+        (strictly increasing unless the target is dead ahead, where it is the
+        straight-line time ``|T - p| / V``).
+
+    Examples
+    --------
+    >>> float(roundabout_eta([0.0, 0.0], 0.0, 10.0, 50.0, [1000.0, 0.0]))
+    100.0
+    """
+    v = np.asarray(speed, dtype=float)
+    if np.any(v <= 0.0):
+        raise ValueError("speed must be positive")
+    return roundabout_path(position, heading, radius, target).length / v
+
+
+class Pose(NamedTuple):
+    """A point on a path: position (..., 2) in m and heading in rad."""
+
+    position: np.ndarray
+    heading: np.ndarray
+
+
+def roundabout_pose(
+    position: np.ndarray,
+    heading: np.ndarray | float,
+    radius: np.ndarray | float,
+    target: np.ndarray,
+    distance: np.ndarray | float,
+    *,
+    loop_ahead: np.ndarray | bool = False,
+) -> Pose:
+    """Pose after flying ``distance`` metres along the roundabout path.
+
+    Parameters
+    ----------
+    position, heading, radius, target, loop_ahead
+        As in :func:`roundabout_path`.
+    distance : array_like, shape (...), m
+        Distance flown from the start; clipped to ``[0, length]`` (beyond the
+        end the pose stays at the target with the exit heading).
+
+    Returns
+    -------
+    Pose
+        Position (..., 2) in m and heading in rad (wrapped to ``[-pi, pi)``).
+    """
+    path = roundabout_path(position, heading, radius, target, loop_ahead=loop_ahead)
+    p = np.broadcast_to(np.asarray(position, dtype=float), path.center.shape)
+    psi = np.broadcast_to(np.asarray(heading, dtype=float), path.arc.shape)
+    R = np.broadcast_to(np.asarray(radius, dtype=float), path.arc.shape)
+    s = np.clip(np.asarray(distance, dtype=float), 0.0, path.length)
+    on_arc = s < R * path.arc
+    sign = np.where(path.turn == 0, 1.0, path.turn.astype(float))
+    swept = np.where(on_arc, s / R, path.arc)
+    phi0 = np.arctan2(p[..., 1] - path.center[..., 1], p[..., 0] - path.center[..., 0])
+    phi = phi0 + sign * swept
+    arc_pos = np.stack([path.center[..., 0] + R * np.cos(phi),
+                        path.center[..., 1] + R * np.sin(phi)], axis=-1)
+    rest = np.maximum(s - R * path.arc, 0.0)
+    hx, hy = np.cos(path.exit_heading), np.sin(path.exit_heading)
+    line_pos = np.stack([path.tangent_point[..., 0] + rest * hx,
+                         path.tangent_point[..., 1] + rest * hy], axis=-1)
+    pos = np.where(on_arc[..., None], arc_pos, line_pos)
+    hdg = np.where(on_arc, psi + sign * swept, path.exit_heading)
+    return Pose(pos, np.mod(hdg + np.pi, _TWO_PI) - np.pi)
