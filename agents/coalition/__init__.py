@@ -1,0 +1,69 @@
+"""Coalition formation: who prosecutes a target, and when (thesis Ch. 4).
+
+Every entry of :data:`ALGORITHMS` has the signature
+``algorithm(required, candidates, *, seed=None) -> (members, coalition_time) | None``
+where ``candidates`` is a list of ``(uav_id, resources, eta)``.
+
+* :func:`ptcfa` - Algorithms 4.1 + 4.2, polynomial time, time-optimal.
+* :func:`ocfa` - Algorithm 4.3, time-optimal and smallest (integer programme).
+* :func:`pso` - Algorithm 4.4 on one target; :func:`solve_global` is the
+  global solution for all known targets at once.
+"""
+
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+from agents.coalition.global_problem import (
+    Assignment,
+    Evaluation,
+    GlobalProblem,
+    evaluate,
+)
+from agents.coalition.ocfa import min_size_coalition, ocfa
+from agents.coalition.pso import GlobalSolution, pso, solve_global
+from agents.coalition.ptcfa import min_time_coalition, prune, ptcfa
+from agents.coalition.resources import Candidate, Coalition, consumption
+
+CoalitionAlgorithm = Callable[..., Coalition | None]
+
+#: Coalition algorithms by the name scenario files use (``coalition.algorithm``).
+ALGORITHMS: dict[str, CoalitionAlgorithm] = {"ptcfa": ptcfa, "ocfa": ocfa, "pso": pso}
+
+
+def form_coalition(
+    name: str,
+    required: Sequence[float] | np.ndarray,
+    candidates: Iterable[Candidate],
+    **kwargs: Any,
+) -> Coalition | None:
+    """Run the algorithm registered as ``name``; unknown names raise ``KeyError``."""
+    try:
+        algorithm = ALGORITHMS[name]
+    except KeyError:
+        raise KeyError(f"unknown coalition algorithm {name!r}; "
+                       f"choose one of {sorted(ALGORITHMS)}") from None
+    return algorithm(required, candidates, **kwargs)
+
+
+__all__ = [
+    "ALGORITHMS",
+    "Assignment",
+    "Candidate",
+    "Coalition",
+    "CoalitionAlgorithm",
+    "Evaluation",
+    "GlobalProblem",
+    "GlobalSolution",
+    "consumption",
+    "evaluate",
+    "form_coalition",
+    "min_size_coalition",
+    "min_time_coalition",
+    "ocfa",
+    "prune",
+    "pso",
+    "ptcfa",
+    "solve_global",
+]
