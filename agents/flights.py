@@ -65,6 +65,12 @@ class RandomFlights:
     arrival_radius : float, m
         Distance to the destination that counts as arrival.
     uav : UAVTemplate
+    altitude_band : float, m
+        Entry and destination altitudes are uniform in ``[0, altitude_band]``
+        (perturbed random flights, Table 2.7); 0 keeps the flights planar.
+    h : float, m
+        The destinations lie on a plane ``h`` above the entry plane (modified
+        random flights, Fig. 2.17).
 
     Notes
     -----
@@ -82,6 +88,8 @@ class RandomFlights:
     measure: float
     arrival_radius: float
     uav: UAVTemplate
+    altitude_band: float = 0.0
+    h: float = 0.0
     arrivals: list[Arrival] = field(default_factory=list)
     spawned: int = 0
 
@@ -111,8 +119,12 @@ class RandomFlights:
 
     def _spawn_one(self, world: World) -> None:
         a_out, a_in = self._rng.uniform(0.0, 2.0 * math.pi, size=2)
-        start = np.array([self.r_outer * math.cos(a_out), self.r_outer * math.sin(a_out), 0.0])
-        dest = np.array([self.r_inner * math.cos(a_in), self.r_inner * math.sin(a_in), 0.0])
+        z0 = z1 = 0.0
+        if self.altitude_band > 0:
+            z0, z1 = self._rng.uniform(0.0, self.altitude_band, size=2)
+        start = np.array([self.r_outer * math.cos(a_out), self.r_outer * math.sin(a_out), z0])
+        dest = np.array([self.r_inner * math.cos(a_in), self.r_inner * math.sin(a_in),
+                         z1 + self.h])
         d = float(np.linalg.norm(dest - start))
         v = self.uav.speed
         steps = max(0, math.ceil((d - self.arrival_radius) / (v * world.dt) - 1e-9))
@@ -120,6 +132,7 @@ class RandomFlights:
             pos=start,
             dest=dest,
             heading=math.atan2(dest[1] - start[1], dest[0] - start[0]),
+            vel=v * (dest - start) / d,
             speed=v,
             turn_rate_max=self.uav.turn_rate_max,
             sensor_range=self.uav.sensor_range,
@@ -139,7 +152,7 @@ class RandomFlights:
         slots = f.live()
         if slots.size == 0:
             return
-        gap = f.pos[slots, :2] - f.dest[slots, :2]
+        gap = f.pos[slots] - f.dest[slots]
         done = slots[np.einsum("ij,ij->i", gap, gap) <= self.arrival_radius**2]
         for s in done.tolist():
             actual = t - float(f.t_spawn[s])

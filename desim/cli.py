@@ -44,6 +44,9 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("scenario", type=Path)
     v.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE")
+    pr = sub.add_parser("plot-run", help="draw a run's trajectories and near misses as PNG")
+    pr.add_argument("run_dir", type=Path, help="a run folder")
+    pr.add_argument("--out", type=Path, help="PNG to write (default RUN_DIR/trajectories.png)")
     return p
 
 
@@ -90,7 +93,21 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-COMMANDS = {"run": _cmd_run, "validate": _cmd_validate}
+def _cmd_plot_run(args: argparse.Namespace) -> int:
+    from desim.plots import plot_run
+    from scenarios.errors import ScenarioError
+
+    if not (args.run_dir / "states.parquet").is_file():
+        raise ScenarioError(str(args.run_dir), "", "a run folder with states.parquet")
+    try:
+        out = plot_run(args.run_dir, args.out)
+    except FileNotFoundError as exc:
+        raise ScenarioError(str(args.run_dir), "", f"fleet samples to draw ({exc})") from None
+    print(out)
+    return EXIT_OK
+
+
+COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "plot-run": _cmd_plot_run}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

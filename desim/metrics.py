@@ -20,7 +20,8 @@ class NearMissMonitor:
 
     A pair counts once each time it comes inside the radius, not once per
     step it stays inside (DESIGN.md). Every entry is traced as ``near_miss``
-    (``uav`` < ``other``, data: distance); only entries inside the measurement
+    (``uav`` < ``other``; data: ``distance`` and the pair's midpoint ``x, y, z``,
+    m); only entries inside the measurement
     window count in :attr:`count`.
 
     Parameters
@@ -58,9 +59,12 @@ class NearMissMonitor:
         if not new.any():
             return
         order = np.flatnonzero(new)[np.argsort(keys[new])]
-        d = np.linalg.norm(pos[pairs[order, 0]] - pos[pairs[order, 1]], axis=1)
+        pa, pb = pos[pairs[order, 0]], pos[pairs[order, 1]]
+        mid = 0.5 * (pa + pb)
         world.trace.events(
-            t, "near_miss", lo[order], hi[order], [{"distance": float(x)} for x in d]
+            t, "near_miss", lo[order], hi[order],
+            fields={"distance": np.linalg.norm(pa - pb, axis=1),
+                    "x": mid[:, 0], "y": mid[:, 1], "z": mid[:, 2]},
         )
         self.total += order.size
         if self.window[0] <= t <= self.window[1]:

@@ -29,6 +29,12 @@ SCHEMA = {
                              doc="measured s after the density is reached"),
             "arrival_radius": Field("length", None, positive=True,
                                     doc="distance that counts as arrival (default: one step)"),
+            "altitude_band": Field("length", 0.0, nonnegative=True,
+                                   doc="entry and destination altitudes uniform in [0, band] "
+                                       "(perturbed random flights, Table 2.7)"),
+            "h": Field("length", 0.0,
+                       doc="height of the destination plane above the entry plane "
+                           "(modified random flights, Fig. 2.17)"),
         },
         doc="the test case of 2.5.1",
         required=True,
@@ -41,6 +47,8 @@ SCHEMA = {
             "sensor_range": Field("length", REQUIRED, positive=True, doc="sensor range"),
             "homing_gain": Field("float", 1.0, positive=True,
                                  doc="proportional homing gain near the desired heading, 1/s"),
+            "model": Field("str", "auto", choices=("auto", "kinematic2d", "kinematic3d"),
+                           doc="vehicle model; auto: 3-D when the law or the geometry is"),
         },
         required=True,
     ),
@@ -74,24 +82,49 @@ SCHEMA = {
 _NO_R_DES = ("none", "sgt")
 
 
+#: Laws that command accelerations out of the horizontal plane.
+THREE_D_METHODS = ("rca3d_o", "rca3d_i")
+
+
 def _validate(c: Checked, src: str) -> None:
     rf = c.given["random_flights"]
     if rf["r_inner"] >= rf["r_outer"]:
         raise ScenarioError(src, "random_flights.r_inner",
                             f"less than random_flights.r_outer ({rf['r_outer']:g})",
                             rf["r_inner"])
+    if c.given["uav"]["model"] == "kinematic2d" and (rf["altitude_band"] > 0 or rf["h"] != 0):
+        key = "random_flights.h" if rf["h"] != 0 else "random_flights.altitude_band"
+        raise ScenarioError(src, "uav.model", f'"kinematic3d" or "auto" ({key} is not zero)',
+                            "kinematic2d")
+    if c.given["uav"]["model"] == "kinematic2d" and c.given["avoidance"]["method"] in (
+        THREE_D_METHODS
+    ):
+        raise ScenarioError(src, "uav.model", '"kinematic3d" or "auto" for a 3-D law',
+                            "kinematic2d")
     av = c.given["avoidance"]
     if av["method"] not in _NO_R_DES and av["r_des"] is None:
         raise ScenarioError(src, "avoidance.r_des",
                             f'a positive length (method "{av["method"]}" needs it)')
 
 
+def _model(sc: Scenario) -> str:
+    """The vehicle model: as set, or 3-D when the law or the geometry needs it."""
+    choice = sc.given["uav"]["model"]
+    if choice != "auto":
+        return choice
+    rf = sc.si["random_flights"]
+    three_d = (sc.given["avoidance"]["method"] in THREE_D_METHODS
+               or rf["altitude_band"] > 0 or rf["h"] != 0)
+    return "kinematic3d" if three_d else "kinematic2d"
+
+
 def build(sc: Scenario) -> Built:
     """Assemble the world of a random-flights scenario."""
     si = sc.si
     rf, uav, av, sen = si["random_flights"], si["uav"], si["avoidance"], si["sensing"]
+    model = _model(sc)
     world = World(
-        dt=sc.dt, seed=sc.seed, model="kinematic2d",
+        dt=sc.dt, seed=sc.seed, model=model,
         sigma_pos=sen["sigma_pos"], sigma_heading=sen["sigma_heading"],
     )
     arrival = rf["arrival_radius"] or uav["speed"] * sc.dt
@@ -99,12 +132,13 @@ def build(sc: Scenario) -> Built:
         count=rf["count"], r_outer=rf["r_outer"], r_inner=rf["r_inner"],
         spawn_interval=rf["spawn_interval"], measure=rf["measure"], arrival_radius=arrival,
         uav=UAVTemplate(uav["speed"], uav["turn_rate_max"], uav["sensor_range"]),
+        altitude_band=rf["altitude_band"], h=rf["h"],
     )
     r_nm = av["r_nm"] or si["metrics"]["near_miss"]
     world.add_behaviour(
         Avoidance(av["method"], r_des=av["r_des"] or 1.0, lam=av["lam"], r_nm=r_nm)
     )
-    world.add_behaviour(Homing(gain=uav["homing_gain"]))
+    world.add_behaviour(Homing(gain=uav["homing_gain"], planar=model == "kinematic2d"))
     flights.attach(world)
     near = NearMissMonitor(si["metrics"]["near_miss"], (flights.t_density, flights.t_end))
     world.add_hook(near)

@@ -148,3 +148,22 @@ def test_toml_syntax_error_names_the_file(tmp_path):
 def test_missing_file(tmp_path):
     with pytest.raises(ScenarioError, match="readable file"):
         load(tmp_path / "nope.toml")
+
+
+def test_planar_model_refuses_3d_geometry_and_laws():
+    d = _doc()
+    d["uav"]["model"] = "kinematic2d"
+    d["random_flights"]["h"] = 20.0
+    assert 'uav.model = "kinematic2d"' in _error(d)
+    d = _doc()
+    d["uav"]["model"] = "kinematic2d"
+    d["avoidance"]["method"] = "rca3d_o"
+    assert "3-D law" in _error(d)
+
+
+def test_auto_model_follows_law_and_geometry():
+    from scenarios.random_flights import _model
+
+    assert _model(load(TABLE)) == "kinematic2d"
+    assert _model(load(TABLE, {"avoidance.method": "rca3d_i"})) == "kinematic3d"
+    assert _model(load(TABLE, {"random_flights.altitude_band": 5.0})) == "kinematic3d"

@@ -1,0 +1,42 @@
+"""Pictures of a run: valid PNGs of the expected size."""
+
+from __future__ import annotations
+
+import struct
+
+import pytest
+
+from desim.cli import main
+from desim.plots import plot_run
+from desim.run import run
+from scenarios import load
+from tests.conftest import SCENARIOS
+
+
+def _png_size(path):
+    head = path.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n"
+    return struct.unpack(">II", head[16:24])
+
+
+@pytest.mark.parametrize(("name", "width"), [("table-2.1.toml", 840),
+                                             ("table-2.8-case1.toml", 1680)])
+def test_plot_run_draws_top_and_side_views(tmp_path, name, width):
+    over = {"random_flights.count": 8, "random_flights.measure": 300.0,
+            "avoidance.method": "none"}
+    run(load(SCENARIOS / name, over), tmp_path / "r")
+    out = plot_run(tmp_path / "r", dpi=120)
+    assert out == tmp_path / "r" / "trajectories.png"
+    assert _png_size(out) == (width, 840)  # 7 in per view at 120 dpi
+
+
+def test_plot_run_cli(tmp_path, capsys):
+    run(load(SCENARIOS / "table-2.1.toml", {"random_flights.count": 4,
+                                            "random_flights.measure": 100.0}), tmp_path / "r")
+    assert main(["plot-run", str(tmp_path / "r"), "--out", str(tmp_path / "x.png")]) == 0
+    assert (tmp_path / "x.png").stat().st_size > 1000
+
+
+def test_plot_run_of_a_non_run_folder_exits_2(tmp_path, capsys):
+    assert main(["plot-run", str(tmp_path)]) == 2
+    assert "states.parquet" in capsys.readouterr().err
