@@ -27,14 +27,31 @@ class UAVTemplate:
 
     Attributes
     ----------
-    speed : float, m/s
-    turn_rate_max : float, rad/s
+    speed : float or tuple of float, m/s
+        One airspeed, or a list to draw from uniformly per spawned UAV
+        (heterogeneous fleets, 3.6.5).
+    turn_rate_max : float or tuple of float, rad/s
+        One limit, or one per entry of ``speed`` (the matching limit).
     sensor_range : float, m
     """
 
-    speed: float
-    turn_rate_max: float
+    speed: float | tuple[float, ...]
+    turn_rate_max: float | tuple[float, ...]
     sensor_range: float
+
+    def draw(self, rng: np.random.Generator) -> tuple[float, float]:
+        """Speed and turn-rate limit of the next UAV (no draw for a single speed)."""
+        if isinstance(self.speed, tuple):
+            k = int(rng.integers(len(self.speed)))
+            w = self.turn_rate_max[k] if isinstance(self.turn_rate_max, tuple) else \
+                self.turn_rate_max
+            return float(self.speed[k]), float(w)
+        return float(self.speed), float(self.turn_rate_max)  # type: ignore[arg-type]
+
+    @property
+    def fastest(self) -> float:
+        """Highest airspeed of the template, m/s."""
+        return max(self.speed) if isinstance(self.speed, tuple) else float(self.speed)
 
 
 @dataclass
@@ -126,7 +143,7 @@ class RandomFlights:
         dest = np.array([self.r_inner * math.cos(a_in), self.r_inner * math.sin(a_in),
                          z1 + self.h])
         d = float(np.linalg.norm(dest - start))
-        v = self.uav.speed
+        v, w = self.uav.draw(self._rng)
         steps = max(0, math.ceil((d - self.arrival_radius) / (v * world.dt) - 1e-9))
         world.spawn(
             pos=start,
@@ -134,7 +151,7 @@ class RandomFlights:
             heading=math.atan2(dest[1] - start[1], dest[0] - start[0]),
             vel=v * (dest - start) / d,
             speed=v,
-            turn_rate_max=self.uav.turn_rate_max,
+            turn_rate_max=w,
             sensor_range=self.uav.sensor_range,
             t_ideal=steps * world.dt,
             d_ideal=d / v,

@@ -41,8 +41,12 @@ SCHEMA = {
     ),
     "uav": Section(
         {
-            "speed": Field("speed", REQUIRED, positive=True, doc="airspeed"),
-            "turn_rate_max_deg": Field("rate", REQUIRED, positive=True,
+            "speed": Field("speed", None, positive=True, doc="airspeed (or give speeds)"),
+            "speeds": Field("speeds", None, positive=True,
+                            doc="airspeeds drawn uniformly per UAV (heterogeneous fleet)"),
+            "turn_rates_max_deg": Field("rates", None, positive=True,
+                                        doc="turn-rate limit matching each of speeds, deg/s"),
+            "turn_rate_max_deg": Field("rate", None, positive=True,
                                        doc="maximum turn rate, deg/s"),
             "sensor_range": Field("length", REQUIRED, positive=True, doc="sensor range"),
             "homing_gain": Field("float", 1.0, positive=True,
@@ -92,6 +96,25 @@ def _validate(c: Checked, src: str) -> None:
         raise ScenarioError(src, "random_flights.r_inner",
                             f"less than random_flights.r_outer ({rf['r_outer']:g})",
                             rf["r_inner"])
+    u = c.given["uav"]
+    if (u["speed"] is None) == (u["speeds"] is None):
+        raise ScenarioError(src, "uav.speed", "exactly one of uav.speed and uav.speeds",
+                            u["speed"] if u["speed"] is not None else ScenarioError._MISSING)
+    if u["speeds"] is not None and len(u["speeds"]) == 0:
+        raise ScenarioError(src, "uav.speeds", "at least one speed", u["speeds"])
+    if (u["turn_rate_max_deg"] is None) == (u["turn_rates_max_deg"] is None):
+        raise ScenarioError(
+            src, "uav.turn_rate_max_deg",
+            "exactly one of uav.turn_rate_max_deg and uav.turn_rates_max_deg",
+            u["turn_rate_max_deg"] if u["turn_rate_max_deg"] is not None
+            else ScenarioError._MISSING,
+        )
+    if u["turn_rates_max_deg"] is not None and (
+        u["speeds"] is None or len(u["turn_rates_max_deg"]) != len(u["speeds"])
+    ):
+        n = "uav.speeds" if u["speeds"] is not None else "a uav.speeds list"
+        raise ScenarioError(src, "uav.turn_rates_max_deg", f"one rate for each of {n}",
+                            u["turn_rates_max_deg"])
     if c.given["uav"]["model"] == "kinematic2d" and (rf["altitude_band"] > 0 or rf["h"] != 0):
         key = "random_flights.h" if rf["h"] != 0 else "random_flights.altitude_band"
         raise ScenarioError(src, "uav.model", f'"kinematic3d" or "auto" ({key} is not zero)',
@@ -127,11 +150,16 @@ def build(sc: Scenario) -> Built:
         dt=sc.dt, seed=sc.seed, model=model,
         sigma_pos=sen["sigma_pos"], sigma_heading=sen["sigma_heading"],
     )
-    arrival = rf["arrival_radius"] or uav["speed"] * sc.dt
+    template = UAVTemplate(
+        tuple(uav["speeds"]) if uav["speeds"] else uav["speed"],
+        tuple(uav["turn_rates_max"]) if uav["turn_rates_max"] else uav["turn_rate_max"],
+        uav["sensor_range"],
+    )
+    arrival = rf["arrival_radius"] or template.fastest * sc.dt
     flights = RandomFlights(
         count=rf["count"], r_outer=rf["r_outer"], r_inner=rf["r_inner"],
         spawn_interval=rf["spawn_interval"], measure=rf["measure"], arrival_radius=arrival,
-        uav=UAVTemplate(uav["speed"], uav["turn_rate_max"], uav["sensor_range"]),
+        uav=template,
         altitude_band=rf["altitude_band"], h=rf["h"],
     )
     r_nm = av["r_nm"] or si["metrics"]["near_miss"]

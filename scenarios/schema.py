@@ -22,7 +22,11 @@ REQUIRED = object()
 #: Field kinds and how they convert to SI. ``length`` and ``speed`` scale by the
 #: file's length unit; ``angle``/``rate`` are degrees (per second) -> rad (per s).
 KINDS = ("int", "float", "str", "bool", "length", "speed", "time", "angle", "rate",
-         "lengths", "floats", "ints")
+         "lengths", "speeds", "rates", "floats", "ints")
+
+#: List kinds and the kind of their elements.
+_LISTS = {"lengths": "length", "speeds": "speed", "rates": "rate", "floats": "float",
+          "ints": "int"}
 
 _EXPECT = {
     "int": "an integer",
@@ -35,6 +39,8 @@ _EXPECT = {
     "angle": "an angle in degrees",
     "rate": "a rate in degrees/s",
     "lengths": "a list of lengths",
+    "speeds": "a list of speeds (length/s)",
+    "rates": "a list of rates in degrees/s",
     "floats": "a list of numbers",
     "ints": "a list of integers",
 }
@@ -141,10 +147,10 @@ def _is_number(v: Any) -> bool:
 def _convert(f: Field, v: Any, length_unit: float, src: str, key: str) -> Any:
     bad = ScenarioError(src, key, f.expectation(), v)
     k = f.kind
-    if k in ("lengths", "floats", "ints"):
+    if k in _LISTS:
         if not isinstance(v, list):
             raise bad
-        elem = {"lengths": "length", "floats": "float", "ints": "int"}[k]
+        elem = _LISTS[k]
         if f.length and len(v) not in f.length:
             raise bad
         sub = Field(elem, positive=f.positive, nonnegative=f.nonnegative, maximum=f.maximum)

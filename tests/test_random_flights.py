@@ -102,3 +102,44 @@ def test_sensing_noise_is_seeded_and_zero_noise_is_exact():
     zero = run(load(TABLE, {**SHORT, "sensing.sigma_pos": 0.0})).to_pandas()
     assert clean.equals(zero)
     assert not a.equals(clean)
+
+
+def _hetero_doc(**uav):
+    import tomllib
+
+    doc = tomllib.loads(TABLE.read_text())
+    del doc["uav"]["speed"], doc["uav"]["turn_rate_max_deg"]
+    doc["uav"].update(uav)
+    doc["random_flights"].update(count=15, measure=600.0)
+    return doc
+
+
+def test_heterogeneous_speeds_with_matching_turn_rates():
+    """3.6.5: each UAV draws one of the listed speeds and keeps it, with its own limit."""
+    from scenarios import load_document
+
+    speeds = [0.1, 0.14, 0.18]  # mi/s
+    rates = [6.0, 5.0, 4.0]  # deg/s
+    sc = load_document(_hetero_doc(speeds=speeds, turn_rates_max_deg=rates), "het.toml")
+    res = run(sc)
+    tr = decode_data(res.to_pandas().query("kind == 'spawn'"))
+    mile = 1609.344
+    drawn = sorted(set(np.round(tr["data.speed"] / mile, 6)))
+    assert drawn == speeds
+    f = res.world.fleet
+    live = f.live()
+    for v, w in zip(f.speed[live] / mile, np.degrees(f.turn_rate_max[live]), strict=True):
+        assert w == pytest.approx(rates[speeds.index(round(v, 6))])
+    assert res.summary["finished"] > 0
+    assert res.summary["efficiency"] > 80.0
+
+
+def test_speed_and_speeds_are_exclusive():
+    from scenarios import ScenarioError, load_document
+
+    doc = _hetero_doc(speeds=[0.1], speed=0.1, turn_rate_max_deg=5.0)
+    with pytest.raises(ScenarioError, match=r"exactly one of uav\.speed and uav\.speeds"):
+        load_document(doc, "het.toml")
+    doc = _hetero_doc(speeds=[0.1, 0.2], turn_rates_max_deg=[5.0])
+    with pytest.raises(ScenarioError, match=r"uav\.turn_rates_max_deg"):
+        load_document(doc, "het.toml")

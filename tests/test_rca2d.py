@@ -128,3 +128,19 @@ def test_non_cooperative_uav_never_deviates():
     # still on the x axis, moved straight by V t
     assert w.fleet.pos[s, 1] == pytest.approx(0.0, abs=1e-6)
     assert w.fleet.pos[s, 0] == pytest.approx(start[0] - V500 * 100.0, rel=1e-9)
+
+
+@pytest.mark.parametrize(("v2_mph", "w2_deg"), [(300.0, 8.0), (700.0, 3.5)])
+def test_heterogeneous_pair_keeps_5_miles(v2_mph, w2_deg):
+    """Per-UAV speed and turn limit (2.2.5): a slow and a fast UAV head-on still separate."""
+    w = World(dt=1.0)
+    v2 = v2_mph * MILE / 3600.0
+    specs = ((1, (0.0, 0.0, 0.0), 0.0, V500, W5),
+             (2, (10 * MILE, 0.0, 0.0), math.pi, v2, math.radians(w2_deg)))
+    for uid, p, h, v, rate in specs:
+        far = np.array(p) + 60 * MILE * np.array([math.cos(h), math.sin(h), 0.0])
+        w.spawn(id=uid, pos=p, heading=h, speed=v, turn_rate_max=rate,
+                sensor_range=10 * MILE, dest=far)
+    w.add_behaviour(Avoidance("rca2d", r_des=6 * MILE, lam=0.5))
+    w.add_behaviour(Homing())
+    assert _min_separation(w, 150.0) > 5 * MILE
