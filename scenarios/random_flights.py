@@ -4,13 +4,21 @@ from __future__ import annotations
 
 from typing import Any
 
-from agents.avoidance import METHODS
-from agents.behaviours.avoidance import Avoidance
-from agents.behaviours.homing import Homing
 from agents.flights import RandomFlights, UAVTemplate
 from desim.metrics import NearMissMonitor, efficiency
 from desim.world import World
-from scenarios.common import TRACE, UNITS, scenario_section
+from scenarios.common import (
+    AVOIDANCE,
+    SENSING,
+    TRACE,
+    UAV_FIELDS,
+    UNITS,
+    add_guidance,
+    check_planar_law,
+    check_r_des,
+    scenario_section,
+    vehicle_model,
+)
 from scenarios.errors import ScenarioError
 from scenarios.kinds import Built, Kind, register
 from scenarios.loader import Scenario
@@ -48,46 +56,18 @@ SCHEMA = {
                                         doc="turn-rate limit matching each of speeds, deg/s"),
             "turn_rate_max_deg": Field("rate", None, positive=True,
                                        doc="maximum turn rate, deg/s"),
-            "sensor_range": Field("length", REQUIRED, positive=True, doc="sensor range"),
-            "homing_gain": Field("float", 1.0, positive=True,
-                                 doc="proportional homing gain near the desired heading, 1/s"),
-            "model": Field("str", "auto", choices=("auto", "kinematic2d", "kinematic3d"),
-                           doc="vehicle model; auto: 3-D when the law or the geometry is"),
+            **UAV_FIELDS,
         },
         required=True,
     ),
-    "avoidance": Section(
-        {
-            "method": Field("str", "rca2d", choices=tuple(sorted(METHODS)),
-                            doc="avoidance law"),
-            "r_des": Field("length", None, positive=True, doc="desired separation"),
-            "lam": Field("float", 0.5, nonnegative=True, doc="gain lambda of Eq. 2.8"),
-            "r_nm": Field("length", None, positive=True,
-                          doc="near-miss radius the law avoids (sgt; default: metrics.near_miss)"),
-        },
-    ),
-    "sensing": Section(
-        {
-            "sigma_pos": Field("length", 0.0, nonnegative=True,
-                               doc="std. dev. of sensed neighbour x and y"),
-            "sigma_heading_deg": Field("angle", 0.0, nonnegative=True,
-                                       doc="std. dev. of sensed neighbour heading, deg"),
-        },
-    ),
+    "avoidance": AVOIDANCE,
+    "sensing": SENSING,
     "metrics": Section(
         {"near_miss": Field("length", REQUIRED, positive=True, doc="near-miss radius")},
         required=True,
     ),
     "trace": TRACE,
 }
-
-
-#: Laws that do not use ``avoidance.r_des``.
-_NO_R_DES = ("none", "sgt")
-
-
-#: Laws that command accelerations out of the horizontal plane.
-THREE_D_METHODS = ("rca3d_o", "rca3d_i")
 
 
 def _validate(c: Checked, src: str) -> None:
@@ -119,32 +99,20 @@ def _validate(c: Checked, src: str) -> None:
         key = "random_flights.h" if rf["h"] != 0 else "random_flights.altitude_band"
         raise ScenarioError(src, "uav.model", f'"kinematic3d" or "auto" ({key} is not zero)',
                             "kinematic2d")
-    if c.given["uav"]["model"] == "kinematic2d" and c.given["avoidance"]["method"] in (
-        THREE_D_METHODS
-    ):
-        raise ScenarioError(src, "uav.model", '"kinematic3d" or "auto" for a 3-D law',
-                            "kinematic2d")
-    av = c.given["avoidance"]
-    if av["method"] not in _NO_R_DES and av["r_des"] is None:
-        raise ScenarioError(src, "avoidance.r_des",
-                            f'a positive length (method "{av["method"]}" needs it)')
+    check_planar_law(c, src)
+    check_r_des(c, src)
 
 
 def _model(sc: Scenario) -> str:
     """The vehicle model: as set, or 3-D when the law or the geometry needs it."""
-    choice = sc.given["uav"]["model"]
-    if choice != "auto":
-        return choice
     rf = sc.si["random_flights"]
-    three_d = (sc.given["avoidance"]["method"] in THREE_D_METHODS
-               or rf["altitude_band"] > 0 or rf["h"] != 0)
-    return "kinematic3d" if three_d else "kinematic2d"
+    return vehicle_model(sc.given, rf["altitude_band"] > 0 or rf["h"] != 0)
 
 
 def build(sc: Scenario) -> Built:
     """Assemble the world of a random-flights scenario."""
     si = sc.si
-    rf, uav, av, sen = si["random_flights"], si["uav"], si["avoidance"], si["sensing"]
+    rf, uav, sen = si["random_flights"], si["uav"], si["sensing"]
     model = _model(sc)
     world = World(
         dt=sc.dt, seed=sc.seed, model=model,
@@ -162,11 +130,7 @@ def build(sc: Scenario) -> Built:
         uav=template,
         altitude_band=rf["altitude_band"], h=rf["h"],
     )
-    r_nm = av["r_nm"] or si["metrics"]["near_miss"]
-    world.add_behaviour(
-        Avoidance(av["method"], r_des=av["r_des"] or 1.0, lam=av["lam"], r_nm=r_nm)
-    )
-    world.add_behaviour(Homing(gain=uav["homing_gain"], planar=model == "kinematic2d"))
+    add_guidance(world, si, model)
     flights.attach(world)
     near = NearMissMonitor(si["metrics"]["near_miss"], (flights.t_density, flights.t_end))
     world.add_hook(near)
