@@ -1,10 +1,15 @@
-"""Random flights (thesis 2.5.1): Table 2.1, arrival-rule sensitivity, pairwise and scaling.
+"""Random flights (thesis 2.5): Tables 2.1, 2.3-2.8, Figs. 2.2 and 2.12-2.14, scaling.
 
 Usage::
 
-    python bench/random_flights.py table     [--seeds 20] [--workers 2]
-    python bench/random_flights.py arrival   [--seeds 20] [--workers 2]
-    python bench/random_flights.py pairwise
+    python bench/random_flights.py table     [--seeds 20] [--workers 2]   # Table 2.1
+    python bench/random_flights.py arrival   [--seeds 20] [--workers 2]   # arrival rule
+    python bench/random_flights.py pairwise                                # Fig. 2.2
+    python bench/random_flights.py noise     [--seeds 20] [--workers 2]   # Tables 2.3, 2.4
+    python bench/random_flights.py three_d   [--seeds 20] [--workers 2]   # Tables 2.5, 2.6
+    python bench/random_flights.py perturbed [--seeds 10] [--workers 2]   # Table 2.7
+    python bench/random_flights.py modified  [--seeds 10] [--workers 2]   # Table 2.8
+    python bench/random_flights.py density   [--seeds 20] [--workers 2]   # Figs. 2.12-2.14
     python bench/random_flights.py scaling   [--sizes 20 60 200 1000 5000]
 
 Each prints a Markdown table (the form used in docs/RESULTS.md).
@@ -38,8 +43,14 @@ THESIS_T21 = {20: (1.35, 99.09), 40: (3.75, 97.64), 60: (12.65, 96.39)}
 THESIS_SGT = {20: (1.95, 99.45), 40: (7.05, 97.94), 60: (17.85, 94.38)}
 
 
+#: Overrides applied to every run of a study (``--arrival-radius``).
+EXTRA: dict[str, Any] = {}
+
+
 def _one(overrides: dict[str, Any]) -> dict[str, Any]:
-    sc = scenarios.load(TABLE, {"trace.sample_every": 0.0, **overrides})
+    overrides = {**EXTRA, **overrides}
+    path = overrides.pop("file", TABLE)
+    sc = scenarios.load(path, {"trace.sample_every": 0.0, **overrides})
     s = run(sc).summary
     return {k: s[k] for k in ("near_misses", "efficiency", "efficiency_distance", "finished",
                               "wall_time_s", "decision_time_s", "uav_seconds",
@@ -47,6 +58,7 @@ def _one(overrides: dict[str, Any]) -> dict[str, Any]:
 
 
 def _many(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:
+    jobs = [{**EXTRA, **j} for j in jobs]
     if workers <= 1:
         return [_one(j) for j in jobs]
     with ProcessPoolExecutor(workers) as ex:
@@ -176,23 +188,141 @@ def scaling(sizes: list[int], seeds: int, constant_density: bool = False) -> Non
               f"{statistics.mean(r['efficiency'] for r in rows):.2f} |")
 
 
+def _cells(jobs: list[dict[str, Any]], res: list[dict[str, Any]], key: tuple[str, ...]):
+    """Group results by the values of ``key`` in their job, in first-seen order."""
+    groups: dict[tuple, list[dict[str, Any]]] = {}
+    for j, r in zip(jobs, res, strict=True):
+        groups.setdefault(tuple(j.get(k) for k in key), []).append(r)
+    return groups
+
+
+def _mean(rows: list[dict[str, Any]], k: str) -> float:
+    return statistics.mean(r[k] for r in rows)
+
+
+#: Tables 2.3 (position noise, mi) and 2.4 (heading noise, deg): thesis NM and efficiency.
+THESIS_T23 = {0.0: (1.95, 1.35, 99.45, 99.09), 0.1: (8.65, 1.35, 99.58, 98.99),
+              0.2: (12.50, 1.55, 99.79, 99.08), 0.3: (14.10, 1.95, 99.44, 99.02)}
+THESIS_T24 = {0.0: (1.95, 1.35, 99.45, 99.09), 5.0: (10.40, 1.80, 99.92, 99.01),
+              10.0: (13.30, 1.85, 99.96, 99.08), 15.0: (14.60, 2.25, 99.99, 99.06)}
+
+
+def noise(seeds: int, workers: int) -> None:
+    """Tables 2.3 and 2.4: 20 aircraft with noisy sensing, SGT and RCA-2D."""
+    for key, thesis, unit in (("sensing.sigma_pos", THESIS_T23, "mi"),
+                              ("sensing.sigma_heading_deg", THESIS_T24, "deg")):
+        jobs = [{key: sig, "avoidance.method": m, "scenario.seed": s}
+                for sig in thesis for m in ("sgt", "rca2d") for s in range(1, seeds + 1)]
+        cells = _cells(jobs, _many(jobs, workers), (key, "avoidance.method"))
+        table_no = "2.3" if unit == "mi" else "2.4"
+        print(f"\nTable {table_no}: noise on sensed {'position' if unit == 'mi' else 'heading'}, "
+              f"20 aircraft, {seeds} seeds (thesis in brackets)\n")
+        print(f"| sigma ({unit}) | NM SGT | NM RCA-2D | eff. SGT % | eff. RCA-2D % |")
+        print("|---|---|---|---|---|")
+        for sig, (t_nm_s, t_nm_r, t_e_s, t_e_r) in thesis.items():
+            sg, rc = cells[(sig, "sgt")], cells[(sig, "rca2d")]
+            print(f"| {sig:g} | {_mean(sg, 'near_misses'):.2f} ({t_nm_s}) | "
+                  f"{_mean(rc, 'near_misses'):.2f} ({t_nm_r}) | "
+                  f"{_mean(sg, 'efficiency'):.2f} ({t_e_s}) | "
+                  f"{_mean(rc, 'efficiency'):.2f} ({t_e_r}) |")
+
+
+#: Tables 2.5 / 2.6: NM, efficiency and decision time (s) of RCA-2D and RCA-3D-O.
+THESIS_T25 = {20: (1.35, 0.3, 99.09, 99.35, 33, 32), 40: (3.75, 1.0, 97.64, 98.06, 100, 103),
+              60: (12.65, 2.6, 96.39, 96.82, 206, 226)}
+
+
+def three_d(seeds: int, workers: int) -> None:
+    """Tables 2.5 and 2.6: planar random flights, RCA-2D against RCA-3D-O."""
+    jobs = [{"random_flights.count": n, "avoidance.method": m, "scenario.seed": s}
+            for n in THESIS_T25 for m in ("rca2d", "rca3d_o") for s in range(1, seeds + 1)]
+    cells = _cells(jobs, _many(jobs, workers), ("random_flights.count", "avoidance.method"))
+    print(f"Tables 2.5 and 2.6: random flights, {seeds} seeds (thesis in brackets)\n")
+    print("| aircraft | NM RCA-2D | NM RCA-3D-O | eff. RCA-2D % | eff. RCA-3D-O % | "
+          "decision s RCA-2D | decision s RCA-3D-O | 3D-O / 2D cost |")
+    print("|---|---|---|---|---|---|---|---|")
+    for n, (a, b, c, d, e, f) in THESIS_T25.items():
+        r2, r3 = cells[(n, "rca2d")], cells[(n, "rca3d_o")]
+        t2, t3 = _mean(r2, "decision_time_s"), _mean(r3, "decision_time_s")
+        print(f"| {n} | {_mean(r2, 'near_misses'):.2f} ({a}) | {_mean(r3, 'near_misses'):.2f} "
+              f"({b}) | {_mean(r2, 'efficiency'):.2f} ({c}) | {_mean(r3, 'efficiency'):.2f} "
+              f"({d}) | {t2:.3f} ({e}) | {t3:.3f} ({f}) | {t3 / t2:.2f} |")
+
+
+def _two_laws(files: dict[str, tuple], seeds: int, workers: int, title: str) -> None:
+    jobs = [{"file": path, "avoidance.method": m, "scenario.seed": s}
+            for path in files for m in ("rca3d_i", "rca3d_o") for s in range(1, seeds + 1)]
+    cells = _cells(jobs, _many(jobs, workers), ("file", "avoidance.method"))
+    print(f"{title}, {seeds} seeds (thesis in brackets)\n")
+    print("| case | NM RCA-3D-I | NM RCA-3D-O | eff. RCA-3D-I % | eff. RCA-3D-O % |")
+    print("|---|---|---|---|---|")
+    for path, (case, a, b, c, d) in files.items():
+        ri, ro = cells[(path, "rca3d_i")], cells[(path, "rca3d_o")]
+        print(f"| {case} | {_mean(ri, 'near_misses'):.2f} ({a}) | "
+              f"{_mean(ro, 'near_misses'):.2f} ({b}) | {_mean(ri, 'efficiency'):.2f} ({c}) | "
+              f"{_mean(ro, 'efficiency'):.2f} ({d}) |")
+
+
+FILES = ROOT / "scenarios" / "files"
+
+
+def perturbed(seeds: int, workers: int) -> None:
+    """Table 2.7: perturbed random flights, 80 UAVs."""
+    _two_laws({str(FILES / "table-2.7-perturbed.toml"): ("perturbed", 6.3, 6.5, 95.98, 96.31)},
+              seeds, workers, "Table 2.7: perturbed random flights, 80 aircraft")
+
+
+def modified(seeds: int, workers: int) -> None:
+    """Table 2.8: modified random flights, cases 1-3, 80 UAVs."""
+    _two_laws({str(FILES / "table-2.8-case1.toml"): (1, 2.6, 2.4, 98.62, 98.84),
+               str(FILES / "table-2.8-case2.toml"): (2, 8.3, 4.6, 97.30, 96.96),
+               str(FILES / "table-2.8-case3.toml"): (3, 11.8, 6.1, 96.17, 96.17)},
+              seeds, workers, "Table 2.8: modified random flights, 80 aircraft")
+
+
+def density(seeds: int, workers: int) -> None:
+    """Figs. 2.12-2.14: near misses, efficiency and decision time from 20 to 200 UAVs."""
+    sizes = list(range(20, 201, 20))
+    jobs = [{"random_flights.count": n, "scenario.seed": s}
+            for n in sizes for s in range(1, seeds + 1)]
+    cells = _cells(jobs, _many(jobs, workers), ("random_flights.count",))
+    print(f"Figs. 2.12-2.14: RCA-2D random flights, {seeds} seeds per size\n")
+    print("| UAVs | near misses | efficiency % | decision s per run | "
+          "decision ms per UAV per s |")
+    print("|---|---|---|---|---|")
+    for n in sizes:
+        r = cells[(n,)]
+        print(f"| {n} | {_mean(r, 'near_misses'):.2f} | {_mean(r, 'efficiency'):.2f} | "
+              f"{_mean(r, 'decision_time_s'):.3f} | "
+              f"{_mean(r, 'decision_time_per_uav_s') * 1e3:.4f} |")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("study", choices=("table", "arrival", "pairwise", "scaling"))
+    p.add_argument("study", choices=("table", "arrival", "pairwise", "noise", "three_d",
+                                      "perturbed", "modified", "density", "scaling"))
     p.add_argument("--seeds", type=int, default=None)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--sizes", type=int, nargs="+", default=[20, 60, 200, 1000, 5000])
     p.add_argument("--constant-density", action="store_true",
                    help="scaling: grow the circles with the fleet (constant density)")
     p.add_argument("--arrival-radius", type=float, default=None,
-                   help="table: arrival radius in miles (default: one step of travel)")
+                   help="arrival radius in miles for every run (default: one step of travel)")
     a = p.parse_args()
     if a.study == "table":
         table(a.seeds or 20, a.workers, a.arrival_radius)
-    elif a.study == "arrival":
+        return
+    if a.arrival_radius is not None:
+        EXTRA["random_flights.arrival_radius"] = a.arrival_radius
+        print(f"(arrival radius {a.arrival_radius:g} mi)\n")
+    if a.study == "arrival":
         arrival(a.seeds or 20, a.workers)
     elif a.study == "pairwise":
         pairwise()
+    elif a.study in ("noise", "three_d", "density"):
+        globals()[a.study](a.seeds or 20, a.workers)
+    elif a.study in ("perturbed", "modified"):
+        globals()[a.study](a.seeds or 10, a.workers)
     else:
         scaling(a.sizes, a.seeds or 1, a.constant_density)
 
