@@ -1,0 +1,170 @@
+"""Scenario kind ``broadcast``: flooding studies without a mission (thesis 5.2).
+
+UAVs fly straight at constant velocity; scheduled UAVs flood messages over the
+radio of ``[network]``; the trace records every ``send``, ``recv``, ``relay``
+and ``drop``. For studies of ``hmax``, ``hop_delay``, range, loss and failures
+on their own.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+from desim.world import World
+from network.messages import MESSAGE_TYPES, make_message
+from network.radio import Radio
+from scenarios.common import TRACE, UNITS, scenario_section
+from scenarios.errors import ScenarioError
+from scenarios.kinds import Built, Kind, register
+from scenarios.loader import Scenario
+from scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
+
+NETWORK = Section(
+    {
+        "mode": Field("str", "limited", choices=("limited", "global"),
+                      doc="limited: unit-disk links; global: all pairs, one hop"),
+        "comm_range": Field("length", None, positive=True,
+                            doc="communication range (required when limited)"),
+        "hmax": Field("int", 1, positive=True, doc="hop limit of a flood (TTL)"),
+        "hop_delay": Field("time", 0.0, nonnegative=True, doc="delay per hop, s"),
+        "loss": Field("float", 0.0, nonnegative=True, maximum=1.0,
+                      doc="drop probability of each delivered copy"),
+    },
+    doc="the radio (5.2.1)",
+    required=True,
+)
+
+SCHEMA = {
+    "scenario": scenario_section(dt=0.1, duration=True),
+    "units": UNITS,
+    "network": NETWORK,
+    "uavs": TableArray(
+        {
+            "id": Field("int", REQUIRED, nonnegative=True, doc="UAV id"),
+            "pos": Field("lengths", REQUIRED, length=(2, 3), doc="start position [x, y(, z)]"),
+            "heading_deg": Field("angle", 0.0, doc="heading, counter-clockwise from +x"),
+            "climb_deg": Field("angle", 0.0, doc="flight-path angle above the horizontal"),
+            "speed": Field("speed", 0.0, nonnegative=True, doc="constant speed"),
+        },
+        doc="the UAVs, flying straight",
+        required=True,
+    ),
+    "broadcasts": TableArray(
+        {
+            "t": Field("time", REQUIRED, nonnegative=True, doc="when, s"),
+            "uav": Field("int", REQUIRED, nonnegative=True, doc="the origin's id"),
+            "mtype": Field("str", "request", choices=tuple(MESSAGE_TYPES), doc="message type"),
+            "go_ahead_after": Field("time", REQUIRED, nonnegative=True,
+                                    doc="go-ahead time after t, s (relay logs clear then)"),
+            "hmax": Field("int", None, positive=True, doc="hop limit (default network.hmax)"),
+            "target": Field("int", 0, nonnegative=True, doc="target id carried"),
+        },
+        doc="who floods what, when",
+    ),
+    "failures": TableArray(
+        {
+            "uav": Field("int", REQUIRED, nonnegative=True, doc="UAV id"),
+            "t": Field("time", REQUIRED, nonnegative=True, doc="failure time, s"),
+        },
+        doc="UAVs that fail (neither send nor receive from then on)",
+    ),
+    "trace": TRACE,
+}
+
+
+def _validate(c: Checked, src: str) -> None:
+    net = c.given["network"]
+    if net["mode"] == "limited" and net["comm_range"] is None:
+        raise ScenarioError(src, "network.comm_range",
+                            'a positive length (network.mode = "limited" needs it)')
+    ids: dict[int, int] = {}
+    for k, u in enumerate(c.given["uavs"]):
+        if u["id"] in ids:
+            raise ScenarioError(src, f"uavs[{k}].id",
+                                f"an id not used by uavs[{ids[u['id']]}]", u["id"])
+        ids[u["id"]] = k
+    duration = c.given["scenario"]["duration"]
+    for name in ("broadcasts", "failures"):
+        for k, b in enumerate(c.given[name]):
+            if b["uav"] not in ids:
+                raise ScenarioError(src, f"{name}[{k}].uav", "the id of one of the [[uavs]]",
+                                    b["uav"])
+            if b["t"] > duration:
+                raise ScenarioError(src, f"{name}[{k}].t",
+                                    f"a time within scenario.duration ({duration:g} s)", b["t"])
+
+
+def _message(mtype: str, origin: int, go_ahead: float, hmax: int | None, target: int):
+    extra: dict[str, Any] = {"target": target}
+    if mtype == "proposal":
+        extra["leader"] = origin
+    return make_message(mtype, origin=origin, go_ahead=go_ahead, hmax=hmax, **extra)
+
+
+def build(sc: Scenario) -> Built:
+    """Assemble the world of a broadcast study."""
+    si = sc.si
+    three_d = any(len(u["pos"]) == 3 or u["climb"] for u in si["uavs"])
+    world = World(dt=sc.dt, seed=sc.seed, model="kinematic3d" if three_d else "kinematic2d")
+    for u in si["uavs"]:
+        p = [*u["pos"], 0.0][:3]
+        h, g, v = u["heading"], u["climb"], u["speed"]
+        vel = [v * math.cos(g) * math.cos(h), v * math.cos(g) * math.sin(h), v * math.sin(g)]
+        world.spawn(id=u["id"], pos=p, heading=h, speed=v, vel=vel,
+                    turn_rate_max=0.0, sensor_range=0.0)
+    net = si["network"]
+    radio = Radio(
+        world.env, world.fleet, mode=net["mode"],
+        comm_range=net["comm_range"] if net["comm_range"] is not None else math.inf,
+        hop_delay=net["hop_delay"], hmax=net["hmax"], loss=net["loss"],
+        failures=[(f["uav"], f["t"]) for f in si["failures"]],
+        seed=world.rng.get("network"), trace=world.trace,
+    )
+    world.radio = radio  # type: ignore[attr-defined]
+    world.add_hook(lambda w, t: radio.on_tick(t))
+
+    def flood(b: dict[str, Any]):
+        yield world.env.timeout(b["t"])
+        radio.broadcast(b["uav"], _message(b["mtype"], b["uav"], b["t"] + b["go_ahead_after"],
+                                           b["hmax"], b["target"]))
+
+    for b in si["broadcasts"]:
+        world.env.process(flood(b))
+
+    def summary() -> dict[str, Any]:
+        tr = world.trace.to_pandas()
+        drops = Counter(
+            d.get("reason", "") for d in map(_json, tr.loc[tr["kind"] == "drop", "data"])
+        )
+        recv = tr[(tr["kind"] == "recv") & (tr["uav"] != tr["origin"])]
+        first = recv.groupby(["msg", "uav"])["t"].min().reset_index()
+        sent = tr[(tr["kind"] == "send") & (tr["uav"] == tr["origin"])].groupby("msg")["t"].min()
+        latency = first["t"].to_numpy() - sent.reindex(first["msg"]).to_numpy()
+        reach = first.groupby("msg")["uav"].nunique()
+        out: dict[str, Any] = {k: v for k, v in radio.stats().items() if k != "dropped"}
+        out.update({
+            "uavs": len(si["uavs"]),
+            "mean_reach": float(reach.mean()) if len(reach) else 0.0,  # receivers per flood
+            "mean_latency_s": float(np.mean(latency)) if latency.size else float("nan"),
+            "max_latency_s": float(np.max(latency)) if latency.size else float("nan"),
+        })
+        for reason in ("duplicate", "ttl", "not_invariant", "out_of_range", "lost", "failed"):
+            out[f"dropped_{reason}"] = int(drops.get(reason, 0))
+        out["dropped_total"] = int(sum(drops.values()))
+        return out
+
+    return Built(world=world, until=si["scenario"]["duration"], summary=summary)
+
+
+def _json(s: str) -> dict[str, Any]:
+    import json
+
+    return json.loads(s)
+
+
+KIND = register(Kind("broadcast", SCHEMA, build, _validate,
+                     doc="flooding over the radio without a mission (5.2)"))
