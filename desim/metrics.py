@@ -30,10 +30,16 @@ class NearMissMonitor:
         Near-miss radius (a ball in 3-D, a disc for planar fleets).
     window : (float, float), s
         Measurement window ``[start, end]``.
+    kind : str
+        Trace event kind of an entry (``collision`` for a collision ball).
     """
 
-    def __init__(self, radius: float, window: tuple[float, float] = (0.0, np.inf)) -> None:
+    def __init__(
+        self, radius: float, window: tuple[float, float] = (0.0, np.inf), *,
+        kind: str = "near_miss",
+    ) -> None:
         self.radius = float(radius)
+        self.kind = str(kind)
         self.window = (float(window[0]), float(window[1]))
         self.count = 0
         self.total = 0
@@ -62,13 +68,49 @@ class NearMissMonitor:
         pa, pb = pos[pairs[order, 0]], pos[pairs[order, 1]]
         mid = 0.5 * (pa + pb)
         world.trace.events(
-            t, "near_miss", lo[order], hi[order],
+            t, self.kind, lo[order], hi[order],
             fields={"distance": np.linalg.norm(pa - pb, axis=1),
                     "x": mid[:, 0], "y": mid[:, 1], "z": mid[:, 2]},
         )
         self.total += order.size
         if self.window[0] <= t <= self.window[1]:
             self.count += order.size
+
+
+class MinSeparation:
+    """The least distance between any two UAVs over a run (at the ticks).
+
+    One :class:`scipy.spatial.cKDTree` nearest-neighbour query per tick, no
+    pairwise loop.
+
+    Attributes
+    ----------
+    distance : float, m
+        Least separation seen (inf while fewer than two UAVs flew together).
+    t : float, s
+        Tick at which it was seen (NaN if never).
+    pair : (int, int)
+        The two UAV ids, lower first ((-1, -1) if never).
+    """
+
+    def __init__(self) -> None:
+        self.distance = float("inf")
+        self.t = float("nan")
+        self.pair = (-1, -1)
+
+    def __call__(self, world: World, t: float) -> None:
+        f = world.fleet
+        slots = f.live()
+        if slots.size < 2:
+            return
+        pos = f.pos[slots]
+        d, j = cKDTree(pos).query(pos, k=2)
+        i = int(np.argmin(d[:, 1]))
+        if d[i, 1] < self.distance:
+            a, b = int(f.ids[slots[i]]), int(f.ids[slots[j[i, 1]]])
+            self.distance = float(d[i, 1])
+            self.t = float(t)
+            self.pair = (min(a, b), max(a, b))
 
 
 def efficiency(ideal: np.ndarray, actual: np.ndarray) -> float:

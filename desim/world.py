@@ -100,6 +100,8 @@ class World:
         self.ticks = 0
         self.ctx: TickContext | None = None
         self._started = False
+        self._stop = self.env.event()
+        self.stopped_at: float | None = None
 
     # -- assembly ----------------------------------------------------------
     def add_behaviour(self, behaviour: Behaviour) -> None:
@@ -134,11 +136,12 @@ class World:
         return float(self.env.now)
 
     # -- fleet changes -----------------------------------------------------
-    def spawn(self, **values: Any) -> int:
+    def spawn(self, *, trace_data: dict[str, Any] | None = None, **values: Any) -> int:
         """Add a UAV now and trace ``spawn``; returns its slot.
 
         ``pos`` is the position at the current time; it is stored
         back-extrapolated to the last tick (see the module notes).
+        ``trace_data`` adds details to the ``spawn`` event's data.
         """
         t = self.now
         f = self.fleet
@@ -149,7 +152,8 @@ class World:
         self.trace.event(
             t, "spawn", uav=int(f.ids[s]),
             data={"x": float(p[0]), "y": float(p[1]), "z": float(p[2]),
-                  "heading": float(f.heading[s]), "speed": float(f.speed[s])},
+                  "heading": float(f.heading[s]), "speed": float(f.speed[s]),
+                  **(trace_data or {})},
         )
         return s
 
@@ -165,9 +169,17 @@ class World:
             self.env.process(self._tick_process())
 
     def run(self, until: float) -> None:
-        """Run the simulation up to and including the tick at ``until`` (s)."""
+        """Run the simulation up to and including the tick at ``until`` (s), or until
+        :meth:`stop` is called."""
         self.start()
-        self.env.run(until=until + 0.5 * self.dt)
+        end = self.env.timeout(max(0.0, until + 0.5 * self.dt - self.env.now))
+        self.env.run(until=self.env.any_of([end, self._stop]))
+
+    def stop(self) -> None:
+        """End the run at the current instant (after the events already due now)."""
+        if not self._stop.triggered:
+            self.stopped_at = self.now
+            self._stop.succeed()
 
     def _tick_process(self):
         k = 0
