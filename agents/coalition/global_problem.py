@@ -27,7 +27,8 @@ Choices where the thesis is loose:
 
 * Lines 36, 39 and 45 give an infeasible particle an infinite cost; here each
   fault (a coalition short of resources, a target named again after it was
-  assigned, a target never assigned) adds a constant larger than any feasible
+  assigned, a target left unassigned at the end; a target whose only
+  coalition was short counts twice) adds a constant larger than any feasible
   fitness, so infeasible particles are ranked by how far they are from
   feasibility and the swarm has a gradient to follow. A particle is feasible
   exactly when it has no fault. (Lines 25 and 44 are read as "while not

@@ -19,11 +19,23 @@ Choices where the thesis is loose:
 * Algorithm 5.1 compares ``tau_U`` with the target's time from the *current*
   near end of the segment; here it is the time from ``I_0`` (the target's time
   since the origin), which is what makes the test an interception test.
-* ``tau_U - tau_T`` need not be monotone along the track (the roundabout path
-  jumps by a full turn as the target crosses the UAV's heading line), so a
-  bisection on the whole segment may find a later crossing. The track is first
-  sampled at ``scan`` equal steps and the bisection starts from the first
-  sampled step where interception becomes possible.
+* ``tau_U`` counts a point dead ahead as reached after one loop
+  (``loop_ahead`` of :func:`~agents.strike.roundabout_path`), the limit from
+  either side of the heading line. A straight shot arrives at a given time
+  and cannot be delayed, so ``tau_U <= tau_T`` would not make it an
+  interception; with the loop, ``tau_U`` is continuous along the track and
+  every time after it is reachable by widening the turn. Flying straight
+  meets the target only if its track runs along the heading line (a chase, a
+  head-on pass, or being overtaken): that meeting time is solved in closed
+  form and taken when it is earlier.
+* ``tau_U - tau_T`` need not be monotone along the track, so a bisection on
+  the whole segment may find a later crossing. The track is first sampled at
+  ``scan`` equal steps and the bisection starts from the first sampled step
+  where interception becomes possible.
+* Algorithm 5.1 returns the midpoint of the last segment; here it is the far
+  end, the one where the UAV is not later than the target. The two are less
+  than ``tol`` apart, and the far end stays a reachable point even where
+  ``tau_U`` jumps inside the segment.
 """
 
 from __future__ import annotations
@@ -32,7 +44,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from agents.strike.roundabout import roundabout_eta
+from agents.strike.roundabout import AHEAD_TOL, roundabout_eta
 
 Region = tuple[float, float, float, float]
 
@@ -47,8 +59,8 @@ class Interception(NamedTuple):
     time : float, s
         Time from the origin at which the target reaches ``point``.
     eta : float, s
-        Minimum-radius roundabout time of the UAV to ``point`` (``<= time`` up
-        to the tolerance); the ETA the UAV proposes.
+        Minimum-radius roundabout time of the UAV to ``point`` (dead ahead
+        counted with one loop), ``<= time``; the ETA the UAV proposes.
     exit_time : float, s
         Time at which the target leaves the region (``inf`` if it is still).
     """
@@ -83,11 +95,12 @@ def region_exit(position: np.ndarray, velocity: np.ndarray, region: Region) -> f
     if np.any(p < lo) or np.any(p > hi):
         return 0.0
     t = np.inf
-    for k in range(2):
-        if v[k] > 0.0:
-            t = min(t, (hi[k] - p[k]) / v[k])
-        elif v[k] < 0.0:
-            t = min(t, (lo[k] - p[k]) / v[k])
+    with np.errstate(over="ignore"):          # a tiny velocity component: inf
+        for k in range(2):
+            if v[k] > 0.0:
+                t = min(t, (hi[k] - p[k]) / v[k])
+            elif v[k] < 0.0:
+                t = min(t, (lo[k] - p[k]) / v[k])
     return float(t)
 
 
@@ -146,10 +159,12 @@ def intercept_point(
     v = np.asarray(target_velocity, dtype=float)
 
     def tau_u(points: np.ndarray) -> np.ndarray:
-        return roundabout_eta(g, uav_heading, uav_speed, min_radius, points)
+        return roundabout_eta(g, uav_heading, uav_speed, min_radius, points, loop_ahead=True)
 
     if not _inside(i0, region):
         return None
+    if np.array_equal(g, i0):
+        return Interception(i0.copy(), 0.0, 0.0, region_exit(i0, v, region))
     t_exit = region_exit(i0, v, region)
     if not np.isfinite(t_exit):
         e = float(tau_u(i0))
@@ -160,24 +175,44 @@ def intercept_point(
     times = np.linspace(0.0, t_exit, scan + 1)
     gap = tau_u(i0 + times[:, None] * v) - times
     hits = np.flatnonzero(gap <= 0.0)
-    if hits.size == 0:
+    t_hit = np.inf
+    if hits.size:
+        # Algorithm 5.1 on the bracket [I(t_{k-1}), I(t_k)], times along the track.
+        k = int(hits[0])
+        near, far = times[max(k - 1, 0)], times[k]
+        speed_t = float(np.hypot(*v))
+        while (far - near) * speed_t >= tol:
+            mid = 0.5 * (near + far)
+            if tau_u(i0 + mid * v) < mid:
+                far = mid
+            else:
+                near = mid
+        t_hit = far
+    eta = None
+    t_line = _straight_meeting(g, uav_heading, uav_speed, i0, v)
+    if t_line is not None and t_line <= min(t_hit, t_exit):
+        t_hit, eta = t_line, t_line
+    if not np.isfinite(t_hit):
         return None
-    k = int(hits[0])
-    if k == 0:
-        return Interception(i0.copy(), 0.0, float(gap[0]), t_exit)
-
-    # Algorithm 5.1 on the bracket [I(t_{k-1}), I(t_k)], with times along the track.
-    speed_t = float(np.hypot(*v))
-    near, far = times[k - 1], times[k]
-    while (far - near) * speed_t >= tol:
-        mid = 0.5 * (near + far)
-        if tau_u(i0 + mid * v) < mid:
-            far = mid
-        else:
-            near = mid
-    t_hit = 0.5 * (near + far)
     point = i0 + t_hit * v
-    return Interception(point, float(t_hit), float(tau_u(point)), t_exit)
+    return Interception(point, float(t_hit),
+                        float(tau_u(point)) if eta is None else eta, t_exit)
+
+
+def _straight_meeting(
+    g: np.ndarray, heading: float, speed: float, i0: np.ndarray, v: np.ndarray
+) -> float | None:
+    """Time the UAV flying straight meets a target moving along its heading line."""
+    h = np.array([np.cos(heading), np.sin(heading)])
+    rel = i0 - g
+    if (abs(h[0] * rel[1] - h[1] * rel[0]) > AHEAD_TOL * np.hypot(*rel)
+            or abs(h[0] * v[1] - h[1] * v[0]) > AHEAD_TOL * np.hypot(*v)):
+        return None
+    closing = speed - float(h @ v)
+    if closing == 0.0:
+        return None
+    t = float(h @ rel) / closing
+    return t if t > 0.0 else None
 
 
 def _inside(p: np.ndarray, region: Region) -> bool:

@@ -16,8 +16,10 @@ frame (origin at the UAV, +x along the heading) let the target be at
   ``c = p + R (-sin psi, cos psi)`` (Eq. 4.11).
 * Case (b), ``b > 0`` (target on the left): clockwise turn, centre
   ``c = p + R (sin psi, -cos psi)`` (Eq. 4.12).
-* ``b = 0`` and ``a > 0`` (dead ahead): no turn, the path is the straight
-  segment (arc 0). ``b = 0`` and ``a <= 0`` (dead astern): case (a).
+* Dead ahead, ``a > 0`` and ``|b| <= ahead_tol * |T - p|`` (default
+  ``AHEAD_TOL = 1e-9``, so that a target placed on the heading line with
+  floating-point arithmetic counts as on it): no turn, the path is the
+  straight segment (arc 0). Otherwise ``b = 0`` (dead astern): case (a).
 
 With ``d = |T - c|``, ``theta1 = arccos(R / d)`` and ``theta3`` the bearing of
 ``T - c`` (Eq. 4.13), the straight leg is ``R tan(theta1) = sqrt(d^2 - R^2)``
@@ -42,6 +44,8 @@ from typing import NamedTuple
 import numpy as np
 
 _TWO_PI = 2.0 * np.pi
+#: Lateral offset, relative to the distance, below which a target ahead is dead ahead.
+AHEAD_TOL = 1e-9
 
 
 class RoundaboutPath(NamedTuple):
@@ -81,6 +85,7 @@ def roundabout_path(
     target: np.ndarray,
     *,
     loop_ahead: np.ndarray | bool = False,
+    ahead_tol: float = AHEAD_TOL,
 ) -> RoundaboutPath:
     """Roundabout path from a pose to a point, Eqs. (4.11)-(4.15).
 
@@ -95,10 +100,17 @@ def roundabout_path(
     target : array_like, shape (..., 2), m
         Target position ``(x_T, y_T)``.
     loop_ahead : array_like of bool, shape (...), optional
-        For a target exactly dead ahead, go once round a counter-clockwise
-        circle (arc ``2 pi``) instead of flying straight. This is the limit of
-        the path as the target approaches the heading line from the right; the
-        simultaneous-strike planner uses it to lengthen a dead-ahead path.
+        For a target exactly dead ahead (or at the UAV's position), go once
+        round a counter-clockwise circle (arc ``2 pi``) before flying straight.
+        This is the limit of the path as the target approaches the heading
+        line from either side, so with it the length is continuous in the
+        target position (except at the UAV's position) and every longer time
+        is reachable by widening the turn. The simultaneous-strike planner uses
+        it to lengthen a dead-ahead path, the interception search to follow a
+        moving target across the heading line.
+    ahead_tol : float
+        Lateral offset over distance below which a target ahead counts as
+        dead ahead.
 
     Returns
     -------
@@ -123,17 +135,19 @@ def roundabout_path(
     dx, dy = t[..., 0] - p[..., 0], t[..., 1] - p[..., 1]
     a = cos_psi * dx + sin_psi * dy          # along the heading
     b = -sin_psi * dx + cos_psi * dy         # to the left of the heading
-    ahead = (b == 0.0) & (a > 0.0)
+    ahead = (a > 0.0) & (np.abs(b) <= ahead_tol * np.hypot(a, b))
+    b = np.where(ahead, 0.0, b)
     turn = np.where(b > 0.0, -1, 1)          # case (b) clockwise, else case (a)
 
     # Work in the UAV frame: centre at (0, turn * R); mirror case (b) onto
     # case (a) by flipping the sign of the lateral coordinate.
     bm = np.where(turn == 1, b, -b)          # <= 0: target on the right
     ex, ey = a, bm - R                       # target relative to the centre
-    d = np.hypot(ex, ey)
-    ratio = np.clip(R / np.maximum(d, np.finfo(float).tiny), -1.0, 1.0)
-    theta1 = np.arccos(ratio)
-    straight = np.sqrt(np.maximum(d * d - R * R, 0.0))
+    # d^2 - R^2 = a^2 + bm (bm - 2R) >= 0 without cancellation, and
+    # theta1 = arccos(R / d) = arctan(straight / R), which stays accurate
+    # when the target is close to the circle.
+    straight = np.sqrt(np.maximum(a * a + bm * (bm - 2.0 * R), 0.0))
+    theta1 = np.arctan2(straight, R)
     arc = np.mod(np.arctan2(ey, ex) - theta1 + 0.5 * np.pi, _TWO_PI)
     # Off the heading line the arc lies in (pi, 2 pi); a value near 0 there is
     # round-off of a value near 2 pi.
@@ -143,9 +157,9 @@ def roundabout_path(
     arc = np.where(ahead, np.where(loop, _TWO_PI, 0.0), arc)
     turn = np.where(ahead & ~loop, 0, turn)
     at_target = (dx == 0.0) & (dy == 0.0)
-    arc = np.where(at_target, 0.0, arc)
+    arc = np.where(at_target, np.where(loop, _TWO_PI, 0.0), arc)
     straight = np.where(at_target, 0.0, straight)
-    turn = np.where(at_target, 0, turn)
+    turn = np.where(at_target & ~loop, 0, turn)
 
     s = np.where(turn == 0, 1.0, turn.astype(float))
     nx, ny = -sin_psi * s, cos_psi * s       # unit vector from UAV to centre
@@ -179,6 +193,8 @@ def roundabout_eta(
     speed: np.ndarray | float,
     radius: np.ndarray | float,
     target: np.ndarray,
+    *,
+    loop_ahead: np.ndarray | bool = False,
 ) -> np.ndarray:
     """Earliest time of arrival along the roundabout path, s, Eqs. (4.14)/(4.15).
 
@@ -192,6 +208,8 @@ def roundabout_eta(
     radius : array_like, shape (...), m
         Turn radius (the minimum turn radius gives the ETA a UAV proposes).
     target : array_like, shape (..., 2), m
+    loop_ahead : array_like of bool, shape (...), optional
+        As in :func:`roundabout_path`.
 
     Returns
     -------
@@ -208,7 +226,7 @@ def roundabout_eta(
     v = np.asarray(speed, dtype=float)
     if np.any(v <= 0.0):
         raise ValueError("speed must be positive")
-    return roundabout_path(position, heading, radius, target).length / v
+    return roundabout_path(position, heading, radius, target, loop_ahead=loop_ahead).length / v
 
 
 class Pose(NamedTuple):

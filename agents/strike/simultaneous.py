@@ -11,8 +11,8 @@ Behaviour at the edges
 * ``tau_c`` shorter than the minimum-radius ETA (by more than ``tol``): the
   plan is the minimum radius; the UAV flies its fastest roundabout path and
   arrives ``eta - tau_c`` seconds late (``on_time`` is False, ``error > 0``).
-* Target exactly dead ahead: the straight path cannot be lengthened by a
-  wider turn. If ``tau_c`` is longer than the straight-line time, the plan
+* Target exactly dead ahead (or at the UAV's position): the straight path
+  cannot be lengthened by a wider turn. If ``tau_c`` is longer than the straight-line time, the plan
   loops once round a counter-clockwise circle (``loop`` True) whose radius is
   found by bisection; if ``tau_c`` falls between the straight-line time and the
   one-loop time at the minimum radius, the nearer of the two is taken and
@@ -123,12 +123,14 @@ def strike_radius(
     no_loop = np.zeros(shape, dtype=bool)
     first = roundabout_path(p, psi, rmin, t)
     eta_min = first.length / v
-    flat = (first.turn == 0) & (first.straight > 0.0)   # dead ahead: R has no effect
+    flat = first.turn == 0          # dead ahead or at the target: R has no effect
     eta_loop = eta(rmin, ~no_loop)
-    loop = flat & (tau > eta_min + tol) & (tau - eta_min > eta_loop - tau)
+    # Errors are always formed as eta - tau so that the tests below and
+    # ``on_time`` round the same way.
+    loop = flat & (eta_min - tau < -tol) & (eta_loop - tau < tau - eta_min)
     lo = rmin.copy()
     eta_lo = np.where(loop, eta_loop, eta_min)
-    need = (tau > eta_lo + tol) & (~flat | loop)
+    need = (eta_lo - tau < -tol) & (~flat | loop)
 
     # Upper bracket: double the radius until the ETA passes tau_c.
     hi = rmin.copy()
