@@ -74,7 +74,8 @@ def run(scenario: Scenario, out: str | os.PathLike[str] | None = None) -> RunRes
     if sampler:
         world.add_hook(sampler, after_decide=True)
     world.run(built.until)
-    world.trace.event(built.until, "mission_end")
+    t_end = built.until if world.stopped_at is None else world.stopped_at
+    world.trace.event(t_end, "mission_end")
     metrics = built.summary()
     wall = time.perf_counter() - wall0
     uav_s = world.uav_seconds
@@ -84,7 +85,7 @@ def run(scenario: Scenario, out: str | os.PathLike[str] | None = None) -> RunRes
         "seed": scenario.seed,
         "version": desim.__version__,
         **metrics,
-        "sim_time_s": built.until,
+        "sim_time_s": t_end,
         "ticks": world.ticks,
         "uav_seconds": uav_s,
         "decision_time_s": world.decision_time,

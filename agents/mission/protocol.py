@@ -1,0 +1,480 @@
+"""The coalition protocol of a search-and-prosecute mission (Fig. 4.2, 5.2.2-5.4).
+
+Event-driven SimPy logic on the world's clock, per UAV only where a protocol
+event happens:
+
+* **Detection** (a tick hook): a UAV that sees a live target it does not know
+  to be taken becomes its leader (one target at a time; the lowest id first
+  when several appear together).
+* **Leader** (a process): S1 — it holds every required resource and is free:
+  it strikes alone at once. S2 — it floods a request with the go-ahead time
+  ``tau_G = t0 + 3 hmax hop_delay + window + decide`` (DESIGN.md), collects
+  proposals until ``t0 + 2 hmax hop_delay + window``, adds itself when it can
+  help, runs the coalition algorithm, and ``decide`` seconds later floods the
+  decision (empty when infeasible, then it retries after ``retry`` s while it
+  still sees the target, and forgets it otherwise).
+* **Member** (on receiving a request): a free UAV with any required resource
+  that predicts staying in range of the sender until ``tau_G`` waits
+  ``window`` seconds after first hearing a request, answers the leader with
+  the highest token (its id) with its ETA from its go-ahead location and its
+  resources, and flies straight until the decision. Chosen: it keeps straight
+  until ``tau_G`` and then flies the strike path; not chosen or no decision by
+  ``tau_G``: it goes back to searching. A UAV in a coalition can lead another
+  but not join it.
+* **Strike** (a tick hook): a member that reaches its aim point strikes,
+  spends its share of the requirement (:func:`agents.coalition.consumption`),
+  and searches again; the target is destroyed when its requirement is met.
+
+ETA (5.3): stationary target — roundabout path at the minimum radius from the
+go-ahead pose; constant velocity — Algorithm 5.1 interception; manoeuvring —
+roundabout path to the detection point (5.3.3). Strikes on stationary and
+constant-velocity targets are simultaneous (4.3, 5.4.2): each member flies the
+roundabout path whose radius makes it arrive at the coalition time.
+Manoeuvring targets are struck one member after another as each arrives
+(5.4.3), the aim point following the ``target_update`` messages the leader
+floods every ``update_every`` seconds while it sees the target.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from agents.coalition import consumption, form_coalition
+from agents.mission.state import COMMITTED, HOLD, SEARCH, STRIKE
+from agents.strike.intercept import intercept_point
+from agents.strike.roundabout import roundabout_eta, roundabout_path
+from agents.strike.simultaneous import strike_radius
+from agents.targets import CONSTANT, MANOEUVRING, Targets
+from network.messages import Decision, Delivery, Proposal, Request, TargetUpdate
+from network.timing import LATE, call_at, exact_delay
+
+if TYPE_CHECKING:  # pragma: no cover
+    from desim.world import World
+    from network.radio import Radio
+
+
+def _late(env, t: float):
+    """An event at ``t`` processed after every ordinary event of that instant."""
+    return call_at(env, t, _noop, priority=LATE)
+
+
+def _noop(_event: object) -> None:
+    return None
+
+
+@dataclass
+class Timing:
+    """Protocol timing parameters (5.2.2), s."""
+
+    hmax: int
+    hop_delay: float
+    window: float
+    decide: float
+    retry: float = 5.0
+    update_every: float = 1.0
+
+    def go_ahead(self, t0: float) -> float:
+        """``tau_G = t0 + 3 hmax hop_delay + window + decide``."""
+        return t0 + 3 * self.hmax * self.hop_delay + self.window + self.decide
+
+    def close(self, t0: float) -> float:
+        """Deadline for proposals, ``t0 + 2 hmax hop_delay + window``."""
+        return t0 + 2 * self.hmax * self.hop_delay + self.window
+
+
+@dataclass
+class _Plan:
+    """A coalition as its members fly it."""
+
+    target: int
+    leader: int
+    go_ahead: float
+    strike_t: float
+    spend: dict[int, np.ndarray]
+    members: tuple[int, ...]
+    struck: set[int] = field(default_factory=set)
+
+
+class Mission:
+    """Search-and-prosecute mission logic on a world and its radio.
+
+    Parameters
+    ----------
+    world : World
+    radio : Radio
+    targets : Targets
+    algorithm : str
+        ``ptcfa``, ``ocfa`` or ``pso``.
+    timing : Timing
+    seed : numpy.random.Generator
+        Stream for the algorithms that draw (PSO).
+    """
+
+    def __init__(self, world: World, radio: Radio, targets: Targets, algorithm: str,
+                 timing: Timing, rng: np.random.Generator) -> None:
+        self.world, self.radio, self.targets = world, radio, targets
+        self.algorithm, self.timing, self.rng = algorithm, timing, rng
+        self.leading: dict[int, int] = {}  # leader id -> target id
+        self.known_taken: defaultdict[int, set[int]] = defaultdict(set)
+        self.plans: dict[tuple[int, float], _Plan] = {}  # (target, go_ahead) -> plan
+        self.member_plan: dict[int, _Plan] = {}
+        self._proposals: dict[tuple[int, int, float], list[Proposal]] = {}
+        self._pending: defaultdict[int, list[Delivery]] = defaultdict(list)
+        self._last_seen: dict[int, np.ndarray] = {}  # target id -> last reported position
+        self.attempts = 0
+        self.formed = 0
+        self.compute_s: list[float] = []
+        self.mission_time: float | None = None
+
+    # -- wiring ----------------------------------------------------------------
+    def attach(self) -> None:
+        """Register the tick hook and the radio subscription."""
+        self.world.add_hook(self._tick)
+        self.radio.subscribe(None, self._on_delivery)
+
+    def _trace(self, kind: str, **kw: Any) -> None:
+        self.world.trace.event(self.world.now, kind, **kw)
+
+    # -- per tick -----------------------------------------------------------------
+    def _tick(self, world: World, t: float) -> None:
+        tg = self.targets
+        if t > 0:
+            tg.step(world.dt)
+        self._strikes(t)
+        if not tg.alive.any():
+            if self.mission_time is None:
+                self.mission_time = t
+                world.stop()
+            return
+        self._detect(t)
+
+    def _detect(self, t: float) -> None:
+        f, tg = self.world.fleet, self.targets
+        slots = f.live()
+        live_t = np.flatnonzero(tg.alive)
+        if slots.size == 0 or live_t.size == 0:
+            return
+        tree = cKDTree(tg.pos[live_t])
+        rmax = float(f.sensor_range[slots].max())
+        hits = tree.query_ball_point(f.pos[slots, :2], rmax)
+        for row, found in enumerate(hits):
+            if not found:
+                continue
+            s = int(slots[row])
+            uid = int(f.ids[s])
+            if uid in self.leading:
+                continue
+            d = np.hypot(*(tg.pos[live_t[found]] - f.pos[s, :2]).T)
+            seen = sorted(int(tg.ids[live_t[k]]) for k, dk in zip(found, d, strict=True)
+                          if dk <= f.sensor_range[s])
+            for tid in seen:
+                if tid in self.known_taken[uid]:
+                    continue
+                self.leading[uid] = tid
+                self._trace("detect", uav=uid, target=tid)
+                self.world.env.process(self._lead(uid, tid))
+                break
+
+    def _sees(self, uid: int, tid: int) -> bool:
+        f, tg = self.world.fleet, self.targets
+        k = tg.index(tid)
+        if not tg.alive[k]:
+            return False
+        s = f.slot(uid)
+        return bool(np.hypot(*(tg.pos[k] - f.pos[s, :2])) <= f.sensor_range[s])
+
+    # -- ETA (5.3) ---------------------------------------------------------------
+    def _eta(self, uid: int, tid: int, t_start: float, target_pos: np.ndarray,
+             target_vel: np.ndarray) -> float:
+        """ETA of ``uid`` to target ``tid`` from its pose extrapolated to ``t_start`` (s)."""
+        f, tg = self.world.fleet, self.targets
+        s = f.slot(uid)
+        g = f.positions_at(t_start, np.array([s]))[0, :2]
+        psi, v, rmin = float(f.heading[s]), float(f.speed[s]), float(f.r_min[s])
+        k = tg.index(tid)
+        if tg.motion[k] == CONSTANT:
+            lead = target_pos + target_vel * (t_start - self.world.now)
+            hit = intercept_point(g, psi, v, rmin, lead, target_vel, tg.region.bounds)
+            return math.inf if hit is None else float(hit.time)
+        return float(roundabout_eta(g, psi, v, rmin, target_pos))
+
+    # -- leader --------------------------------------------------------------------
+    def _lead(self, uid: int, tid: int):  # a SimPy process
+        env, f, tg, tm = self.world.env, self.world.fleet, self.targets, self.timing
+        try:
+            while True:
+                k = tg.index(tid)
+                if not tg.alive[k] or tid in self.known_taken[uid]:
+                    return
+                t0 = env.now
+                req = tg.remaining[k].copy()
+                s = f.slot(uid)
+                pos, vel = tg.pos[k].copy(), tg.vel[k].copy()
+                if f.phase[s] == SEARCH and np.all(f.resources[s, : req.size] >= req):
+                    eta = self._eta(uid, tid, t0, pos, vel)
+                    if math.isfinite(eta):
+                        self._decided(uid, tid, t0, [uid], eta, 1, s1=True)
+                        return
+                go_ahead = tm.go_ahead(t0)
+                msg = self.radio.broadcast(uid, Request(
+                    origin=uid, go_ahead=go_ahead, hmax=tm.hmax, target=tid,
+                    target_pos=(*pos, 0.0), target_vel=(*vel, 0.0), required=tuple(req),
+                    token=uid, t_detect=t0))
+                self.attempts += 1
+                self._trace("coalition_request", uav=uid, target=tid, msg=msg, origin=uid,
+                            mtype="request", data={"go_ahead": go_ahead,
+                                                   "required": req.tolist()})
+                key = (uid, tid, go_ahead)
+                self._proposals[key] = []
+                # LATE: proposals arriving exactly at the deadline are still counted
+                yield _late(env, tm.close(t0))
+                cands = [(p.origin, p.resources, p.eta) for p in self._proposals.pop(key)]
+                if f.phase[s] == SEARCH and np.any((f.resources[s, : req.size] > 0) & (req > 0)):
+                    own = self._eta(uid, tid, go_ahead, pos, vel)
+                    cands.append((uid, tuple(f.resources[s]), own))
+                c0 = time.perf_counter()
+                result = form_coalition(self.algorithm, req, cands, **self._algo_kwargs())
+                self.compute_s.append(time.perf_counter() - c0)
+                yield env.timeout(exact_delay(env.now, env.now + tm.decide))
+                members, ctime = (list(result[0]), float(result[1])) if result else ([], None)
+                self.radio.broadcast(uid, Decision(
+                    origin=uid, go_ahead=go_ahead, hmax=tm.hmax, target=tid,
+                    members=tuple(int(m) for m in members), coalition_time=ctime))
+                if result:
+                    self._decided(uid, tid, go_ahead, members, ctime, len(cands))
+                    return
+                self._trace("coalition_decision", uav=uid, target=tid, origin=uid,
+                            data={"members": [], "coalition_time": None,
+                                  "candidates": len(cands)})
+                yield env.timeout(tm.retry)
+                if not self._sees(uid, tid):
+                    return  # out of sensor range: forget the target
+        finally:
+            self.leading.pop(uid, None)
+
+    def _algo_kwargs(self) -> dict[str, Any]:
+        return {"seed": self.rng} if self.algorithm == "pso" else {}
+
+    def _decided(self, leader: int, tid: int, go_ahead: float, members: list[int],
+                 ctime: float, n_cands: int, *, s1: bool = False) -> None:
+        """Record a feasible coalition and commit the members the leader can reach locally.
+
+        (Wall-clock compute times stay out of the trace, which must be the same
+        for the same seed; they are summarised in ``mean_coalition_compute_s``.)
+        """
+        f, tg = self.world.fleet, self.targets
+        k = tg.index(tid)
+        res = np.array([f.resources[f.slot(m)] for m in members])
+        spend = consumption(tg.remaining[k], res)
+        plan = _Plan(tid, leader, go_ahead, go_ahead + ctime,
+                     {int(m): spend[i] for i, m in enumerate(members)}, tuple(members))
+        self.plans[(tid, go_ahead)] = plan
+        self.formed += 1
+        self.known_taken[leader].add(tid)
+        self._trace("coalition_decision", uav=leader, target=tid, origin=leader,
+                    data={"members": [int(m) for m in members], "coalition_time": ctime,
+                          "go_ahead": go_ahead, "strike_t": plan.strike_t,
+                          "candidates": n_cands, "alone": s1})
+        if leader in plan.members:
+            self._commit(leader, plan)
+        if tg.motion[k] == MANOEUVRING:
+            self.world.env.process(self._track(leader, plan))
+
+    # -- members -------------------------------------------------------------------
+    def _on_delivery(self, d: Delivery) -> None:
+        m = d.message
+        if isinstance(m, Request):
+            self._heard_request(d)
+        elif isinstance(m, Proposal):
+            box = self._proposals.get((m.leader, m.target, m.go_ahead))
+            if box is not None and d.uav == m.leader:
+                box.append(m)
+        elif isinstance(m, Decision):
+            self._heard_decision(d)
+        elif isinstance(m, TargetUpdate):
+            self._last_seen[m.target] = np.asarray(m.target_pos[:2], dtype=float)
+
+    def _free_helper(self, uid: int, req: np.ndarray) -> bool:
+        f = self.world.fleet
+        try:
+            s = f.slot(uid)
+        except KeyError:
+            return False
+        return bool(f.phase[s] == SEARCH
+                    and np.any((f.resources[s, : req.size] > 0) & (req > 0)))
+
+    def _heard_request(self, d: Delivery) -> None:
+        m: Request = d.message  # type: ignore[assignment]
+        if d.uav == m.origin or not self._free_helper(d.uav, np.asarray(m.required)):
+            return
+        if not self.radio.predicts_in_range(d.uav, d.sender, m.go_ahead):
+            return
+        first = not self._pending[d.uav]
+        self._pending[d.uav].append(d)
+        if first:
+            self.world.env.process(self._answer(d.uav))
+
+    def _answer(self, uid: int):  # a SimPy process
+        env, f = self.world.env, self.world.fleet
+        yield env.timeout(self.timing.window)
+        heard = [d for d in self._pending.pop(uid, []) if d.message.go_ahead >= env.now]
+        if not heard or not self._free_helper(uid, np.asarray(heard[0].message.required)):
+            return
+        best: Request = max((d.message for d in heard), key=lambda r: r.token)  # type: ignore
+        pos = np.asarray(best.target_pos[:2])
+        vel = np.asarray(best.target_vel[:2])
+        eta = self._eta(uid, best.target, best.go_ahead, pos, vel)
+        if not math.isfinite(eta):
+            return
+        s = f.slot(uid)
+        res = tuple(float(x) for x in f.resources[s])
+        msg = self.radio.broadcast(uid, Proposal(
+            origin=uid, go_ahead=best.go_ahead, hmax=best.hmax, leader=best.origin,
+            target=best.target, resources=res, eta=eta))
+        self._trace("proposal", uav=uid, other=best.origin, target=best.target, msg=msg,
+                    origin=uid, mtype="proposal", data={"eta": eta, "resources": list(res)})
+        f.phase[s] = HOLD
+        f.hold_until[s] = best.go_ahead
+        f.task[s] = best.target
+        yield _late(env, best.go_ahead)  # after a decision arriving exactly then
+        if f.alive[s] and f.ids[s] == uid and f.phase[s] == HOLD:
+            f.phase[s] = SEARCH  # no decision by the go-ahead time
+            f.task[s] = -1
+
+    def _heard_decision(self, d: Delivery) -> None:
+        m: Decision = d.message  # type: ignore[assignment]
+        if m.members:
+            self.known_taken[d.uav].add(m.target)
+        f = self.world.fleet
+        try:
+            s = f.slot(d.uav)
+        except KeyError:
+            return
+        plan = self.plans.get((m.target, m.go_ahead))
+        if plan is not None and d.uav in plan.members and f.phase[s] == HOLD:
+            self._commit(d.uav, plan)
+        elif f.phase[s] == HOLD and f.task[s] == m.target:
+            f.phase[s] = SEARCH  # rejected: back to the search
+            f.task[s] = -1
+
+    def _commit(self, uid: int, plan: _Plan) -> None:
+        f = self.world.fleet
+        s = f.slot(uid)
+        f.phase[s] = COMMITTED
+        f.task[s] = plan.target
+        f.go_ahead[s] = plan.go_ahead
+        f.strike_t[s] = plan.strike_t
+        self.member_plan[uid] = plan
+        self.world.env.process(self._go(uid, plan))
+
+    def _go(self, uid: int, plan: _Plan):  # a SimPy process
+        env, f, tg = self.world.env, self.world.fleet, self.targets
+        yield env.timeout(max(0.0, plan.go_ahead - env.now))
+        s = f.slot(uid)
+        if f.phase[s] != COMMITTED:
+            return
+        k = tg.index(plan.target)
+        self._trace("go_ahead", uav=uid, target=plan.target,
+                    data={"strike_t": plan.strike_t})
+        xy = f.positions_at(env.now, np.array([s]))[0, :2]
+        psi, v, rmin = float(f.heading[s]), float(f.speed[s]), float(f.r_min[s])
+        if tg.motion[k] == CONSTANT:
+            aim = tg.pos[k] + tg.vel[k] * (plan.strike_t - env.now)
+        else:
+            aim = self._last_seen.get(plan.target, tg.pos[k]).copy()
+        if tg.motion[k] == MANOEUVRING:
+            radius, turn = rmin, int(roundabout_path(xy, psi, rmin, aim).turn)
+        else:
+            sp = strike_radius(xy, psi, v, rmin, aim, max(plan.strike_t - env.now, 1e-9))
+            radius = float(sp.radius)
+            turn = 1 if bool(sp.loop) else int(roundabout_path(xy, psi, radius, aim).turn)
+        f.aim[s] = aim
+        f.turn_r[s] = radius
+        f.turn_dir[s] = turn
+        f.phase[s] = STRIKE
+
+    def _track(self, leader: int, plan: _Plan):  # a SimPy process
+        """5.4.3: the leader floods the target's position every ``update_every`` s."""
+        env, tg, tm = self.world.env, self.targets, self.timing
+        k = tg.index(plan.target)
+        while tg.alive[k] and len(plan.struck) < len(plan.members):
+            if self._sees(leader, plan.target):
+                p, v = tg.pos[k], tg.vel[k]
+                self._last_seen[plan.target] = p.copy()
+                self.radio.broadcast(leader, TargetUpdate(
+                    origin=leader, go_ahead=env.now + tm.update_every, target=plan.target,
+                    target_pos=(*p, 0.0), target_vel=(*v, 0.0), t_obs=env.now))
+            yield env.timeout(tm.update_every)
+
+    # -- strikes -------------------------------------------------------------------
+    def _strikes(self, t: float) -> None:
+        f, tg = self.world.fleet, self.targets
+        slots = f.live()
+        striking = slots[f.phase[slots] == STRIKE]
+        if striking.size == 0:
+            return
+        for s in striking.tolist():
+            uid = int(f.ids[s])
+            plan = self.member_plan[uid]
+            k = tg.index(plan.target)
+            moving = tg.motion[k] == MANOEUVRING
+            if moving:
+                f.aim[s] = self._last_seen.get(plan.target, tg.pos[k])
+                if self._sees(uid, plan.target):
+                    f.aim[s] = tg.pos[k]
+            dt = self.world.dt
+            reach = (f.speed[s] + tg.speed[k]) * dt
+            gap = f.pos[s, :2] - tg.pos[k]
+            d_now = np.hypot(*gap)
+            d_next = np.hypot(*(gap + (f.vel[s, :2] - tg.vel[k]) * dt))
+            # strike at the closest approach: within a step of the target, and the next
+            # step would not bring it closer (so each member is off by half a step at most)
+            if d_now <= reach and d_next >= d_now:
+                self._strike(uid, s, plan, k, t)
+            elif f.turn_dir[s] == 0 and np.hypot(*(f.pos[s, :2] - f.aim[s])) <= reach:
+                f.aim[s] = tg.pos[k]  # at the aim point without the target: pursue it
+
+    def _strike(self, uid: int, s: int, plan: _Plan, k: int, t: float) -> None:
+        f, tg = self.world.fleet, self.targets
+        spend = plan.spend.get(uid, np.zeros(f.resources.shape[1]))
+        f.resources[s, : spend.size] = np.maximum(f.resources[s, : spend.size] - spend, 0.0)
+        plan.struck.add(uid)
+        f.phase[s] = SEARCH
+        f.task[s] = -1
+        f.turn_dir[s] = 0
+        self.member_plan.pop(uid, None)
+        alive = bool(tg.alive[k])
+        self._trace("strike", uav=uid, target=int(tg.ids[k]),
+                    data={"spent": spend.tolist(), "planned_t": plan.strike_t})
+        if alive and tg.hit(k, spend):
+            tg.alive[k] = False
+            tg.t_destroyed[k] = t
+            self._trace("target_destroyed", target=int(tg.ids[k]), uav=uid)
+            for members in self.known_taken.values():
+                members.add(int(tg.ids[k]))
+
+    # -- metrics -------------------------------------------------------------------
+    def summary(self, duration: float) -> dict[str, Any]:
+        """Mission metrics (issue-level names)."""
+        tg = self.targets
+        n = len(tg)
+        done = int((~tg.alive).sum())
+        tr = self.world.trace
+        return {
+            "mission_time": self.mission_time if self.mission_time is not None else duration,
+            "targets_destroyed": done,
+            "targets_total": n,
+            "percent_completed": 100.0 * done / n if n else 100.0,
+            "coalitions_formed": self.formed,
+            "coalition_attempts": self.attempts,
+            "mean_coalition_compute_s": float(np.mean(self.compute_s)) if self.compute_s
+            else float("nan"),
+            "strikes": tr.count("strike"),
+        }

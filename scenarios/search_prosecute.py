@@ -1,0 +1,233 @@
+"""Scenario kind ``search_prosecute``: the mission of Ch. 4 (global) and Ch. 5 (limited radio)."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+from agents.coalition import ALGORITHMS
+from agents.mission.prosecution import Prosecution
+from agents.mission.protocol import Mission, Timing
+from agents.mission.search import RandomSearch
+from agents.mission.state import attach_mission_columns
+from agents.targets import MOTIONS, Region, Targets
+from desim.world import World
+from network.radio import Radio
+from scenarios.common import TRACE, UNITS, scenario_section
+from scenarios.errors import ScenarioError
+from scenarios.kinds import Built, Kind, register
+from scenarios.loader import Scenario
+from scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
+
+SCHEMA = {
+    "scenario": scenario_section(dt=0.1, duration=True),
+    "units": UNITS,
+    "region": Section({"size": Field("lengths", REQUIRED, positive=True, length=(2,),
+                                     doc="[width, height] of the region [0, w] x [0, h]")},
+                      required=True),
+    "network": Section(
+        {
+            "mode": Field("str", "global", choices=("global", "limited"),
+                          doc="global: all-to-all, one hop (Ch. 4); limited: unit disk (Ch. 5)"),
+            "comm_range": Field("length", None, positive=True, doc="communication range"),
+            "hmax": Field("int", 1, positive=True, doc="hop limit of every flood"),
+            "hop_delay": Field("time", 0.0, nonnegative=True, doc="delay per hop, s"),
+            "window": Field("time", 0.1, nonnegative=True,
+                            doc="s a member waits after first hearing a request"),
+            "decide": Field("time", 0.0, nonnegative=True,
+                            doc="s the leader takes to decide"),
+            "retry": Field("time", 5.0, positive=True,
+                           doc="s before an infeasible request is repeated"),
+            "loss": Field("float", 0.0, nonnegative=True, maximum=1.0,
+                          doc="drop probability of each delivered copy"),
+            "update_every": Field("time", 1.0, positive=True,
+                                  doc="s between target updates on a manoeuvring target"),
+        },
+    ),
+    "coalition": Section({"algorithm": Field("str", "ptcfa", choices=tuple(sorted(ALGORITHMS)),
+                                             doc="coalition formation algorithm")}),
+    "uav": Section(
+        {
+            "speed": Field("speed", None, positive=True, doc="default speed of [[uavs]]"),
+            "r_min": Field("length", None, positive=True, doc="minimum turn radius"),
+            "turn_rate_max_deg": Field("rate", None, positive=True,
+                                       doc="maximum turn rate (instead of r_min), deg/s"),
+            "sensor_range": Field("length", REQUIRED, positive=True, doc="sensor range"),
+            "heading_gain": Field("float", 1.0, positive=True, doc="k of Eq. 4.7, 1/s"),
+        },
+        required=True,
+    ),
+    "uavs": TableArray(
+        {
+            "id": Field("int", REQUIRED, positive=True, doc="UAV id = token number"),
+            "pos": Field("lengths", REQUIRED, length=(2,), doc="start position [x, y]"),
+            "heading_deg": Field("angle", 0.0, doc="start heading"),
+            "speed": Field("speed", None, positive=True, doc="speed (default uav.speed)"),
+            "resources": Field("floats", REQUIRED, nonnegative=True, doc="resource vector"),
+        },
+    ),
+    "targets": TableArray(
+        {
+            "id": Field("int", REQUIRED, positive=True, doc="target id"),
+            "pos": Field("lengths", REQUIRED, length=(2,), doc="position [x, y]"),
+            "motion": Field("str", "stationary", choices=tuple(MOTIONS), doc="target motion"),
+            "speed": Field("speed", 0.0, nonnegative=True, doc="speed"),
+            "heading_deg": Field("angle", 0.0, doc="heading"),
+            "requires": Field("floats", REQUIRED, nonnegative=True, doc="requirement vector"),
+        },
+    ),
+    "random": Section(
+        {
+            "uavs": Field("int", None, positive=True, doc="number of random UAVs"),
+            "targets": Field("int", None, positive=True, doc="number of random targets"),
+            "resource_types": Field("int", 3, positive=True, doc="resource types"),
+            "max_required": Field("int", 3, nonnegative=True,
+                                  doc="each required quantity uniform in 0..max (4.5.2)"),
+            "speed_min": Field("speed", None, positive=True, doc="UAV speeds uniform from"),
+            "speed_max": Field("speed", None, positive=True, doc="... to (default uav.speed)"),
+            "motion": Field("str", "stationary", choices=tuple(MOTIONS), doc="target motion"),
+            "target_speed": Field("speed", 0.0, nonnegative=True, doc="target speed"),
+        },
+        doc="a random instance (4.5.2, 5.5.3) drawn from the seed",
+    ),
+    "trace": TRACE,
+}
+
+
+def _validate(c: Checked, src: str) -> None:
+    g = c.given
+    net, uav, rnd = g["network"], g["uav"], g["random"]
+    if net["mode"] == "limited" and net["comm_range"] is None:
+        raise ScenarioError(src, "network.comm_range",
+                            'a positive length (network.mode = "limited" needs it)')
+    if (uav["r_min"] is None) == (uav["turn_rate_max_deg"] is None):
+        raise ScenarioError(src, "uav.r_min", "exactly one of uav.r_min and uav.turn_rate_max_deg",
+                            uav["r_min"] if uav["r_min"] is not None else ScenarioError._MISSING)
+    random_mode = rnd["uavs"] is not None or rnd["targets"] is not None
+    if random_mode:
+        for key in ("uavs", "targets"):
+            if rnd[key] is None:
+                raise ScenarioError(src, f"random.{key}", "a positive integer with random.*")
+            if g[key]:
+                raise ScenarioError(src, key, f"no [[{key}]] tables with a [random] section",
+                                    "a table")
+    elif not g["uavs"] or not g["targets"]:
+        key = "uavs" if not g["uavs"] else "targets"
+        raise ScenarioError(src, key, f"at least one [[{key}]] table (or a [random] section)")
+    if uav["speed"] is None and (random_mode or any(u["speed"] is None for u in g["uavs"])):
+        raise ScenarioError(src, "uav.speed", "a positive speed (some UAV has none of its own)")
+    for name in ("uavs", "targets"):
+        seen: dict[int, int] = {}
+        for k, item in enumerate(g[name]):
+            if item["id"] in seen:
+                raise ScenarioError(src, f"{name}[{k}].id",
+                                    f"an id not used by {name}[{seen[item['id']]}]", item["id"])
+            seen[item["id"]] = k
+    w, h = g["region"]["size"]
+    for name in ("uavs", "targets"):
+        for k, item in enumerate(g[name]):
+            x, y = item["pos"]
+            if not (0 <= x <= w and 0 <= y <= h):
+                raise ScenarioError(src, f"{name}[{k}].pos", f"a point in [0, {w:g}] x [0, {h:g}]",
+                                    item["pos"])
+
+
+def _random_instance(sc: Scenario, rng: np.random.Generator) -> tuple[list, list]:
+    """UAVs and targets of 4.5.2: requirements uniform in 0..3 per type, UAV resources
+    uniform in 0..targets/2 per type, then topped up so the fleet covers every target."""
+    si = sc.si
+    rnd, w, h = si["random"], *si["region"]["size"]
+    n_u, n_t, m = rnd["uavs"], rnd["targets"], rnd["resource_types"]
+    req = rng.integers(0, rnd["max_required"] + 1, size=(n_t, m)).astype(float)
+    empty = req.sum(axis=1) == 0
+    req[empty, rng.integers(0, m, size=int(empty.sum()))] = 1.0
+    res = rng.integers(0, n_t // 2 + 1, size=(n_u, m)).astype(float)
+    short = np.maximum(req.sum(axis=0) - res.sum(axis=0), 0.0)
+    for p in np.flatnonzero(short):  # top-up: the mission must be feasible
+        res[rng.integers(0, n_u), p] += short[p]
+    v_max = rnd["speed_max"] or si["uav"]["speed"]
+    v_min = rnd["speed_min"] or v_max
+    uavs = [{"id": i + 1, "pos": [float(rng.uniform(0, w)), float(rng.uniform(0, h))],
+             "heading": float(rng.uniform(-math.pi, math.pi)),
+             "speed": float(rng.uniform(v_min, v_max)), "resources": res[i].tolist()}
+            for i in range(n_u)]
+    targets = [{"id": j + 1, "pos": [float(rng.uniform(0, w)), float(rng.uniform(0, h))],
+                "motion": rnd["motion"], "speed": rnd["target_speed"],
+                "heading": float(rng.uniform(-math.pi, math.pi)), "requires": req[j].tolist()}
+               for j in range(n_t)]
+    return uavs, targets
+
+
+def build(sc: Scenario) -> Built:
+    """Assemble a search-and-prosecute world."""
+    si = sc.si
+    world = World(dt=sc.dt, seed=sc.seed, model="kinematic2d")
+    if si["random"]["uavs"] is not None:
+        uavs, tgts = _random_instance(sc, world.rng.get("spawn"))
+    else:
+        uavs, tgts = si["uavs"], si["targets"]
+    n_res = max(len(u["resources"]) for u in uavs)
+    n_res = max(n_res, max(len(t["requires"]) for t in tgts))
+    attach_mission_columns(world.fleet, n_res)
+    u = si["uav"]
+    for spec in uavs:
+        v = spec["speed"] or u["speed"]
+        rate = u["turn_rate_max"] if u["r_min"] is None else v / u["r_min"]
+        res = np.zeros(n_res)
+        res[: len(spec["resources"])] = spec["resources"]
+        world.spawn(id=spec["id"], pos=[*spec["pos"], 0.0], heading=spec["heading"], speed=v,
+                    turn_rate_max=rate, sensor_range=u["sensor_range"], resources=res,
+                    trace_data={"resources": res.tolist()})
+    w, h = si["region"]["size"]
+    region = Region(0.0, 0.0, w, h)
+    req = np.zeros((len(tgts), n_res))
+    for k, t in enumerate(tgts):
+        req[k, : len(t["requires"])] = t["requires"]
+    targets = Targets([t["id"] for t in tgts], [t["pos"] for t in tgts],
+                      [MOTIONS[t["motion"]] for t in tgts], [t["speed"] for t in tgts],
+                      [t["heading"] for t in tgts], req, region, rng=world.rng.get("targets"))
+    net = si["network"]
+    glob = net["mode"] == "global"
+    radio = Radio(world.env, world.fleet, mode=net["mode"],
+                  comm_range=math.inf if glob else net["comm_range"],
+                  hop_delay=net["hop_delay"], hmax=1 if glob else net["hmax"], loss=net["loss"],
+                  seed=world.rng.get("network"), trace=world.trace)
+    if not glob:  # the link log only changes with positions in limited mode
+        world.add_hook(lambda wd, t: radio.on_tick(t))
+    timing = Timing(hmax=1 if glob else net["hmax"], hop_delay=net["hop_delay"],
+                    window=net["window"], decide=net["decide"], retry=net["retry"],
+                    update_every=net["update_every"])
+    mission = Mission(world, radio, targets, si["coalition"]["algorithm"], timing,
+                      world.rng.get("coalition"))
+    mission.attach()
+    world.add_behaviour(Prosecution())
+    world.add_behaviour(RandomSearch(region, world.rng.get("search"), gain=u["heading_gain"]))
+    world.mission = mission  # type: ignore[attr-defined]
+    duration = si["scenario"]["duration"]
+
+    def summary() -> dict[str, Any]:
+        out = mission.summary(duration)
+        tr = world.trace.to_pandas()
+        sends = tr[tr["kind"] == "send"]
+        out["messages_sent"] = int((sends["uav"] == sends["origin"]).sum())
+        out["messages_relayed"] = int((tr["kind"] == "relay").sum())
+        drops = Counter(_reason(d) for d in tr.loc[tr["kind"] == "drop", "data"])
+        for reason in ("duplicate", "ttl", "not_invariant", "out_of_range", "lost", "failed"):
+            out[f"dropped_{reason}"] = int(drops.get(reason, 0))
+        out["uavs"] = len(uavs)
+        return out
+
+    return Built(world=world, until=duration, summary=summary)
+
+
+def _reason(data: str) -> str:
+    import json
+
+    return json.loads(data).get("reason", "")
+
+
+KIND = register(Kind("search_prosecute", SCHEMA, build, _validate,
+                     doc="search and prosecute with coalitions (Ch. 4-5)"))

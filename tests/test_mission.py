@@ -1,0 +1,148 @@
+"""Search-and-prosecute missions (Ch. 4-5) end to end."""
+
+from __future__ import annotations
+
+import copy
+import json
+import tomllib
+
+import numpy as np
+import pytest
+
+from desim.run import run
+from desim.trace import decode_data
+from scenarios import ScenarioError, load, load_document
+from tests.conftest import SCENARIOS
+
+EX = SCENARIOS / "ex-4.5.1.toml"
+
+
+def _doc() -> dict:
+    return tomllib.loads(EX.read_text())
+
+
+def _events(res, kind):
+    tr = res.to_pandas()
+    rows = tr[tr["kind"] == kind]
+    return decode_data(rows) if len(rows) else rows
+
+
+def test_example_4_5_1_completes_and_spends_exactly_the_requirements():
+    res = run(load(EX))
+    s = res.summary
+    assert s["targets_destroyed"] == s["targets_total"] == 4
+    assert s["percent_completed"] == 100.0
+    assert s["mission_time"] < 1000.0
+    f = res.world.fleet
+    assert (f.resources[f.live()] >= 0).all()
+    spent = np.zeros(3)
+    for row in _events(res, "strike")["data.spent"]:
+        spent += np.asarray(row)
+    required = sum(np.asarray(t["requires"]) for t in _doc()["targets"])
+    np.testing.assert_allclose(spent, required)
+    start = sum(np.asarray(u["resources"]) for u in _doc()["uavs"])
+    np.testing.assert_allclose(f.resources[f.live()].sum(axis=0), start - required)
+
+
+def test_members_strike_a_stationary_target_together():
+    res = run(load(EX))
+    strikes = _events(res, "strike")
+    for _, group in strikes.groupby("target"):
+        assert group["t"].max() - group["t"].min() <= 0.1 + 1e-9  # within one tick
+        assert (abs(group["t"] - group["data.planned_t"]) <= 0.2).all()
+
+
+def _line_doc(hop_delay=0.5, hmax=2, window=0.3, decide=0.2):
+    """U1 sees T1 at once but holds none of what it needs; U2 and U3 (1 and 2 hops) do."""
+    d = _doc()
+    d["network"] = {"mode": "limited", "comm_range": 260.0, "hmax": hmax,
+                    "hop_delay": hop_delay, "window": window, "decide": decide}
+    d["uav"]["speed"] = 10.0
+    d["uavs"] = [
+        {"id": 1, "pos": [100.0, 500.0], "heading_deg": 90.0, "resources": [0, 0, 0]},
+        {"id": 2, "pos": [350.0, 500.0], "heading_deg": 90.0, "resources": [1, 0, 0]},
+        {"id": 3, "pos": [600.0, 500.0], "heading_deg": 90.0, "resources": [0, 1, 0]},
+    ]
+    d["targets"] = [{"id": 1, "pos": [100.0, 700.0], "requires": [1, 1, 0]}]
+    return d
+
+
+def test_protocol_timeline_is_exact():
+    """DESIGN.md: go_ahead = t0 + 3 hmax hop + window + decide, proposals close at
+    t0 + 2 hmax hop + window, the decision leaves `decide` later."""
+    h, hop, win, dec = 2, 0.5, 0.3, 0.2
+    res = run(load_document(_line_doc(hop, h, win, dec), "line.toml"))
+    req = _events(res, "coalition_request").iloc[0]
+    t0 = req["t"]
+    assert req["data.go_ahead"] == pytest.approx(t0 + 3 * h * hop + win + dec)
+    props = _events(res, "proposal")
+    # U2 (1 hop) and U3 (2 hops) answer `window` after first hearing the request
+    assert dict(zip(props["uav"], props["t"], strict=True)) == pytest.approx(
+        {2: t0 + hop + win, 3: t0 + 2 * hop + win})
+    dec_row = _events(res, "coalition_decision").iloc[0]
+    assert dec_row["t"] == pytest.approx(t0 + 2 * h * hop + win + dec)  # decided, sent
+    assert sorted(dec_row["data.members"]) == [2, 3]
+    go = _events(res, "go_ahead")
+    assert set(go["uav"]) == {2, 3}
+    assert go["t"].to_numpy() == pytest.approx(req["data.go_ahead"])
+    tr = res.to_pandas()
+    sent = tr[(tr["kind"] == "send") & (tr["mtype"] == "decision")]
+    assert sent["t"].min() == pytest.approx(t0 + 2 * h * hop + win + dec)
+    assert res.summary["targets_destroyed"] == 1
+
+
+def test_too_few_hops_means_no_coalition_until_the_geometry_changes():
+    res = run(load_document(_line_doc(hmax=1), "line.toml", overrides={
+        "scenario.duration": 30.0}))
+    props = _events(res, "proposal")
+    assert set(props["uav"]) <= {2}  # U3 is two hops away: never hears the request
+    assert res.summary["coalition_attempts"] >= 2  # retried every 5 s while seen
+
+
+def test_constant_velocity_target_is_struck_together():
+    d = _doc()
+    d["targets"] = [{"id": 1, "pos": [500.0, 500.0], "motion": "constant", "speed": 2.0,
+                     "heading_deg": 30.0, "requires": [4, 4, 4]}]
+    d["uavs"][0]["pos"] = [450.0, 250.0]
+    d["uavs"][0]["heading_deg"] = 90.0
+    res = run(load_document(d, "cv.toml"))
+    strikes = _events(res, "strike")
+    assert res.summary["targets_destroyed"] == 1
+    assert len(strikes) >= 2
+    assert strikes["t"].max() - strikes["t"].min() <= 0.1 + 1e-9
+
+
+@pytest.mark.parametrize("algorithm", ["ptcfa", "ocfa"])
+def test_random_instance_runs_and_is_deterministic(tmp_path, algorithm):
+    d = _doc()
+    del d["uavs"], d["targets"]
+    d["random"] = {"uavs": 6, "targets": 4}
+    d["scenario"]["duration"] = 300.0
+    d["coalition"]["algorithm"] = algorithm
+    a = run(load_document(copy.deepcopy(d), "r.toml"), tmp_path / "a")
+    run(load_document(copy.deepcopy(d), "r.toml"), tmp_path / "b")
+    assert (tmp_path / "a" / "trace.parquet").read_bytes() == \
+        (tmp_path / "b" / "trace.parquet").read_bytes()
+    assert a.summary["targets_total"] == 4
+    f = a.world.fleet
+    assert (f.resources[f.live()] >= -1e-12).all()
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    for key in ("mission_time", "targets_destroyed", "percent_completed", "coalitions_formed",
+                "coalition_attempts", "mean_coalition_compute_s", "messages_sent",
+                "messages_relayed", "dropped_ttl"):
+        assert key in summary
+
+
+@pytest.mark.parametrize(("edit", "key"), [
+    (lambda d: d["uavs"][1].update(id=1), r"uavs\[1\]\.id"),
+    (lambda d: d["targets"][0].update(pos=[2000.0, 0.0]), r"targets\[0\]\.pos"),
+    (lambda d: d["network"].update(mode="limited"), r"network\.comm_range"),
+    (lambda d: d["uav"].update(turn_rate_max_deg=10.0), r"uav\.r_min"),
+    (lambda d: d["coalition"].update(algorithm="greedy"), r"coalition\.algorithm"),
+    (lambda d: d.update(targets=[]), r"targets"),
+])
+def test_bad_input(edit, key):
+    d = _doc()
+    edit(d)
+    with pytest.raises(ScenarioError, match=key):
+        load_document(d, "bad.toml")
