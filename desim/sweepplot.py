@@ -1,0 +1,138 @@
+"""Plot sweep results: a metric's mean and 95% CI against a grid key (matplotlib, headless)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import pandas as pd
+
+from desim.aggregate import aggregate
+from desim.atomic import atomic_path
+from desim.store import read_results
+from scenarios.errors import ScenarioError
+
+#: Units of metrics whose names carry none.
+METRIC_UNITS = {"efficiency": "%", "efficiency_distance": "%", "percent_completed": "%",
+                "mission_time": "s"}
+
+#: Name suffix -> unit, longest first.
+SUFFIX_UNITS = (("_percent", "%"), ("_pct", "%"), ("_deg", "deg"), ("_rad", "rad"),
+                ("_mps", "m/s"), ("_m", "m"), ("_s", "s"))
+
+
+def metric_unit(name: str) -> str:
+    """Unit of a metric from its name (``wall_time_s`` -> ``s``); ``""`` when unknown.
+
+    Examples
+    --------
+    >>> metric_unit("wall_time_s"), metric_unit("efficiency"), metric_unit("near_misses")
+    ('s', '%', '')
+    """
+    if name in METRIC_UNITS:
+        return METRIC_UNITS[name]
+    for suffix, unit in SUFFIX_UNITS:
+        if name.endswith(suffix):
+            return unit
+    return ""
+
+
+def _label(name: str, unit: str) -> str:
+    return f"{name} ({unit})" if unit else name
+
+
+def plot_sweep(
+    folder: str | os.PathLike[str],
+    x: str,
+    y: str,
+    *,
+    hue: str | None = None,
+    where: dict[str, Any] | None = None,
+    out: str | os.PathLike[str] | None = None,
+    width: int = 800,
+    height: int = 500,
+    dpi: int = 100,
+) -> Path:
+    """Draw mean and 95% CI of metric ``y`` against grid key ``x``, one line per ``hue``.
+
+    Parameters
+    ----------
+    folder : path-like
+        A results folder (``results/<name>/``).
+    x : str
+        A grid key (the horizontal axis).
+    y : str
+        A metric.
+    hue : str, optional
+        Another grid key: one line per value, with a legend.
+    where : dict, optional
+        Fix other grid keys (``{"avoidance.method": "rca2d"}``); every grid key
+        that varies must be ``x``, ``hue`` or fixed here.
+    out : path-like, optional
+        PNG to write (default ``FOLDER/<y>-vs-<x>[-by-<hue>].png``); written atomically.
+    width, height : int, px
+    dpi : int
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ScenarioError
+        On a key that is not a grid key, a metric that is not stored, or a
+        varying grid key that is neither plotted nor fixed.
+    """
+    folder = Path(folder)
+    df = read_results(folder)
+    grid, metrics, units = df.attrs["grid"], df.attrs["metrics"], df.attrs["units"]
+    src = str(folder)
+    for opt, key in (("--x", x), ("--hue", hue), *((f"--where {k}", k) for k in where or {})):
+        if key is not None and key not in grid:
+            raise ScenarioError(src, opt, "one of the grid keys " + ", ".join(grid), key)
+    if y not in metrics:
+        raise ScenarioError(src, "--y", "one of the metrics " + ", ".join(metrics), y)
+    if hue == x:
+        raise ScenarioError(src, "--hue", "a grid key other than --x", hue)
+    for k, v in (where or {}).items():
+        df = df[df[k] == v]
+        if df.empty:
+            raise ScenarioError(src, f"--where {k}", "a value of the grid", v)
+    for k in grid:
+        if k not in (x, hue) and k not in (where or {}) and df[k].nunique() > 1:
+            vals = ", ".join(str(v) for v in sorted(df[k].unique()))
+            raise ScenarioError(src, "", f"every grid key that varies plotted or fixed: give "
+                                f"{k} (values {vals}) as --hue or --where {k}=VALUE")
+    by = [x] if hue is None else [hue, x]
+    agg = aggregate(df, [y], by=by)
+    fig, ax = plt.subplots(figsize=(width / dpi, height / dpi), dpi=dpi)
+    series = [(None, agg)] if hue is None else list(agg.groupby(hue, sort=True))
+    categorical = not pd.api.types.is_numeric_dtype(df[x]) or pd.api.types.is_bool_dtype(df[x])
+    for value, g in series:
+        g = g.sort_values(x)
+        xs = g[x].astype(str) if categorical else g[x]
+        label = None if hue is None else f"{value}"
+        ax.errorbar(xs, g[f"{y}_mean"], yerr=g[f"{y}_ci95"].fillna(0.0), marker="o",
+                    capsize=4, lw=1.2, label=label)
+    if not categorical and df[x].nunique() <= 12:
+        ax.set_xticks(sorted(df[x].unique()))
+    ax.set_xlabel(_label(x, units.get(x, "")))
+    ax.set_ylabel(_label(y, metric_unit(y)))
+    fixed = "".join(f", {k} = {v}" for k, v in (where or {}).items())
+    ax.set_title(f"{df.attrs['sweep']}: {y}, mean ± 95% CI{fixed}", fontsize=10)
+    if hue is not None:
+        ax.legend(title=_label(hue, units.get(hue, "")), fontsize=8)
+    ax.grid(True, lw=0.3)
+    fig.tight_layout()
+    name = f"{y}-vs-{x}" + (f"-by-{hue}" if hue else "") + ".png"
+    dest = Path(out) if out is not None else folder / name
+    with atomic_path(dest) as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi)
+    plt.close(fig)
+    return dest
