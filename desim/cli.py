@@ -47,7 +47,37 @@ def _parser() -> argparse.ArgumentParser:
     pr = sub.add_parser("plot-run", help="draw a run's trajectories and near misses as PNG")
     pr.add_argument("run_dir", type=Path, help="a run folder")
     pr.add_argument("--out", type=Path, help="PNG to write (default RUN_DIR/trajectories.png)")
+    _sweep_parsers(sub)
     return p
+
+
+def _sweep_parsers(sub: Any) -> None:
+    s = sub.add_parser("sweep", help="run a sweep file's grid x seeds; one result row per run")
+    s.add_argument("sweep", type=Path, help="sweep file (TOML)")
+    where = s.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="local worker processes (default: CPU count; 0: in this process)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on a Dask cluster, e.g. tcp://127.0.0.1:8786")
+    s.add_argument("--out", type=Path, default=Path("results"),
+                   help="results root (default results/); rows go to OUT/<sweep name>/")
+    s.add_argument("--keep-runs", action="store_true",
+                   help="also write every run folder under OUT/<sweep name>/runs/")
+    s.add_argument("--flush-every", type=float, default=2.0, metavar="SECONDS",
+                   help="write finished rows at least this often (default 2; 0: every run)")
+    rs = sub.add_parser("results", help="print a sweep's mean, std and 95%% CI per grid point")
+    rs.add_argument("dir", type=Path, help="results folder (results/<sweep name>/)")
+    rs.add_argument("--metric", dest="metrics", action="append", metavar="NAME",
+                    help="only this metric (repeatable)")
+    rs.add_argument("--csv", action="store_true", help="print CSV instead of a table")
+    pl = sub.add_parser("plot", help="draw a sweep metric's mean and 95%% CI against a grid key")
+    pl.add_argument("dir", type=Path, help="results folder (results/<sweep name>/)")
+    pl.add_argument("--x", required=True, metavar="KEY", help="grid key on the x axis")
+    pl.add_argument("--y", required=True, metavar="METRIC", help="metric on the y axis")
+    pl.add_argument("--hue", metavar="KEY", help="grid key: one line per value")
+    pl.add_argument("--where", action="append", default=[], metavar="KEY=VALUE",
+                    help="fix another grid key (repeatable)")
+    pl.add_argument("--out", type=Path, help="PNG to write (default DIR/<y>-vs-<x>.png)")
 
 
 def _load(args: argparse.Namespace):
@@ -107,7 +137,62 @@ def _cmd_plot_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "plot-run": _cmd_plot_run}
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from desim.sweep import load_sweep
+    from desim.sweeprun import run_sweep
+    from scenarios.errors import ScenarioError
+
+    if args.workers is not None and args.workers < 0:
+        raise ScenarioError("--workers", "", "a number of processes >= 0", args.workers)
+    report = run_sweep(load_sweep(args.sweep), args.out, workers=args.workers,
+                       scheduler=args.scheduler, keep_runs=args.keep_runs,
+                       flush_every=max(0.0, args.flush_every))
+    print(report.line())
+    for err, n in report.errors.most_common(5):
+        print(f"  {n} run{'s' if n > 1 else ''} failed: {err}", file=sys.stderr)
+    return EXIT_ERROR if report.failed else EXIT_OK
+
+
+def _cmd_results(args: argparse.Namespace) -> int:
+    from desim.aggregate import aggregate, to_long
+    from desim.store import failed, read_results
+    from scenarios.errors import ScenarioError
+
+    df = read_results(args.dir)
+    metrics = args.metrics or df.attrs["metrics"]
+    for m in metrics:
+        if m not in df.attrs["metrics"]:
+            raise ScenarioError(str(args.dir), "--metric",
+                                "one of the metrics " + ", ".join(df.attrs["metrics"]), m)
+    agg = aggregate(df, metrics)
+    if args.csv:
+        print(agg.to_csv(index=False), end="")
+        return EXIT_OK
+    print(f"{df.attrs['sweep']}: {len(df)} runs, {len(agg)} grid points, "
+          f"{int(failed(df).sum())} failed (mean, std, 95% CI half-width)")
+    table = to_long(agg, metrics)
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}") if len(table) else
+          "  (no runs yet)")
+    return EXIT_OK
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from desim.sweepplot import plot_sweep
+    from scenarios.errors import ScenarioError
+    from scenarios.loader import parse_value
+
+    where = {}
+    for item in args.where:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ScenarioError("--where", item, "KEY=VALUE")
+        where[key.strip()] = parse_value(value.strip())
+    print(plot_sweep(args.dir, args.x, args.y, hue=args.hue, where=where, out=args.out))
+    return EXIT_OK
+
+
+COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "plot-run": _cmd_plot_run,
+            "sweep": _cmd_sweep, "results": _cmd_results, "plot": _cmd_plot}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
