@@ -31,7 +31,13 @@ def _short(sc_path: Path, **extra):
     return load(sc_path, {**over, **extra})
 
 
-@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("**/*.toml")), ids=lambda p: p.name)
+def _scenario_files() -> list[Path]:
+    """Every scenario file under scenarios/files (sweep files, with a [sweep] table, aside)."""
+    return [p for p in sorted(SCENARIOS.glob("**/*.toml"))
+            if "sweep" not in tomllib.loads(p.read_text())]
+
+
+@pytest.mark.parametrize("path", _scenario_files(), ids=lambda p: p.name)
 def test_every_scenario_file_smoke_runs(path, tmp_path):
     res = run(_short(path), tmp_path / "run")
     for name in ("trace.parquet", "states.parquet", "summary.json"):
