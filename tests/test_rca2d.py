@@ -144,3 +144,19 @@ def test_heterogeneous_pair_keeps_5_miles(v2_mph, w2_deg):
     w.add_behaviour(Avoidance("rca2d", r_des=6 * MILE, lam=0.5))
     w.add_behaviour(Homing())
     assert _min_separation(w, 150.0) > 5 * MILE
+
+
+def test_head_on_westbound_heading_of_minus_pi_still_turns_right():
+    """A heading stored as -pi has sin = -1.2e-16: the LOS rate must still count as zero."""
+    r = 8 * MILE
+    for h2 in (math.pi, -math.pi):
+        own = OwnState(
+            pos=np.array([[0.0, 0, 0], [r, 0, 0]]),
+            vel=np.array([[V500, 0, 0], [V500 * math.cos(h2), V500 * math.sin(h2), 0]]),
+            heading=np.array([0.0, h2]), speed=np.array([V500, V500]),
+            r_min=np.array([V500 / W5] * 2), cooperative=np.array([True, True]),
+        )
+        res = RCA2D(r_des=6 * MILE).decide(own, sense(own.pos, own.vel, np.full(2, 10 * MILE)),
+                                           1.0)
+        left = np.stack([-np.sin(own.heading), np.cos(own.heading)], axis=1)
+        assert (np.einsum("ij,ij->i", res.accel[:, :2], left) < 0).all()

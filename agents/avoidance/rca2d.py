@@ -64,7 +64,12 @@ class RCA2D:
         rate = los_rate_2d(sensed.dp[th.pair], sensed.vj[th.pair] - own.vel[rows])
         V = own.speed[rows]
         R = turn_radius(own.r_min[rows], th.zem, self.r_des, self.lam)
-        turn = np.where(rate >= 0.0, -1.0, 1.0)  # Step 4: clockwise when the LOS rate >= 0
+        # Step 4: clockwise when the LOS rate >= 0. A rate within rounding of zero (a
+        # head-on pair: the heading -pi has a sine of -1.2e-16, not 0) counts as zero.
+        dv = sensed.vj[th.pair] - own.vel[rows]
+        scale = np.hypot(dv[:, 0], dv[:, 1]) / np.maximum(
+            np.hypot(sensed.dp[th.pair, 0], sensed.dp[th.pair, 1]), 1e-300)
+        turn = np.where(rate >= -1e-12 * scale, -1.0, 1.0)
         a = turn * V * V / R
         psi = own.heading[rows]
         result.accel[rows, 0] = -np.sin(psi) * a

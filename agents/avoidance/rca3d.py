@@ -121,7 +121,9 @@ def in_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
     flat = side_norm <= _TINY
     if flat.any():  # v_i normal to the plane: no in-plane velocity; turn about the LOS
         side[flat] = _unit(np.cross(vi[flat], dp[flat]))[0]
-    sign = np.where(rate >= 0.0, 1.0, -1.0)
+    # as RCA-2D: a rate within rounding of zero (head-on) counts as zero
+    scale = np.linalg.norm(dp, axis=1) * np.linalg.norm(vj - vic, axis=1)
+    sign = np.where(rate >= -1e-12 * scale, 1.0, -1.0)
     return side * sign[:, None]
 
 
