@@ -89,7 +89,10 @@ SCHEMA = {
             "speed_min": Field("speed", None, positive=True, doc="UAV speeds uniform from"),
             "speed_max": Field("speed", None, positive=True, doc="... to (default uav.speed)"),
             "motion": Field("str", "stationary", choices=tuple(MOTIONS), doc="target motion"),
-            "target_speed": Field("speed", 0.0, nonnegative=True, doc="target speed"),
+            "target_speed": Field("speed", 0.0, nonnegative=True,
+                                  doc="target speed (the lower end with target_speed_max)"),
+            "target_speed_max": Field("speed", None, nonnegative=True,
+                                      doc="target speeds uniform up to this (5.5.3)"),
         },
         doc="a random instance (4.5.2, 5.5.3) drawn from the seed",
     ),
@@ -154,8 +157,10 @@ def _random_instance(sc: Scenario, rng: np.random.Generator) -> tuple[list, list
              "heading": float(rng.uniform(-math.pi, math.pi)),
              "speed": float(rng.uniform(v_min, v_max)), "resources": res[i].tolist()}
             for i in range(n_u)]
+    t_lo = rnd["target_speed"]
+    t_hi = rnd["target_speed_max"] if rnd["target_speed_max"] is not None else t_lo
     targets = [{"id": j + 1, "pos": [float(rng.uniform(0, w)), float(rng.uniform(0, h))],
-                "motion": rnd["motion"], "speed": rnd["target_speed"],
+                "motion": rnd["motion"], "speed": float(rng.uniform(t_lo, t_hi)),
                 "heading": float(rng.uniform(-math.pi, math.pi)), "requires": req[j].tolist()}
                for j in range(n_t)]
     return uavs, targets

@@ -424,6 +424,11 @@ class Mission:
             uid = int(f.ids[s])
             plan = self.member_plan[uid]
             k = tg.index(plan.target)
+            if not tg.alive[k]:  # destroyed by another coalition: nothing to spend
+                self._release(uid, s)
+                self._trace("abort", uav=uid, target=plan.target,
+                            data={"reason": "target_destroyed"})
+                continue
             moving = tg.motion[k] == MANOEUVRING
             if moving:
                 f.aim[s] = self._last_seen.get(plan.target, tg.pos[k])
@@ -441,15 +446,20 @@ class Mission:
             elif f.turn_dir[s] == 0 and np.hypot(*(f.pos[s, :2] - f.aim[s])) <= reach:
                 f.aim[s] = tg.pos[k]  # at the aim point without the target: pursue it
 
+    def _release(self, uid: int, s: int) -> None:
+        """Back to the search after a strike or an aborted one."""
+        f = self.world.fleet
+        f.phase[s] = SEARCH
+        f.task[s] = -1
+        f.turn_dir[s] = 0
+        self.member_plan.pop(uid, None)
+
     def _strike(self, uid: int, s: int, plan: _Plan, k: int, t: float) -> None:
         f, tg = self.world.fleet, self.targets
         spend = plan.spend.get(uid, np.zeros(f.resources.shape[1]))
         f.resources[s, : spend.size] = np.maximum(f.resources[s, : spend.size] - spend, 0.0)
         plan.struck.add(uid)
-        f.phase[s] = SEARCH
-        f.task[s] = -1
-        f.turn_dir[s] = 0
-        self.member_plan.pop(uid, None)
+        self._release(uid, s)
         alive = bool(tg.alive[k])
         self._trace("strike", uav=uid, target=int(tg.ids[k]),
                     data={"spent": spend.tolist(), "planned_t": plan.strike_t})
