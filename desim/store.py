@@ -139,8 +139,8 @@ class ResultStore:
         ----------
         folder : path-like
         manifest : dict
-            :meth:`desim.sweep.Sweep.manifest`. A folder holding another sweep
-            (other grid keys or metrics) is refused.
+            :meth:`desim.sweep.Sweep.manifest`. A folder holding rows of another
+            sweep (other grid keys or metrics) is refused.
         types : dict of str to pyarrow.DataType, optional
             Column types to write (grid keys); others are inferred.
 
@@ -153,7 +153,7 @@ class ResultStore:
         folder.mkdir(parents=True, exist_ok=True)
         with _lock(folder):
             path = folder / MANIFEST
-            if path.exists():
+            if path.exists() and part_files(folder):  # rows exist: they fix the columns
                 old = read_manifest(folder)
                 for k in ("sweep", "grid", "metrics"):
                     if old.get(k) != manifest[k]:

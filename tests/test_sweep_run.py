@@ -102,6 +102,8 @@ def test_a_metric_the_summary_lacks_stops_the_sweep(tmp_path):
                                             r"of the run summary: .*near_misses"):
         run_sweep(sw, tmp_path, workers=0)
     assert read_results(tmp_path / "short").empty
+    fixed = load_sweep(write_sweep(tmp_path, seeds=1, metrics=["near_misses"]))
+    assert run_sweep(fixed, tmp_path, workers=0).finished == 4  # no rows yet: not binding
 
 
 def test_another_sweep_in_the_same_folder_is_refused(tmp_path):
