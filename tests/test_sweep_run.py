@@ -167,3 +167,10 @@ def test_kill_and_resume_runs_everything_exactly_once(tmp_path):
     stored = set(zip(*(everything[k].tolist() for k in keys), strict=True))
     assert stored == {j.key for j in sw.jobs()}
     assert run_sweep(sw, out, workers=1).skipped == 40  # nothing left to do
+
+
+def test_progress_bar_counts_runs_and_failures(tmp_path, capsys):
+    sw = load_sweep(write_sweep(tmp_path, seeds=1, grid={"avoidance.method": ["none"]}))
+    run_sweep(sw, tmp_path, workers=0, progress=True)
+    err = capsys.readouterr().err
+    assert "1/1" in err and "0 failed" in err
