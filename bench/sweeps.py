@@ -1,0 +1,85 @@
+"""Sweep scaling: the same batch of short random-flights runs on 1 and 2 local workers.
+
+Usage::
+
+    python bench/sweeps.py [--seeds 10] [--measure 600] [--dask]
+
+Runs a 2 x 2 grid (random_flights.count 10, 20; avoidance.method none, rca2d)
+x ``seeds`` of ``scenarios/files/table-2.1.toml`` (40 runs by default) through
+``desim.sweeprun.run_sweep`` with 1 worker process, then 2, each into a fresh
+results folder, and prints a Markdown table of wall times, speed-up and
+scaling efficiency (speed-up / workers). ``--dask`` adds a Dask LocalCluster
+with 2 worker processes. The result rows of every setting are checked to be
+identical (wall times aside).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from desim.store import read_results  # noqa: E402
+from desim.sweep import load_sweep  # noqa: E402
+from desim.sweeprun import run_sweep  # noqa: E402
+
+TABLE = ROOT / "scenarios" / "files" / "table-2.1.toml"
+
+
+def _sweep_file(folder: Path, seeds: int, measure: float) -> Path:
+    path = folder / "bench-sweep.toml"
+    path.write_text(
+        f'[sweep]\nname = "bench"\nscenario = "{TABLE}"\nseeds = {seeds}\n'
+        'metrics = ["near_misses", "efficiency", "conflicts"]\n[grid]\n'
+        '"random_flights.count" = [10, 20]\n"avoidance.method" = ["none", "rca2d"]\n'
+        f'"random_flights.measure" = [{measure}]\n"trace.sample_every" = [0.0]\n')
+    return path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--measure", type=float, default=600.0, help="measured s per run")
+    ap.add_argument("--dask", action="store_true", help="also a Dask LocalCluster, 2 processes")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        sw = load_sweep(_sweep_file(Path(tmp), args.seeds, args.measure))
+        n = len(sw.jobs())
+        settings = [("local", 1), ("local", 2)] + ([("dask", 2)] if args.dask else [])
+        times, rows = {}, []
+        for where, workers in settings:
+            out = Path(tmp) / f"{where}-{workers}"
+            t0 = time.perf_counter()
+            if where == "dask":
+                from dask.distributed import Client, LocalCluster
+
+                with LocalCluster(n_workers=workers, threads_per_worker=1,
+                                  dashboard_address=None) as cluster, Client(cluster) as client:
+                    t0 = time.perf_counter()  # cluster start-up not counted
+                    rep = run_sweep(sw, out, scheduler=client)
+            else:
+                rep = run_sweep(sw, out, workers=workers)
+            times[(where, workers)] = time.perf_counter() - t0
+            assert rep.finished == n and rep.failed == 0, rep.line()
+            rows.append(read_results(out / "bench").drop(columns="wall_time_s"))
+        for other in rows[1:]:
+            assert other.equals(rows[0]), "result rows differ between settings"
+        run_s = rows[0].shape[0]
+        per_run = read_results(Path(tmp) / "local-1" / "bench")["wall_time_s"].mean()
+    t1 = times[("local", 1)]
+    print(f"{run_s} runs of random flights (count 10/20, none/rca2d, {args.measure:g} s "
+          f"measured), mean {per_run:.2f} s per run on 1 worker\n")
+    print("| executor | workers | wall s | speed-up vs 1 worker | scaling efficiency |")
+    print("|---|---|---|---|---|")
+    for (where, workers), t in times.items():
+        label = "local processes" if where == "local" else "Dask LocalCluster"
+        print(f"| {label} | {workers} | {t:.1f} | {t1 / t:.2f} | {t1 / t / workers:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
