@@ -146,3 +146,38 @@ def test_bad_input(edit, key):
     edit(d)
     with pytest.raises(ScenarioError, match=key):
         load_document(d, "bad.toml")
+
+
+def test_manoeuvring_target_is_tracked_and_struck_in_turn():
+    """5.4.3: the leader floods target updates; members strike one after another."""
+    d = _doc()
+    d["targets"] = [{"id": 1, "pos": [500.0, 500.0], "motion": "manoeuvring", "speed": 3.0,
+                     "heading_deg": 30.0, "requires": [4, 4, 4]}]
+    d["uavs"][0]["pos"] = [450.0, 250.0]
+    d["uavs"][0]["heading_deg"] = 90.0
+    res = run(load_document(d, "man.toml"))
+    tr = res.to_pandas()
+    assert res.summary["targets_destroyed"] == 1
+    updates = tr[(tr["kind"] == "send") & (tr["mtype"] == "target_update")]
+    assert len(updates) > 10
+    gaps = np.diff(updates["t"].to_numpy())
+    # every update_every s while the leader or a striking member sees the target
+    assert np.allclose(gaps, np.round(gaps)) and (gaps >= 1.0 - 1e-9).all()
+    assert (gaps == pytest.approx(1.0)).mean() > 0.8
+    strikes = _events(res, "strike")
+    assert len(strikes) >= 2
+    spent = np.sum(np.stack(strikes["data.spent"].to_numpy()), axis=0)
+    np.testing.assert_allclose(spent, [4, 4, 4])
+
+
+def test_targets_stay_in_the_region():
+    from agents.targets import CONSTANT, MANOEUVRING, Region, Targets
+
+    rng = np.random.default_rng(0)
+    n = 50
+    tg = Targets(range(n), rng.uniform(0, 100, (n, 2)), [MANOEUVRING, CONSTANT] * (n // 2),
+                 rng.uniform(1, 5, n), rng.uniform(-3, 3, n), np.ones((n, 1)),
+                 Region(0, 0, 100, 100), rng=rng)
+    for _ in range(3000):
+        tg.step(0.1)
+        assert (tg.pos > -1.0).all() and (tg.pos < 101.0).all()

@@ -1,5 +1,7 @@
 """Flying a coalition plan: hold course until the go-ahead, then the strike path.
 
+A leader tracking a manoeuvring target (5.4.3) flies straight at it the same way.
+
 Members fly straight from the moment they answer a request (so they are at
 the go-ahead location they predicted, 5.2.2). After the go-ahead time a member
 follows the roundabout path of 4.3 with the radius the simultaneous-strike
@@ -15,7 +17,7 @@ from agents.behaviours.base import PRIORITY
 from agents.context import TickContext
 from agents.fleet import MODE_PROSECUTE
 from agents.geometry.angles import wrap_pi
-from agents.mission.state import COMMITTED, HOLD, STRIKE, lateral
+from agents.mission.state import COMMITTED, HOLD, STRIKE, TRACK, lateral
 
 
 class Prosecution:
@@ -30,9 +32,9 @@ class Prosecution:
         f = ctx.fleet
         s = ctx.slots[rows]
         phase = f.phase[s]
-        active = (phase == HOLD) | (phase == COMMITTED) | (phase == STRIKE)
+        active = (phase == HOLD) | (phase == COMMITTED) | (phase == STRIKE) | (phase == TRACK)
         accel = np.zeros((s.size, 3))
-        k = np.flatnonzero(phase == STRIKE)
+        k = np.flatnonzero((phase == STRIKE) | (phase == TRACK))
         if k.size == 0:
             return accel, active
         ss = s[k]

@@ -47,7 +47,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from agents.coalition import consumption, form_coalition
-from agents.mission.state import COMMITTED, HOLD, SEARCH, STRIKE
+from agents.mission.state import COMMITTED, HOLD, SEARCH, STRIKE, TRACK
 from agents.strike.intercept import intercept_point
 from agents.strike.roundabout import roundabout_eta, roundabout_path
 from agents.strike.simultaneous import strike_radius
@@ -125,6 +125,7 @@ class Mission:
         self.known_taken: defaultdict[int, set[int]] = defaultdict(set)
         self.plans: dict[tuple[int, float], _Plan] = {}  # (target, go_ahead) -> plan
         self.member_plan: dict[int, _Plan] = {}
+        self.tracking: dict[int, _Plan] = {}  # leader id -> plan of the target it follows
         self._proposals: dict[tuple[int, int, float], list[Proposal]] = {}
         self._pending: defaultdict[int, list[Delivery]] = defaultdict(list)
         self._last_seen: dict[int, np.ndarray] = {}  # target id -> last reported position
@@ -285,6 +286,12 @@ class Mission:
         if leader in plan.members:
             self._commit(leader, plan)
         if tg.motion[k] == MANOEUVRING:
+            s = self.world.fleet.slot(leader)
+            if leader not in plan.members and self.world.fleet.phase[s] == SEARCH:
+                self.world.fleet.phase[s] = TRACK  # follow it until a member sees it
+                self.world.fleet.turn_dir[s] = 0
+                self.world.fleet.aim[s] = tg.pos[k]
+                self.tracking[leader] = plan
             self.world.env.process(self._track(leader, plan))
 
     # -- members -------------------------------------------------------------------
@@ -400,12 +407,17 @@ class Mission:
         f.turn_dir[s] = turn
         f.phase[s] = STRIKE
 
+    def _member_sees(self, plan: _Plan) -> bool:
+        f = self.world.fleet
+        return any(f.phase[f.slot(m)] == STRIKE and self._sees(m, plan.target)
+                   for m in plan.members if m not in plan.struck)
+
     def _track(self, leader: int, plan: _Plan):  # a SimPy process
         """5.4.3: the leader floods the target's position every ``update_every`` s."""
         env, tg, tm = self.world.env, self.targets, self.timing
         k = tg.index(plan.target)
         while tg.alive[k] and len(plan.struck) < len(plan.members):
-            if self._sees(leader, plan.target):
+            if self._sees(leader, plan.target) or self._member_sees(plan):
                 p, v = tg.pos[k], tg.vel[k]
                 self._last_seen[plan.target] = p.copy()
                 self.radio.broadcast(leader, TargetUpdate(
@@ -414,7 +426,21 @@ class Mission:
             yield env.timeout(tm.update_every)
 
     # -- strikes -------------------------------------------------------------------
+    def _follow(self) -> None:
+        """Tracking leaders aim at their target; they stop once a member sees it."""
+        f, tg = self.world.fleet, self.targets
+        for leader, plan in list(self.tracking.items()):
+            s = f.slot(leader)
+            k = tg.index(plan.target)
+            if not tg.alive[k] or self._member_sees(plan) or f.phase[s] != TRACK:
+                if f.phase[s] == TRACK:
+                    f.phase[s] = SEARCH
+                del self.tracking[leader]
+            else:
+                f.aim[s] = tg.pos[k]
+
     def _strikes(self, t: float) -> None:
+        self._follow()
         f, tg = self.world.fleet, self.targets
         slots = f.live()
         striking = slots[f.phase[slots] == STRIKE]
