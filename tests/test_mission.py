@@ -163,7 +163,7 @@ def test_manoeuvring_target_is_tracked_and_struck_in_turn():
     gaps = np.diff(updates["t"].to_numpy())
     # every update_every s while the leader or a striking member sees the target
     assert np.allclose(gaps, np.round(gaps)) and (gaps >= 1.0 - 1e-9).all()
-    assert (gaps == pytest.approx(1.0)).mean() > 0.8
+    assert np.isclose(gaps, 1.0).mean() > 0.8
     strikes = _events(res, "strike")
     assert len(strikes) >= 2
     spent = np.sum(np.stack(strikes["data.spent"].to_numpy()), axis=0)
