@@ -65,6 +65,8 @@ AVOIDANCE = Section(
         "lam": Field("float", 0.5, nonnegative=True, doc="gain lambda of Eq. 2.8"),
         "r_nm": Field("length", None, positive=True,
                       doc="near-miss radius the law avoids (sgt; default: metrics.near_miss)"),
+        "delay_resolution": Field("time", 1.0, positive=True,
+                                  doc="sgt: delays closer than this count as equal, s"),
     },
 )
 
@@ -118,6 +120,7 @@ def add_guidance(world: World, si: dict[str, Any], model: str) -> None:
     av, uav = si["avoidance"], si["uav"]
     r_nm = av["r_nm"] or si["metrics"]["near_miss"]
     world.add_behaviour(
-        Avoidance(av["method"], r_des=av["r_des"] or 1.0, lam=av["lam"], r_nm=r_nm)
+        Avoidance(av["method"], r_des=av["r_des"] or 1.0, lam=av["lam"], r_nm=r_nm,
+                  delay_resolution=av["delay_resolution"])
     )
     world.add_behaviour(Homing(gain=uav["homing_gain"], planar=model == "kinematic2d"))
