@@ -8,7 +8,9 @@ Runs a 2 x 2 grid (random_flights.count 10, 20; avoidance.method none, rca2d)
 x ``seeds`` of ``scenarios/files/table-2.1.toml`` (40 runs by default) through
 ``desim.sweeprun.run_sweep`` with 1 worker process, then 2, each into a fresh
 results folder, and prints a Markdown table of wall times, speed-up and
-scaling efficiency (speed-up / workers). ``--dask`` adds a Dask LocalCluster
+scaling efficiency (speed-up / workers), and the share of the elapsed time
+the workers spent inside runs (what the sweep machinery itself leaves idle,
+whatever else loads the machine). ``--dask`` adds a Dask LocalCluster
 with 2 worker processes. The result rows of every setting are checked to be
 identical (wall times aside).
 """
@@ -16,6 +18,7 @@ identical (wall times aside).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -41,17 +44,25 @@ def _sweep_file(folder: Path, seeds: int, measure: float) -> Path:
     return path
 
 
+def _load() -> str:
+    try:
+        return " ".join(f"{x:.1f}" for x in os.getloadavg())
+    except OSError:  # pragma: no cover - not available
+        return "n/a"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--measure", type=float, default=600.0, help="measured s per run")
     ap.add_argument("--dask", action="store_true", help="also a Dask LocalCluster, 2 processes")
     args = ap.parse_args()
+    load0 = _load()
     with tempfile.TemporaryDirectory() as tmp:
         sw = load_sweep(_sweep_file(Path(tmp), args.seeds, args.measure))
         n = len(sw.jobs())
         settings = [("local", 1), ("local", 2)] + ([("dask", 2)] if args.dask else [])
-        times, rows = {}, []
+        times, busy, rows = {}, {}, []
         for where, workers in settings:
             out = Path(tmp) / f"{where}-{workers}"
             t0 = time.perf_counter()
@@ -66,7 +77,9 @@ def main() -> None:
                 rep = run_sweep(sw, out, workers=workers)
             times[(where, workers)] = time.perf_counter() - t0
             assert rep.finished == n and rep.failed == 0, rep.line()
-            rows.append(read_results(out / "bench").drop(columns="wall_time_s"))
+            df = read_results(out / "bench")
+            busy[(where, workers)] = df["wall_time_s"].sum()
+            rows.append(df.drop(columns="wall_time_s"))
         for other in rows[1:]:
             assert other.equals(rows[0]), "result rows differ between settings"
         run_s = rows[0].shape[0]
@@ -74,11 +87,14 @@ def main() -> None:
     t1 = times[("local", 1)]
     print(f"{run_s} runs of random flights (count 10/20, none/rca2d, {args.measure:g} s "
           f"measured), mean {per_run:.2f} s per run on 1 worker\n")
-    print("| executor | workers | wall s | speed-up vs 1 worker | scaling efficiency |")
-    print("|---|---|---|---|---|")
+    print("| executor | workers | wall s | speed-up vs 1 worker | scaling efficiency | "
+          "workers busy in runs |")
+    print("|---|---|---|---|---|---|")
     for (where, workers), t in times.items():
         label = "local processes" if where == "local" else "Dask LocalCluster"
-        print(f"| {label} | {workers} | {t:.1f} | {t1 / t:.2f} | {t1 / t / workers:.2f} |")
+        print(f"| {label} | {workers} | {t:.1f} | {t1 / t:.2f} | {t1 / t / workers:.2f} | "
+              f"{busy[(where, workers)] / (t * workers):.0%} |")
+    print(f"\nload average before / after: {load0} / {_load()}")
 
 
 if __name__ == "__main__":
