@@ -137,15 +137,22 @@ class DynamicGraph:
             raise ValueError(f"update at {t} s is before the last one ({self.t_last} s)")
         ids, pos = self._radio_nodes(t)
         old_ids = self._ids
-        joined = np.setdiff1d(ids, old_ids, assume_unique=True)
-        left = np.setdiff1d(old_ids, ids, assume_unique=True)
+        empty = np.empty(0, dtype=np.int64)
+        if np.array_equal(ids, old_ids):  # the common tick: nobody joined or left
+            joined = left = empty
+        else:
+            joined = np.setdiff1d(ids, old_ids, assume_unique=True)
+            left = np.setdiff1d(old_ids, ids, assume_unique=True)
         self.nodes.append(t, left, False)
         self.nodes.append(t, joined, True)
         if self.limited:
             pairs = unit_disk_pairs(pos, self.comm_range)
             keys = np.sort(link_key(ids[pairs[:, 0]], ids[pairs[:, 1]]))
-            up = np.setdiff1d(keys, self._keys, assume_unique=True)
-            down = np.setdiff1d(self._keys, keys, assume_unique=True)
+            if np.array_equal(keys, self._keys):  # no link changed (most ticks)
+                up = down = empty
+            else:
+                up = np.setdiff1d(keys, self._keys, assume_unique=True)
+                down = np.setdiff1d(self._keys, keys, assume_unique=True)
             self.edges.append(t, down, False)
             self.edges.append(t, up, True)
             self._keys = keys

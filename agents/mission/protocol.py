@@ -60,6 +60,23 @@ if TYPE_CHECKING:  # pragma: no cover
     from network.radio import Radio
 
 
+#: Above this many UAV-target pairs detection uses a k-d tree instead of a dense distance table.
+_DENSE_PAIRS = 4096
+
+
+def _in_range(uav_xy: np.ndarray, ranges: np.ndarray, target_xy: np.ndarray) -> np.ndarray:
+    """Boolean table ``[uav, target]``: the target lies within the UAV's sensor range."""
+    if uav_xy.shape[0] * target_xy.shape[0] <= _DENSE_PAIRS:
+        d2 = ((uav_xy[:, None, :] - target_xy[None, :, :]) ** 2).sum(axis=2)
+        return d2 <= (ranges**2)[:, None]
+    out = np.zeros((uav_xy.shape[0], target_xy.shape[0]), dtype=bool)
+    for row, hits in enumerate(cKDTree(target_xy).query_ball_point(uav_xy, float(ranges.max()))):
+        if hits:
+            d2 = ((target_xy[hits] - uav_xy[row]) ** 2).sum(axis=1)
+            out[row, np.asarray(hits)[d2 <= ranges[row] ** 2]] = True
+    return out
+
+
 def _late(env, t: float):
     """An event at ``t`` processed after every ordinary event of that instant."""
     return call_at(env, t, _noop, priority=LATE)
@@ -162,26 +179,16 @@ class Mission:
         live_t = np.flatnonzero(tg.alive)
         if slots.size == 0 or live_t.size == 0:
             return
-        tree = cKDTree(tg.pos[live_t])
-        rmax = float(f.sensor_range[slots].max())
-        hits = tree.query_ball_point(f.pos[slots, :2], rmax)
-        for row, found in enumerate(hits):
-            if not found:
+        seen = _in_range(f.pos[slots, :2], f.sensor_range[slots], tg.pos[live_t])
+        rows, cols = np.nonzero(seen)  # row-major: by UAV, then target row (id order)
+        for row, col in zip(rows.tolist(), cols.tolist(), strict=True):
+            uid = int(f.ids[slots[row]])
+            tid = int(tg.ids[live_t[col]])
+            if uid in self.leading or tid in self.known_taken[uid]:
                 continue
-            s = int(slots[row])
-            uid = int(f.ids[s])
-            if uid in self.leading:
-                continue
-            d = np.hypot(*(tg.pos[live_t[found]] - f.pos[s, :2]).T)
-            seen = sorted(int(tg.ids[live_t[k]]) for k, dk in zip(found, d, strict=True)
-                          if dk <= f.sensor_range[s])
-            for tid in seen:
-                if tid in self.known_taken[uid]:
-                    continue
-                self.leading[uid] = tid
-                self._trace("detect", uav=uid, target=tid)
-                self.world.env.process(self._lead(uid, tid))
-                break
+            self.leading[uid] = tid
+            self._trace("detect", uav=uid, target=tid)
+            self.world.env.process(self._lead(uid, tid))
 
     def _sees(self, uid: int, tid: int) -> bool:
         f, tg = self.world.fleet, self.targets
