@@ -520,4 +520,5 @@ class Mission:
             "mean_coalition_compute_s": float(np.mean(self.compute_s)) if self.compute_s
             else float("nan"),
             "strikes": tr.count("strike"),
+            "aborts": tr.count("abort"),
         }
