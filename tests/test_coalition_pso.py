@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from agents.coalition import GlobalProblem, evaluate, ocfa, pso, solve_global
+from agents.coalition.global_problem import greedy_particle
 from agents.strike import roundabout_eta, roundabout_path
 from tests.test_coalition_ptcfa import REQUIRED_T1, TABLE_4_1
 
@@ -118,13 +119,44 @@ def tiny_problems():
     return out
 
 
+@pytest.mark.parametrize("warm_start", [True, False])
 @pytest.mark.parametrize(("problem", "best"), tiny_problems())
-def test_pso_finds_the_brute_force_optimum(problem, best):
-    sol = solve_global(problem, seed=7, max_iter=1500, patience=600)
+def test_pso_finds_the_brute_force_optimum(problem, best, warm_start):
+    sol = solve_global(problem, seed=7, max_iter=1500, patience=600, warm_start=warm_start)
     assert sol.feasible
     assert sol.objective == pytest.approx(best)
     assert sol.mission_time == pytest.approx(max(a.coalition_time for a in sol.assignments))
     assert {a.target for a in sol.assignments} == set(problem.target_ids)
+
+
+def random_problem(seed: int, N: int, M: int) -> GlobalProblem:
+    rng = np.random.default_rng(seed)
+    while True:  # the team holds enough in total (4.5.2 draws, redrawn)
+        res, req = rng.integers(0, M // 2 + 1, (N, 3)), rng.integers(0, 4, (M, 3))
+        if np.all(res.sum(axis=0) >= req.sum(axis=0)):
+            break
+    return GlobalProblem.from_geometry(
+        rng.uniform(0, 1000, (N, 2)), rng.uniform(-np.pi, np.pi, N), 10.0, 50.0,
+        res, rng.uniform(0, 1000, (M, 2)), req)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_sequential_ptcfa_particle_is_consistent_and_pso_does_no_worse(seed):
+    problem = random_problem(seed, 8, 5)
+    x = greedy_particle(problem)
+    ev = evaluate(problem, x)
+    assert ev.faults.tolist() == [0]
+    assert set(x[x > 0].tolist()) == set(range(1, 6))
+    sol = solve_global(problem, seed=seed, max_iter=300)
+    assert sol.feasible
+    assert sol.objective <= ev.objective[0] + 1e-9
+
+
+def test_a_target_that_needs_nothing_still_gets_a_striker():
+    problem = GlobalProblem(resources=[(1,), (1,)], required=[(0,), (1,)],
+                            eta_start=[[5.0, 9.0], [7.0, 3.0]], eta_leg=np.zeros((2, 2, 2)))
+    x = greedy_particle(problem)
+    assert evaluate(problem, x).faults.tolist() == [0]
 
 
 def test_makespan_objective():

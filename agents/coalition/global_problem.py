@@ -50,6 +50,8 @@ from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
+from agents.coalition.ptcfa import min_time_coalition, prune
+from agents.coalition.resources import Pool, consumption
 from agents.strike.roundabout import roundabout_path
 
 Objective = Literal["sum", "max"]
@@ -321,3 +323,53 @@ def to_records(items: Sequence[Assignment]) -> list[dict[str, Any]]:
          "coalition_time": a.coalition_time}
         for a in items for u in a.members
     ]
+
+
+def greedy_particle(problem: GlobalProblem) -> np.ndarray:
+    """A particle built by PTCFA target by target, earliest coalition first.
+
+    Repeatedly, for every target not yet assigned, PTCFA (Algorithms 4.1 +
+    4.2) picks a coalition from the UAVs' remaining resources and current
+    ETAs (previous coalition time plus travel); the target whose coalition
+    strikes first is assigned, in the first sequence free for all its
+    members. Stops when every target is assigned or none can be.
+
+    Returns
+    -------
+    ndarray of int, shape (N, M)
+        Feasible when every target could be assigned.
+    """
+    N, M = problem.n_uavs, problem.n_targets
+    X = np.zeros((N, M), dtype=int)
+    res = problem.resources.copy()
+    ready = np.zeros(N)
+    last = np.full(N, -1)
+    used = np.zeros(N, dtype=int)                 # sequences taken per UAV
+    left = set(range(M))
+    uav = np.arange(N)
+    while left:
+        legs = np.where((last < 0)[:, None], problem.eta_start,
+                        problem.eta_leg[uav, np.maximum(last, 0)])
+        eta = ready[:, None] + legs               # (N, M)
+        best = None
+        for j in sorted(left):
+            pool = Pool(list(range(N)), res, eta[:, j], problem.required[j])
+            stage1 = min_time_coalition(pool)
+            if stage1 is None:
+                continue
+            # A target that needs nothing still needs someone to strike it.
+            members = np.sort(prune(pool, stage1)) if pool.required.any() else stage1[:1]
+            tau = float(eta[members, j].max())
+            if best is None or tau < best[0]:
+                best = (tau, j, members)
+        if best is None:
+            break
+        tau, j, members = best
+        seq = int(used[members].max())
+        X[members, seq] = j + 1
+        used[members] = seq + 1
+        res[members] -= consumption(problem.required[j], res[members])
+        ready[members] = tau
+        last[members] = j
+        left.discard(j)
+    return X

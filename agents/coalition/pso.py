@@ -9,8 +9,12 @@ with resources depleted after each strike (see
 Swarm update, Eqs. (4.16)-(4.17): ``v <- chi (w v + c1 r1 (p - x) + c2 r2 (g - x))``,
 ``x <- round(x + v)``, with ``c1 = c2 = 0.5``, ``chi = 1`` and the inertia
 ``w`` falling linearly from 0.7 to 0.4 over ``max_iter`` iterations (4.5.2).
-Choices the thesis leaves open: positions start uniform on ``0..M``,
-velocities uniform on ``[-M, M]`` and are clamped there; rounded positions are
+Choices the thesis leaves open: positions start uniform on ``0..M``, except
+one particle of the first swarm, built by PTCFA target by target
+(:func:`~agents.coalition.global_problem.greedy_particle`; random swarms
+rarely found any feasible particle with five or more targets, and with it the
+answer is never worse than that sequential PTCFA plan); velocities start
+uniform on ``[-M, M]`` and are clamped there; rounded positions are
 clipped to ``0..M`` (so line 19's validity test always passes). With rounded
 positions a swarm collapses onto its best particle within tens of iterations
 and then stops moving, so a swarm whose best has not improved for ``stall``
@@ -35,6 +39,7 @@ from agents.coalition.global_problem import (
     Objective,
     assignments,
     evaluate,
+    greedy_particle,
     to_records,
 )
 from agents.coalition.resources import Candidate, Coalition, covers, pool
@@ -95,6 +100,7 @@ def solve_global(
     chi: float = 1.0,
     w: tuple[float, float] = (0.7, 0.4),
     patience: int | None = None,
+    warm_start: bool = True,
     objective: Objective = "sum",
     member_cost: float = 0.0,
 ) -> GlobalSolution:
@@ -117,6 +123,9 @@ def solve_global(
     patience : int or None
         Stop when the best particle over all swarms has not improved for this
         many iterations; None: run all ``max_iter``.
+    warm_start : bool
+        Put the particle of :func:`~agents.coalition.global_problem.greedy_particle`
+        (PTCFA target by target) into the first swarm; the rest is random.
     c1, c2 : float
         Cognitive and social parameters, Eq. (4.16).
     chi : float
@@ -143,11 +152,13 @@ def solve_global(
         return evaluate(problem, x.astype(int), objective=objective,
                         member_cost=member_cost).fitness
 
-    def fresh() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def fresh(elite: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         x0 = rng.integers(0, M + 1, size=shape).astype(float)
+        if elite is not None:
+            x0[0] = elite
         return x0, rng.uniform(-M, M, size=shape), fit(x0)
 
-    x, v, f = fresh()
+    x, v, f = fresh(greedy_particle(problem) if warm_start else None)
     best_x, best_f = x.copy(), f.copy()               # personal bests
     k = int(np.argmin(f))
     s_x, s_f = x[k].copy(), float(f[k])               # swarm best, lines 4-8
@@ -162,7 +173,7 @@ def solve_global(
         if it == max_iter or (patience is not None and idle >= patience):  # line 9
             break
         if stall is not None and quiet >= stall:
-            x, v, f = fresh()
+            x, v, f = fresh(None)
             best_x, best_f = x.copy(), f.copy()
             k = int(np.argmin(f))
             s_x, s_f = x[k].copy(), float(f[k])

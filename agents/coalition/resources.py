@@ -63,28 +63,40 @@ def pool(required: Sequence[float] | np.ndarray, candidates: Iterable[Candidate]
         Malformed vectors, negative quantities, negative ETAs or repeated ids.
     """
     req = as_vector(required, "required")
-    ids: list[Hashable] = []
-    rows: list[np.ndarray] = []
-    etas: list[float] = []
-    for entry in candidates:
-        uav, res, eta = entry
-        r = as_vector(res, f"resources of UAV {uav!r}")
-        e = float(eta)
-        if e < 0.0:
-            raise ValueError(f"ETA of UAV {uav!r} is negative: {e}")
-        if not np.isfinite(e):
-            continue
-        if uav in ids:
-            raise ValueError(f"UAV {uav!r} appears twice among the candidates")
-        ids.append(uav)
-        rows.append(r)
-        etas.append(e)
-    n = max([req.size, *(r.size for r in rows)])
-    req = np.pad(req, (0, n - req.size))
-    res = np.zeros((len(rows), n))
-    for i, r in enumerate(rows):
-        res[i, : r.size] = r
-    return Pool(ids, res, np.asarray(etas, dtype=float), req)
+    entries = list(candidates)
+    ids: list[Hashable] = [entry[0] for entry in entries]
+    eta = np.array([float(entry[2]) for entry in entries], dtype=float)
+    rows = [entry[1] for entry in entries]
+    try:                                     # the usual case: one length for all
+        res = np.array(rows, dtype=float)
+    except ValueError:                       # ragged
+        res = None
+    if res is None or res.ndim != 2:
+        vectors = [as_vector(r, f"resources of UAV {uav!r}")
+                   for uav, r in zip(ids, rows, strict=True)]
+        width = max((v.size for v in vectors), default=0)
+        res = np.zeros((len(vectors), width))
+        for i, v in enumerate(vectors):
+            res[i, : v.size] = v
+    bad = ~np.all(np.isfinite(res) & (res >= 0.0), axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ValueError(f"resources of UAV {ids[k]!r} must hold finite non-negative "
+                         f"numbers, got {np.asarray(rows[k]).tolist()}")
+    if np.any(eta < 0.0):
+        k = int(np.argmax(eta < 0.0))
+        raise ValueError(f"ETA of UAV {ids[k]!r} is negative: {eta[k]}")
+    if len(set(ids)) != len(ids):
+        seen: set[Hashable] = set()
+        twice = next(u for u in ids if u in seen or seen.add(u))
+        raise ValueError(f"UAV {twice!r} appears twice among the candidates")
+    keep = np.isfinite(eta)
+    if not keep.all():
+        ids = [u for u, k in zip(ids, keep, strict=True) if k]
+        res, eta = res[keep], eta[keep]
+    n = max(req.size, res.shape[1])
+    return Pool(ids, np.pad(res, ((0, 0), (0, n - res.shape[1]))), eta,
+                np.pad(req, (0, n - req.size)))
 
 
 def covers(resources: np.ndarray, required: np.ndarray) -> bool:
