@@ -84,12 +84,11 @@ class Field:
         if self.choices:
             return "one of " + ", ".join(f'"{c}"' for c in self.choices)
         base = _EXPECT[self.kind]
-        if self.positive:
-            base = base.replace("a ", "a positive ", 1).replace("list of ", "list of positive ")
-        elif self.nonnegative:
-            base = base.replace("a ", "a non-negative ", 1).replace(
-                "list of ", "list of non-negative "
-            )
+        word = "positive" if self.positive else "non-negative" if self.nonnegative else ""
+        if word and base.startswith("a list of "):
+            base = f"a list of {word} " + base[len("a list of "):]
+        elif word:
+            base = f"a {word} " + base.split(" ", 1)[1]
         if self.maximum is not None:
             base += f" at most {self.maximum:g}"
         if self.length:

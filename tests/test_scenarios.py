@@ -175,3 +175,9 @@ def test_auto_model_follows_law_and_geometry():
     assert _model(load(TABLE)) == "kinematic2d"
     assert _model(load(TABLE, {"avoidance.method": "rca3d_i"})) == "kinematic3d"
     assert _model(load(TABLE, {"random_flights.altitude_band": 5.0})) == "kinematic3d"
+
+
+def test_positive_integer_message_says_positive():
+    d = _doc()
+    d["random_flights"]["count"] = -3
+    assert "a positive integer" in _error(d)
