@@ -121,3 +121,10 @@ def test_sweep_command_exits_2_with_one_line(tmp_path, capsys):
     assert len(err) == 1
     assert "short.toml: grid.random_flights.count = 0: expected" in err[0]
     assert not (tmp_path / "res").exists()  # nothing ran, nothing written
+
+
+@pytest.mark.parametrize("path", sorted((SCENARIOS / "sweeps").glob("*.toml")),
+                         ids=lambda p: p.name)
+def test_every_shipped_sweep_file_validates(path):
+    sweep = load_sweep(path)
+    assert len(list(sweep.jobs())) > 0
