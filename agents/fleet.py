@@ -200,6 +200,16 @@ class Fleet:
                 self.alive[s] = False
                 self.ids[s] = -1
 
+    def at_destination(self, radius: float | np.ndarray) -> np.ndarray:
+        """Live slots within ``radius`` (m; a scalar or one per slot) of their destination."""
+        slots = self.live()
+        if slots.size == 0:
+            return slots
+        gap = self.pos[slots] - self.dest[slots]
+        r = np.asarray(radius, dtype=float)
+        r = r[slots] if r.ndim else r
+        return slots[np.einsum("ij,ij->i", gap, gap) <= r**2]
+
     # -- geometry ----------------------------------------------------------
     def positions_at(self, t: float, slots: np.ndarray | None = None) -> np.ndarray:
         """Positions extrapolated from the last tick with the current velocity.

@@ -166,11 +166,7 @@ class RandomFlights:
 
     def _arrivals(self, world: World, t: float) -> None:
         f = world.fleet
-        slots = f.live()
-        if slots.size == 0:
-            return
-        gap = f.pos[slots] - f.dest[slots]
-        done = slots[np.einsum("ij,ij->i", gap, gap) <= self.arrival_radius**2]
+        done = f.at_destination(self.arrival_radius)
         for s in done.tolist():
             actual = t - float(f.t_spawn[s])
             uid = int(f.ids[s])

@@ -205,11 +205,7 @@ class StreamFlights:
 
     def _arrivals(self, world: World, t: float) -> None:
         f = world.fleet
-        slots = f.live()
-        if slots.size == 0:
-            return
-        gap = f.pos[slots] - f.dest[slots]
-        done = slots[np.einsum("ij,ij->i", gap, gap) <= f.arrival_radius[slots] ** 2]
+        done = f.at_destination(f.arrival_radius)
         for s in done.tolist():
             actual = t - float(f.t_spawn[s])
             uid, k = int(f.ids[s]), int(f.stream[s])

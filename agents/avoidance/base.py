@@ -79,6 +79,24 @@ class AvoidanceResult:
         )
 
 
+class ReactiveLaw:
+    """Shared parameters of the reactive laws (RCA-2D, RCA-3D-O, RCA-3D-I).
+
+    Parameters
+    ----------
+    r_des : float, m
+        Desired separation ``R_des``.
+    lam : float
+        Gain ``lambda`` of Eq. (2.8).
+    """
+
+    def __init__(self, r_des: float, lam: float = 0.5, **_unused: float) -> None:
+        if r_des <= 0:
+            raise ValueError("r_des must be positive")
+        self.r_des = float(r_des)
+        self.lam = float(lam)
+
+
 class AvoidanceLaw(Protocol):
     """A collision-avoidance strategy (``rca2d``, ``rca3d_o``, ``rca3d_i``, ``sgt``, ``none``)."""
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.avoidance.base import AvoidanceResult, OwnState, most_imminent
+from agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
 from agents.geometry.conflict import los_rate_2d
 from agents.sensing import Sensed
 
@@ -27,7 +27,7 @@ def turn_radius(r_min: np.ndarray, zem: np.ndarray, r_des: float, lam: float) ->
     return np.asarray(r_min) * np.exp(lam * np.asarray(zem) / r_des)
 
 
-class RCA2D:
+class RCA2D(ReactiveLaw):
     """Turn to increase the line-of-sight rate with the most imminent threat.
 
     Steps 1-4 of 2.4.1: among the sensed neighbours with ``ZEM <= r_des`` and
@@ -45,12 +45,6 @@ class RCA2D:
     """
 
     name = "rca2d"
-
-    def __init__(self, r_des: float, lam: float = 0.5, **_unused: float) -> None:
-        if r_des <= 0:
-            raise ValueError("r_des must be positive")
-        self.r_des = float(r_des)
-        self.lam = float(lam)
 
     def decide(self, own: OwnState, sensed: Sensed, dt: float) -> AvoidanceResult:
         """Acceleration commands for every UAV in ``own``; see the class notes."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.avoidance.base import AvoidanceResult, OwnState, most_imminent
+from agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
 from agents.avoidance.rca2d import turn_radius
 from agents.sensing import Sensed
 
@@ -127,7 +127,7 @@ def in_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
     return side * sign[:, None]
 
 
-class CollisionPlaneLaw:
+class CollisionPlaneLaw(ReactiveLaw):
     """A 3-D reactive law: the threat of Algorithm 2.1, a direction, and ``V^2/R``.
 
     Parameters
@@ -140,12 +140,6 @@ class CollisionPlaneLaw:
 
     name = "rca3d"
     direction = staticmethod(out_of_plane)
-
-    def __init__(self, r_des: float, lam: float = 0.5, **_unused: float) -> None:
-        if r_des <= 0:
-            raise ValueError("r_des must be positive")
-        self.r_des = float(r_des)
-        self.lam = float(lam)
 
     def decide(self, own: OwnState, sensed: Sensed, dt: float) -> AvoidanceResult:
         """Commands for every UAV in ``own`` against its most imminent threat."""
