@@ -395,4 +395,54 @@ def violations(trace: pd.DataFrame) -> pd.DataFrame:
 
 
 __all__ = ["COALITION_COLUMNS", "Run", "accepted_depth", "coalitions", "is_run_dir", "load",
-           "message_hmax", "messages", "relay_depth", "violations"]
+           "message_hmax", "messages", "relay_depth", "report", "violations"]
+
+
+def report(run: Run) -> str:
+    """The analysis of a run as compact text tables (what ``desim trace`` prints).
+
+    Parameters
+    ----------
+    run : Run
+        From :func:`load`.
+
+    Returns
+    -------
+    str
+        Sections: coalitions, messages, relay depth, invariance violations.
+    """
+    tr = run.trace
+    s = run.summary
+    head = (f"{run.path}: {len(tr)} events, t = {tr['t'].min() if len(tr) else 0:.1f}-"
+            f"{tr['t'].max() if len(tr) else 0:.1f} s")
+    if "targets_total" in s:
+        head += f", {s.get('targets_destroyed')}/{s['targets_total']} targets destroyed"
+    parts = [head]
+    co = coalitions(tr)
+    if len(co):
+        formed = co[co["members"].map(len) > 0]
+        parts.append(f"\ncoalitions: {len(co)} processes, {len(formed)} formed "
+                     f"({int(co['alone'].sum())} alone), {int(co['succeeded'].sum())} destroyed "
+                     "their target")
+        show = co[["leader", "target", "alone", "request_t", "proposals", "decision_t",
+                   "members", "strike_t", "strikes", "destroyed_t", "outcome", "hops"]].copy()
+        show["members"] = show["members"].map(lambda m: ",".join(map(str, m)) or "-")
+        parts.append(show.to_string(index=False, float_format=lambda v: f"{v:.1f}",
+                                    na_rep="-"))
+    msgs = messages(tr)
+    parts.append("\nmessages (copies per type; drops by reason):")
+    parts.append(msgs.to_string() if len(msgs) > 1 else "  (none)")
+    depth = relay_depth(tr)
+    parts.append("\nfirst reception depth (hops: UAVs reached):")
+    if len(depth):
+        wide = depth.pivot(index="mtype", columns="depth", values="copies").fillna(0)
+        parts.append(wide.astype("int64").to_string())
+    else:
+        parts.append("  (none)")
+    v = violations(tr)
+    parts.append(f"\ninvariance violations: {len(v)}")
+    if len(v):
+        parts.append(v.head(20).to_string(index=False, float_format=lambda x: f"{x:.2f}"))
+        if len(v) > 20:
+            parts.append(f"  ... {len(v) - 20} more")
+    return "\n".join(parts)
