@@ -46,7 +46,15 @@ def _parser() -> argparse.ArgumentParser:
                    metavar="SECTION.KEY=VALUE")
     pr = sub.add_parser("plot-run", help="draw a run's trajectories and near misses as PNG")
     pr.add_argument("run_dir", type=Path, help="a run folder")
-    pr.add_argument("--out", type=Path, help="PNG to write (default RUN_DIR/trajectories.png)")
+    pr.add_argument("--out", type=Path, help="file to write (default RUN_DIR/trajectories.png, "
+                    "timeline.png or run.gif)")
+    what = pr.add_mutually_exclusive_group()
+    what.add_argument("--timeline", action="store_true",
+                      help="draw the per-coalition timeline instead of the trajectories")
+    what.add_argument("--animate", action="store_true",
+                      help="write a GIF of the run (UAVs, radio links, scenario targets)")
+    tr = sub.add_parser("trace", help="print a run's coalitions, messages and relay depths")
+    tr.add_argument("run_dir", type=Path, help="a run folder")
     _sweep_parsers(sub)
     return p
 
@@ -127,13 +135,37 @@ def _cmd_plot_run(args: argparse.Namespace) -> int:
     from desim.plots import plot_run
     from scenarios.errors import ScenarioError
 
+    if args.timeline:
+        from desim.analysis import is_run_dir
+        from desim.timeline import plot_timeline
+
+        if not is_run_dir(args.run_dir):
+            raise ScenarioError(str(args.run_dir), "", "a run folder with trace.parquet")
+        print(plot_timeline(args.run_dir, args.out))
+        return EXIT_OK
     if not (args.run_dir / "states.parquet").is_file():
         raise ScenarioError(str(args.run_dir), "", "a run folder with states.parquet")
     try:
-        out = plot_run(args.run_dir, args.out)
+        if args.animate:
+            from desim.timeline import animate_run
+
+            out = animate_run(args.run_dir, args.out)
+        else:
+            out = plot_run(args.run_dir, args.out)
     except FileNotFoundError as exc:
         raise ScenarioError(str(args.run_dir), "", f"fleet samples to draw ({exc})") from None
     print(out)
+    return EXIT_OK
+
+
+def _cmd_trace(args: argparse.Namespace) -> int:
+    from desim.analysis import is_run_dir, load, report
+    from scenarios.errors import ScenarioError
+
+    if not is_run_dir(args.run_dir):
+        raise ScenarioError(str(args.run_dir), "", "a run folder with trace.parquet and "
+                            "summary.json")
+    print(report(load(args.run_dir)))
     return EXIT_OK
 
 
@@ -192,7 +224,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "plot-run": _cmd_plot_run,
-            "sweep": _cmd_sweep, "results": _cmd_results, "plot": _cmd_plot}
+            "trace": _cmd_trace, "sweep": _cmd_sweep, "results": _cmd_results, "plot": _cmd_plot}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
