@@ -1,0 +1,145 @@
+"""Trace analysis: coalition rows, message counts, relay depth, report, timeline, GIF."""
+
+from __future__ import annotations
+
+import json
+import struct
+
+import pytest
+
+from desim import analysis
+from desim.cli import main
+from desim.run import run
+from desim.timeline import animate_run, plot_timeline
+from desim.trace import Trace
+from scenarios import load
+from tests.conftest import SCENARIOS
+
+
+@pytest.fixture(scope="module")
+def ex451(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ex451") / "r"
+    run(load(SCENARIOS / "ex-4.5.1.toml"), out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def limited(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sp") / "r"
+    run(load(SCENARIOS / "search-prosecute-10x10.toml", {"scenario.duration": 30.0}), out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def flood(tmp_path_factory):
+    out = tmp_path_factory.mktemp("flood") / "r"
+    run(load(SCENARIOS / "flood.toml"), out)
+    return out
+
+
+def test_ex451_has_four_coalitions_that_destroy_every_target(ex451):
+    r = analysis.load(ex451)
+    co = analysis.coalitions(r.trace)
+    assert list(co.columns) == list(analysis.COALITION_COLUMNS)
+    formed = co[co["members"].map(len) > 0]
+    assert len(formed) == 4 == r.summary["coalitions_formed"]
+    assert len(co) == r.summary["coalition_attempts"] + int(co["alone"].sum())
+    assert formed["succeeded"].all()
+    assert sorted(formed["target"]) == [1, 2, 3, 4]
+    assert formed["strikes"].sum() == r.summary["strikes"] == 7
+    assert (formed["destroyed_t"] >= formed["go_ahead_t"]).all()
+    s1 = formed[formed["alone"]]
+    assert s1[["leader", "target", "members", "hops", "msg"]].values.tolist() == [
+        [1, 1, (1,), 0, -1]]
+    s2 = formed[~formed["alone"]]
+    assert (s2["hops"] == 1).all()  # a global radio: one hop
+    for r in s2.itertuples():  # every member but the leader answered the request
+        assert r.proposals >= len(set(r.members) - {r.leader})
+    assert set(co.loc[co["members"].map(len) == 0, "outcome"]) == {"infeasible"}
+
+
+def test_hops_used_under_a_limited_radio(limited):
+    tr = analysis.load(limited).trace
+    co = analysis.coalitions(tr)
+    s2 = co[~co["alone"] & (co["members"].map(len) > 0)]
+    assert len(s2)
+    assert s2["hops"].between(1, 3).all()  # hmax 3
+    assert (s2["hops"] >= 2).any()
+    acc = analysis.accepted_depth(tr)
+    for r in s2.itertuples():
+        got = acc[(acc["msg"] == r.msg) & acc["uav"].isin(set(r.members) - {r.leader})]
+        assert r.hops == got["depth"].max()
+    depth = analysis.relay_depth(tr)
+    assert set(depth["depth"]) <= {1, 2, 3}
+
+
+def test_flood_chain_depths_and_counts(flood):
+    tr = analysis.load(flood).trace
+    assert analysis.message_hmax(tr).to_dict() == {1: 3}
+    depth = analysis.relay_depth(tr)
+    assert depth[["mtype", "depth", "copies"]].values.tolist() == [
+        ["request", 1, 1], ["request", 2, 1], ["request", 3, 1]]
+    msgs = analysis.messages(tr)
+    assert msgs.loc["request", "messages"] == 1
+    assert msgs.loc["request", "relayed"] == 2  # U2 and U3; U4 has no hops left
+    assert msgs.loc["request", "drop_ttl"] == 1
+    assert msgs.loc["all", "sent"] == msgs.loc["request", "sent"] == 3
+    acc = analysis.accepted_depth(tr)
+    assert acc.sort_values("uav")[["uav", "depth"]].values.tolist() == [[2, 1], [3, 2], [4, 3]]
+
+
+def test_violations_are_rows():
+    tr = Trace()
+    tr.event(2.0, "invariance_violation", uav=3, other=2, msg=7, origin=1, mtype="request",
+             data={"t_used": 1.1, "go_ahead": 4.0})
+    v = analysis.violations(tr.to_pandas())
+    assert v.to_dict("records") == [{"t": 2.0, "receiver": 3, "sender": 2, "msg": 7,
+                                     "origin": 1, "mtype": "request", "t_used": 1.1,
+                                     "go_ahead": 4.0}]
+    assert analysis.violations(Trace().to_pandas()).empty
+
+
+def test_trace_cli_report(ex451, capsys):
+    assert main(["trace", str(ex451)]) == 0
+    out = capsys.readouterr().out
+    assert "4/4 targets destroyed" in out
+    assert "4 formed (1 alone), 4 destroyed their target" in out
+    assert "drop_ttl" in out
+    assert "invariance violations: 0" in out
+
+
+def test_trace_cli_of_a_non_run_folder_exits_2(tmp_path, capsys):
+    assert main(["trace", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "run folder" in err[0]
+    assert main(["plot-run", str(tmp_path), "--timeline"]) == 2
+
+
+def _png_size(path):
+    head = path.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n"
+    return struct.unpack(">II", head[16:24])
+
+
+def test_timeline_png(ex451, tmp_path):
+    n = len(analysis.coalitions(analysis.load(ex451).trace))
+    out = plot_timeline(ex451, tmp_path / "t.png", dpi=100)
+    assert _png_size(out) == (1000, int(100 * max(3.0, 0.25 * n + 1.5)))
+    assert main(["plot-run", str(ex451), "--timeline"]) == 0
+    assert _png_size(ex451 / "timeline.png")[0] == 1000
+    assert not list(ex451.glob(".*.tmp"))
+
+
+def test_animation_gif(flood, tmp_path):
+    out = animate_run(flood, tmp_path / "a.gif", frames=5, dpi=40, size=4.0)
+    head = out.read_bytes()[:10]
+    assert head[:6] == b"GIF89a"
+    assert struct.unpack("<HH", head[6:10]) == (160, 160)
+    assert main(["plot-run", str(flood), "--animate", "--out", str(tmp_path / "b.gif")]) == 0
+    assert (tmp_path / "b.gif").read_bytes()[:6] == b"GIF89a"
+
+
+def test_plot_run_without_flags_still_draws_trajectories(flood):
+    assert main(["plot-run", str(flood)]) == 0
+    assert (flood / "trajectories.png").is_file()
+    assert json.loads((flood / "summary.json").read_text())
