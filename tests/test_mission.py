@@ -181,3 +181,29 @@ def test_targets_stay_in_the_region():
     for _ in range(3000):
         tg.step(0.1)
         assert (tg.pos > -1.0).all() and (tg.pos < 101.0).all()
+
+
+def test_token_rule_breaks_the_deadlock_of_fig_4_1():
+    """4.2: U1 and U2 detect T1 and T2 at once; U3 and U4 answer the higher token (U2), so at
+    least one coalition forms (by ETA alone neither could)."""
+    d = _doc()
+    d["uav"]["sensor_range"] = 150.0
+    d["uavs"] = [
+        {"id": 1, "pos": [200.0, 500.0], "heading_deg": 0.0, "resources": [1, 2, 1]},
+        {"id": 2, "pos": [800.0, 500.0], "heading_deg": 180.0, "resources": [2, 1, 0]},
+        {"id": 3, "pos": [400.0, 500.0], "heading_deg": 90.0, "resources": [1, 1, 2]},
+        {"id": 4, "pos": [600.0, 500.0], "heading_deg": 90.0, "resources": [1, 1, 1]},
+    ]
+    d["targets"] = [{"id": 1, "pos": [200.0, 600.0], "requires": [2, 3, 4]},
+                    {"id": 2, "pos": [800.0, 600.0], "requires": [3, 1, 2]}]
+    d["scenario"]["duration"] = 20.0
+    res = run(load_document(d, "deadlock.toml"))
+    props = _events(res, "proposal")
+    first = props[(props["t"] == props["t"].min()) & props["uav"].isin([3, 4])]
+    # U3 and U4 hear both requests at once and answer the higher token; the leaders
+    # themselves may answer each other (4.2)
+    assert set(first["uav"]) == {3, 4}
+    assert set(first["other"]) == {2}
+    decisions = _events(res, "coalition_decision")
+    formed = decisions[decisions["data.members"].map(len) > 0]
+    assert 2 in set(formed["target"])
