@@ -20,6 +20,7 @@ from agents.coalition.global_problem import (
     Evaluation,
     GlobalProblem,
     evaluate,
+    greedy_particle,
 )
 from agents.coalition.ocfa import min_size_coalition, ocfa
 from agents.coalition.pso import GlobalSolution, pso, solve_global
@@ -59,6 +60,7 @@ __all__ = [
     "consumption",
     "evaluate",
     "form_coalition",
+    "greedy_particle",
     "min_size_coalition",
     "min_time_coalition",
     "ocfa",

@@ -9,20 +9,24 @@ with resources depleted after each strike (see
 Swarm update, Eqs. (4.16)-(4.17): ``v <- chi (w v + c1 r1 (p - x) + c2 r2 (g - x))``,
 ``x <- round(x + v)``, with ``c1 = c2 = 0.5``, ``chi = 1`` and the inertia
 ``w`` falling linearly from 0.7 to 0.4 over ``max_iter`` iterations (4.5.2).
-Choices the thesis leaves open: positions start uniform on ``0..M``, except
-one particle of the first swarm, built by PTCFA target by target
-(:func:`~agents.coalition.global_problem.greedy_particle`; random swarms
-rarely found any feasible particle with five or more targets, and with it the
-answer is never worse than that sequential PTCFA plan); velocities start
-uniform on ``[-M, M]`` and are clamped there; rounded positions are
-clipped to ``0..M`` (so line 19's validity test always passes). With rounded
-positions a swarm collapses onto its best particle within tens of iterations
-and then stops moving, so a swarm whose best has not improved for ``stall``
-iterations is re-seeded at random, the best particle so far being kept; the
-search ends after ``max_iter`` iterations (5000, as in 4.5.2) or, optionally,
-once the overall best has not improved for ``patience`` iterations. (Without
-re-seeding, the swarm missed the brute-force optimum on 7 of 81 small random
-instances even with all 5000 iterations; with it, on none.)
+Choices the thesis leaves open:
+
+* Positions start uniform on ``0..M``, velocities uniform on ``[-M, M]`` and
+  are clamped there; rounded positions are clipped to ``0..M`` (so line 19's
+  validity test always passes).
+* One particle of the first swarm is built by PTCFA target by target
+  (:func:`~agents.coalition.global_problem.greedy_particle`): random swarms
+  almost never found a feasible particle with five or more targets, and with
+  it the answer is never worse than that sequential PTCFA plan.
+* With rounded positions a swarm collapses onto its best particle within tens
+  of iterations and then stops moving, so a swarm whose best has not improved
+  for ``stall`` iterations is re-seeded at random, the best particle so far
+  being kept. (Without re-seeding the swarm missed the brute-force optimum on
+  7 of 81 small random instances even with all 5000 iterations; with it, on
+  none.)
+* The search ends after ``max_iter`` iterations (5000, as in 4.5.2) or,
+  optionally, once the overall best has not improved for ``patience``
+  iterations.
 """
 
 from __future__ import annotations
