@@ -115,10 +115,11 @@ class Trace:
     """
 
     def __init__(self) -> None:
-        self._cols: dict[str, list[Any]] = {c: [] for c in COLUMNS}
+        # one tuple per row (one append per event); columns are formed on export
+        self._rows: list[tuple[Any, ...]] = []
 
     def __len__(self) -> int:
-        return len(self._cols["t"])
+        return len(self._rows)
 
     def event(
         self,
@@ -149,18 +150,8 @@ class Trace:
         data : dict, optional
             Kind-specific details, stored as sorted-key JSON.
         """
-        encoded = _dumps(data)  # first, so a bad value leaves no partial row
-        c = self._cols
-        c["t"].append(float(t))
-        c["kind"].append(kind)
-        c["uav"].append(int(uav))
-        c["other"].append(int(other))
-        c["target"].append(int(target))
-        c["msg"].append(int(msg))
-        c["origin"].append(int(origin))
-        c["mtype"].append(mtype)
-        c["hops_left"].append(int(hops_left))
-        c["data"].append(encoded)
+        self._rows.append((float(t), kind, int(uav), int(other), int(target), int(msg),
+                           int(origin), mtype, int(hops_left), _dumps(data)))
 
     def events(
         self,
@@ -201,19 +192,14 @@ class Trace:
             datas = ["{}"] * n
         if len(others) != n or len(datas) != n:
             raise ValueError("uav, other and data must have the same length")
-        c = self._cols
-        c["t"].extend([float(t)] * n)
-        c["kind"].extend([kind] * n)
-        c["uav"].extend(uavs)
-        c["other"].extend(others)
-        for col in ("target", "msg", "origin", "hops_left"):
-            c[col].extend([-1] * n)
-        c["mtype"].extend([""] * n)
-        c["data"].extend(datas)
+        t = float(t)
+        self._rows.extend((t, kind, u, o, -1, -1, -1, "", -1, d)
+                          for u, o, d in zip(uavs, others, datas, strict=True))
 
     def to_arrow(self) -> pa.Table:
         """The trace as a :class:`pyarrow.Table` with the fixed schema."""
-        return pa.table({c: self._cols[c] for c in COLUMNS}, schema=SCHEMA)
+        cols = list(zip(*self._rows, strict=True)) if self._rows else [[] for _ in COLUMNS]
+        return pa.table({c: list(v) for c, v in zip(COLUMNS, cols, strict=True)}, schema=SCHEMA)
 
     def to_pandas(self) -> pd.DataFrame:
         """The trace as a DataFrame (one row per event)."""
@@ -221,7 +207,7 @@ class Trace:
 
     def count(self, kind: str) -> int:
         """Number of events of ``kind``."""
-        return sum(1 for k in self._cols["kind"] if k == kind)
+        return sum(1 for row in self._rows if row[1] == kind)
 
     def write(self, path: str | os.PathLike[str]) -> None:
         """Write ``trace.parquet`` atomically."""
