@@ -26,7 +26,10 @@ SCHEMA = {
     "scenario": scenario_section(dt=0.1, duration=True),
     "units": UNITS,
     "region": Section({"size": Field("lengths", REQUIRED, positive=True, length=(2,),
-                                     doc="[width, height] of the region [0, w] x [0, h]")},
+                                     doc="[width, height] of the region [0, w] x [0, h]"),
+                       "margin": Field("length", 0.0, nonnegative=True,
+                                       doc="a moving target closer than this to the boundary "
+                                           "is watched before a request (5.5.3)")},
                       required=True),
     "network": Section(
         {
@@ -206,7 +209,7 @@ def build(sc: Scenario) -> Built:
                     window=net["window"], decide=net["decide"], retry=net["retry"],
                     update_every=net["update_every"])
     mission = Mission(world, radio, targets, si["coalition"]["algorithm"], timing,
-                      world.rng.get("coalition"))
+                      world.rng.get("coalition"), margin=si["region"]["margin"])
     mission.attach()
     world.add_behaviour(Prosecution())
     world.add_behaviour(RandomSearch(region, world.rng.get("search"), gain=u["heading_gain"]))

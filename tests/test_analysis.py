@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import struct
 
+import pandas as pd
 import pytest
 
 from desim import analysis
@@ -61,7 +62,8 @@ def test_ex451_has_four_coalitions_that_destroy_every_target(ex451):
 def test_hops_used_under_a_limited_radio(limited):
     tr = analysis.load(limited).trace
     co = analysis.coalitions(tr)
-    s2 = co[~co["alone"] & (co["members"].map(len) > 0)]
+    helped = [bool(set(m) - {lead}) for m, lead in zip(co["members"], co["leader"], strict=True)]
+    s2 = co[~co["alone"] & pd.Series(helped, index=co.index)]  # someone besides the leader
     assert len(s2)
     assert s2["hops"].between(1, 3).all()  # hmax 3
     assert (s2["hops"] >= 2).any()

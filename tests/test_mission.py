@@ -207,3 +207,33 @@ def test_token_rule_breaks_the_deadlock_of_fig_4_1():
     decisions = _events(res, "coalition_decision")
     formed = decisions[decisions["data.members"].map(len) > 0]
     assert 2 in set(formed["target"])
+
+
+def test_busy_member_sends_a_directed_search_and_searchers_steer_to_it():
+    """5.5.2: a member on its way that sees another target floods a directed_search."""
+    res = run(load(SCENARIOS / "search-prosecute-10x10.toml", {"scenario.duration": 300.0}))
+    ds = _events(res, "directed_search")
+    assert len(ds)
+    tr = res.to_pandas()
+    sent = tr[(tr["kind"] == "send") & (tr["mtype"] == "directed_search")]
+    assert set(ds["msg"]) <= set(sent["msg"])
+    # each (UAV, target) pair points the searchers at most once
+    assert not ds.duplicated(["uav", "target"]).any()
+
+
+def test_moving_target_near_the_boundary_is_watched_before_a_request():
+    d = _doc()
+    d["region"]["margin"] = 150.0
+    d["uavs"] = [{"id": 1, "pos": [500.0, 150.0], "heading_deg": 0.0, "resources": [0, 0, 0]},
+                 {"id": 2, "pos": [500.0, 300.0], "heading_deg": 0.0, "resources": [5, 5, 5]}]
+    # the target starts 50 m from the southern boundary and heads north at 5 m/s
+    d["targets"] = [{"id": 1, "pos": [500.0, 50.0], "motion": "constant", "speed": 5.0,
+                     "heading_deg": 90.0, "requires": [1, 1, 1]}]
+    d["scenario"]["duration"] = 60.0
+    res = run(load_document(d, "edge.toml"))
+    det = _events(res, "detect").iloc[0]
+    req = _events(res, "coalition_request").iloc[0]
+    assert det["t"] == pytest.approx(0.0)
+    # inside the 150 m margin only after (150 - 50) / 5 = 20 s
+    assert req["t"] >= 20.0 - 1e-9
+    assert req["t"] < 22.0

@@ -51,8 +51,15 @@ from agents.mission.state import COMMITTED, HOLD, SEARCH, STRIKE, TRACK
 from agents.strike.intercept import intercept_point
 from agents.strike.roundabout import roundabout_eta, roundabout_path
 from agents.strike.simultaneous import strike_radius
-from agents.targets import CONSTANT, MANOEUVRING, Targets
-from network.messages import Decision, Delivery, Proposal, Request, TargetUpdate
+from agents.targets import CONSTANT, MANOEUVRING, STATIONARY, Targets
+from network.messages import (
+    Decision,
+    Delivery,
+    DirectedSearch,
+    Proposal,
+    Request,
+    TargetUpdate,
+)
 from network.timing import LATE, call_at, exact_delay
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -135,8 +142,10 @@ class Mission:
     """
 
     def __init__(self, world: World, radio: Radio, targets: Targets, algorithm: str,
-                 timing: Timing, rng: np.random.Generator) -> None:
+                 timing: Timing, rng: np.random.Generator, *, margin: float = 0.0) -> None:
         self.world, self.radio, self.targets = world, radio, targets
+        self.margin = float(margin)
+        self._pointed: set[tuple[int, int]] = set()  # (uav, target) directed searches sent
         self.algorithm, self.timing, self.rng = algorithm, timing, rng
         self.leading: dict[int, int] = {}  # leader id -> target id
         self.known_taken: defaultdict[int, set[int]] = defaultdict(set)
@@ -184,7 +193,18 @@ class Mission:
         for row, col in zip(rows.tolist(), cols.tolist(), strict=True):
             uid = int(f.ids[slots[row]])
             tid = int(tg.ids[live_t[col]])
-            if uid in self.leading or tid in self.known_taken[uid]:
+            if tid in self.known_taken[uid]:
+                continue
+            s = int(slots[row])
+            if f.phase[s] != SEARCH and (uid, tid) not in self._pointed:
+                self._pointed.add((uid, tid))  # 5.5.2: a busy UAV draws searchers to it
+                p = tg.pos[live_t[col]]
+                msg = self.radio.broadcast(uid, DirectedSearch(
+                    origin=uid, go_ahead=t + 3 * self.timing.hmax * self.timing.hop_delay
+                    + self.timing.update_every, target=tid, target_pos=(*p, 0.0), t_obs=t))
+                self._trace("directed_search", uav=uid, target=tid, msg=msg, origin=uid,
+                            mtype="directed_search", data={"x": float(p[0]), "y": float(p[1])})
+            if uid in self.leading:
                 continue
             self.leading[uid] = tid
             self._trace("detect", uav=uid, target=tid)
@@ -225,6 +245,14 @@ class Mission:
                 req = tg.remaining[k].copy()
                 s = f.slot(uid)
                 pos, vel = tg.pos[k].copy(), tg.vel[k].copy()
+                if (tg.motion[k] != STATIONARY and self.margin > 0
+                        and not tg.region.inside(pos, self.margin)[0]):
+                    # 5.5.3: a moving target near the boundary may turn at random;
+                    # watch it until it is well inside before asking for a coalition
+                    yield env.timeout(exact_delay(env.now, env.now + tm.update_every))
+                    if not self._sees(uid, tid):
+                        return
+                    continue
                 if f.phase[s] == SEARCH and np.all(f.resources[s, : req.size] >= req):
                     eta = self._eta(uid, tid, t0, pos, vel)
                     if math.isfinite(eta):
@@ -314,6 +342,11 @@ class Mission:
             self._heard_decision(d)
         elif isinstance(m, TargetUpdate):
             self._last_seen[m.target] = np.asarray(m.target_pos[:2], dtype=float)
+        elif isinstance(m, DirectedSearch) and m.target not in self.known_taken[d.uav]:
+            f = self.world.fleet
+            s = f.slot(d.uav)
+            if f.phase[s] == SEARCH:  # steer the search to where the target was seen
+                f.waypoint[s] = m.target_pos[:2]
 
     def _free_helper(self, uid: int, req: np.ndarray) -> bool:
         f = self.world.fleet
