@@ -50,8 +50,13 @@ SCHEMA = {
                                   doc="s between target updates on a manoeuvring target"),
         },
     ),
-    "coalition": Section({"algorithm": Field("str", "ptcfa", choices=tuple(sorted(ALGORITHMS)),
-                                             doc="coalition formation algorithm")}),
+    "coalition": Section({
+        "algorithm": Field("str", "ptcfa", choices=tuple(sorted(ALGORITHMS)),
+                           doc="coalition formation algorithm; pso with stationary "
+                               "targets plans the whole mission at once (4.4)"),
+        "pso_iterations": Field("int", 5000, positive=True,
+                                doc="iterations of the global PSO (Algorithm 4.4)"),
+    }),
     "uav": Section(
         {
             "speed": Field("speed", None, positive=True, doc="default speed of [[uavs]]"),
@@ -211,6 +216,8 @@ def build(sc: Scenario) -> Built:
     mission = Mission(world, radio, targets, si["coalition"]["algorithm"], timing,
                       world.rng.get("coalition"), margin=si["region"]["margin"])
     mission.attach()
+    if si["coalition"]["algorithm"] == "pso" and all(t["motion"] == "stationary" for t in tgts):
+        mission.plan_globally(max_iter=si["coalition"]["pso_iterations"])
     world.add_behaviour(Prosecution())
     world.add_behaviour(RandomSearch(region, world.rng.get("search"), gain=u["heading_gain"]))
     world.mission = mission  # type: ignore[attr-defined]

@@ -237,3 +237,20 @@ def test_moving_target_near_the_boundary_is_watched_before_a_request():
     # inside the 150 m margin only after (150 - 50) / 5 = 20 s
     assert req["t"] >= 20.0 - 1e-9
     assert req["t"] < 22.0
+
+
+def test_pso_plans_the_whole_known_mission_and_it_is_flown_on_time():
+    """4.4: with every target known, PSO assigns all coalitions and their order at t = 0;
+    each coalition strikes together at its planned time."""
+    res = run(load(EX, {"coalition.algorithm": "pso", "coalition.pso_iterations": 200}))
+    s = res.summary
+    assert s["targets_destroyed"] == 4
+    assert s["coalition_attempts"] == 0  # no request was needed
+    dec = _events(res, "coalition_decision")
+    assert (dec["t"] == 0.0).all() and dec["data.global"].all()
+    strikes = _events(res, "strike")
+    for _, g in strikes.groupby("target"):
+        assert g["t"].max() - g["t"].min() <= 0.1 + 1e-9
+        assert (abs(g["t"] - g["data.planned_t"]) <= 0.2).all()
+    ptcfa = run(load(EX)).summary["mission_time"]
+    assert s["mission_time"] <= ptcfa  # the global plan is no slower here

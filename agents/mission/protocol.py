@@ -159,6 +159,8 @@ class Mission:
         self.formed = 0
         self.compute_s: list[float] = []
         self.mission_time: float | None = None
+        self.global_plan = False
+        self._queue: dict[int, list[_Plan]] = {}  # the global solution's later assignments
 
     # -- wiring ----------------------------------------------------------------
     def attach(self) -> None:
@@ -168,6 +170,53 @@ class Mission:
 
     def _trace(self, kind: str, **kw: Any) -> None:
         self.world.trace.event(self.world.now, kind, **kw)
+
+    # -- the global solution (4.4) ----------------------------------------------------
+    def plan_globally(self, *, max_iter: int = 5000) -> None:
+        """Assign every (known, stationary) target at once with the PSO of Algorithm 4.4.
+
+        Every UAV then flies its assignments in sequence: each coalition strikes at
+        the coalition time the global solution gives, each member leaving for its
+        next target right after its strike. No detection or request is needed, so
+        none is traced; each coalition is traced as a ``coalition_decision`` with
+        ``data.global = true`` at t = 0.
+        """
+        from agents.coalition import GlobalProblem, solve_global
+
+        f, tg = self.world.fleet, self.targets
+        slots = f.live()
+        ids = [int(u) for u in f.ids[slots]]
+        problem = GlobalProblem.from_geometry(
+            f.pos[slots, :2], f.heading[slots], f.speed[slots], f.r_min[slots],
+            f.resources[slots], tg.pos, tg.requires, uav_ids=ids,
+            target_ids=[int(t) for t in tg.ids])
+        c0 = time.perf_counter()
+        sol = solve_global(problem, seed=self.rng, max_iter=max_iter)
+        self.compute_s.append(time.perf_counter() - c0)
+        if not sol.feasible:
+            self._trace("coalition_decision", data={"members": [], "global": True,
+                                                    "coalition_time": None})
+            return
+        left = {u: f.resources[f.slot(u)].copy() for u in ids}
+        for a in sol.assignments:  # in strike order
+            members = [int(m) for m in a.members]
+            k = tg.index(int(a.target))
+            spend = consumption(tg.requires[k], np.array([left[m] for m in members]))
+            for i, m in enumerate(members):
+                left[m] = left[m] - spend[i]
+            plan = _Plan(int(a.target), members[0], 0.0, float(a.coalition_time),
+                         {m: spend[i] for i, m in enumerate(members)}, tuple(members))
+            self.plans[(plan.target, float(a.sequence))] = plan
+            self.formed += 1
+            for m in members:
+                self._queue.setdefault(m, []).append(plan)
+            self._trace("coalition_decision", target=plan.target,
+                        data={"members": members, "coalition_time": plan.strike_t,
+                              "strike_t": plan.strike_t, "sequence": int(a.sequence),
+                              "global": True})
+        self.global_plan = True
+        for m, queue in self._queue.items():
+            self._commit(m, queue.pop(0))
 
     # -- per tick -----------------------------------------------------------------
     def _tick(self, world: World, t: float) -> None:
@@ -180,7 +229,8 @@ class Mission:
                 self.mission_time = t
                 world.stop()
             return
-        self._detect(t)
+        if not self.global_plan:
+            self._detect(t)
 
     def _detect(self, t: float) -> None:
         f, tg = self.world.fleet, self.targets
@@ -513,12 +563,19 @@ class Mission:
                 f.aim[s] = tg.pos[k]  # at the aim point without the target: pursue it
 
     def _release(self, uid: int, s: int) -> None:
-        """Back to the search after a strike or an aborted one."""
+        """Back to the search after a strike or an aborted one (or on to the next target
+        of a global plan)."""
         f = self.world.fleet
         f.phase[s] = SEARCH
         f.task[s] = -1
         f.turn_dir[s] = 0
         self.member_plan.pop(uid, None)
+        queue = self._queue.get(uid)
+        if queue:
+            plan = queue.pop(0)
+            plan_now = _Plan(plan.target, plan.leader, self.world.now, plan.strike_t,
+                             plan.spend, plan.members, plan.struck)
+            self._commit(uid, plan_now)
 
     def _strike(self, uid: int, s: int, plan: _Plan, k: int, t: float) -> None:
         f, tg = self.world.fleet, self.targets
