@@ -13,6 +13,7 @@ import numpy as np
 
 from agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
 from agents.avoidance.rca2d import turn_radius
+from agents.geometry.vectors import cross, norm
 from agents.sensing import Sensed
 
 _TINY = 1e-9
@@ -20,7 +21,7 @@ _TINY = 1e-9
 
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit vectors of the rows of ``v`` and their norms (zero rows stay zero)."""
-    n = np.linalg.norm(v, axis=1)
+    n = norm(v)
     return v / np.where(n > 0, n, 1.0)[:, None], n
 
 
@@ -45,10 +46,10 @@ def collision_plane_normal(vj: np.ndarray, dp: np.ndarray, vi: np.ndarray) -> np
         (for level flight: the horizontal plane, normal +z), or the one through
         the LOS and ``v_i`` when the LOS is vertical.
     """
-    n = np.cross(vj, dp)
-    u, norm = _unit(n)
-    scale = np.linalg.norm(vj, axis=1) * np.linalg.norm(dp, axis=1)
-    bad = norm <= _TINY * np.maximum(scale, 1.0)
+    n = cross(vj, dp)
+    u, size = _unit(n)
+    scale = norm(vj) * norm(dp)
+    bad = size <= _TINY * np.maximum(scale, 1.0)
     if bad.any():
         d, _ = _unit(dp[bad])
         z = np.array([0.0, 0.0, 1.0])
@@ -56,7 +57,7 @@ def collision_plane_normal(vj: np.ndarray, dp: np.ndarray, vi: np.ndarray) -> np
         alt_u, alt_n = _unit(alt)
         vertical_los = alt_n <= _TINY
         if vertical_los.any():
-            w = np.cross(vi[bad][vertical_los], d[vertical_los])
+            w = cross(vi[bad][vertical_los], d[vertical_los])
             alt_u[vertical_los] = _unit(w)[0]
         u[bad] = alt_u
     return u
@@ -116,13 +117,13 @@ def in_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
     """
     n = collision_plane_normal(vj, dp, vi)
     vic = _perp(vi, n)
-    rate = np.einsum("ij,ij->i", np.cross(dp, vj - vic), n)
-    side, side_norm = _unit(np.cross(vic, n))
+    rate = np.einsum("ij,ij->i", cross(dp, vj - vic), n)
+    side, side_norm = _unit(cross(vic, n))
     flat = side_norm <= _TINY
     if flat.any():  # v_i normal to the plane: no in-plane velocity; turn about the LOS
-        side[flat] = _unit(np.cross(vi[flat], dp[flat]))[0]
+        side[flat] = _unit(cross(vi[flat], dp[flat]))[0]
     # as RCA-2D: a rate within rounding of zero (head-on) counts as zero
-    scale = np.linalg.norm(dp, axis=1) * np.linalg.norm(vj - vic, axis=1)
+    scale = norm(dp) * norm(vj - vic)
     sign = np.where(rate >= -1e-12 * scale, 1.0, -1.0)
     return side * sign[:, None]
 

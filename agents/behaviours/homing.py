@@ -11,6 +11,7 @@ from agents.behaviours.base import PRIORITY
 from agents.context import TickContext
 from agents.fleet import MODE_HOMING
 from agents.geometry.angles import wrap_pi
+from agents.geometry.vectors import cross, norm
 
 
 def dubins_heading_change(
@@ -101,21 +102,21 @@ def dubins_accel_3d(
     ndarray, shape (n, 3), m/s^2
     """
     d = dest - pos
-    dist = np.linalg.norm(d, axis=1)
-    V = np.linalg.norm(vel, axis=1)
+    dist = norm(d)
+    V = norm(vel)
     safe_v = np.where(V > 0, V, 1.0)
     u = vel / safe_v[:, None]
     along = np.einsum("ij,ij->i", d, u)
     perp = d - along[:, None] * u
-    pn = np.linalg.norm(perp, axis=1)
+    pn = norm(perp)
     behind = pn <= 1e-9 * np.maximum(dist, 1.0)
     if behind.any():  # destination dead ahead or dead behind: pick the horizontal normal
         z = np.broadcast_to([0.0, 0.0, 1.0], u[behind].shape)
-        alt = np.cross(z, u[behind])
-        alt_n = np.linalg.norm(alt, axis=1)
+        alt = cross(z, u[behind])
+        alt_n = norm(alt)
         alt[alt_n <= 1e-12] = [1.0, 0.0, 0.0]
         perp[behind] = alt
-        pn[behind] = np.linalg.norm(alt, axis=1)
+        pn[behind] = norm(alt)
     dperp = perp / pn[:, None]
     psi = np.arccos(np.clip(along / np.where(dist > 0, dist, 1.0), -1.0, 1.0))
     xc, yc = r_min * np.sin(psi), -r_min * np.cos(psi)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from agents.fleet import Fleet
+from agents.geometry.vectors import norm
 
 
 class Kinematic3D:
@@ -34,10 +35,10 @@ class Kinematic3D:
         with np.errstate(divide="ignore", invalid="ignore"):
             u = np.where(V[:, None] > 0, v / V[:, None], 0.0)
         a = accel - np.einsum("ij,ij->i", accel, u)[:, None] * u
-        norm = np.linalg.norm(a, axis=1)
-        safe = np.where(norm > 0, norm, 1.0)
+        size = norm(a)
+        safe = np.where(size > 0, size, 1.0)
         n = a / safe[:, None]  # unit normal (zero where no command)
-        amag = np.minimum(norm, V * fleet.turn_rate_max[slots])
+        amag = np.minimum(size, V * fleet.turn_rate_max[slots])
         with np.errstate(divide="ignore", invalid="ignore"):
             ang = np.where(V > 0, amag * dt / V, 0.0)
         c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
