@@ -90,6 +90,8 @@ class Targets:
         self.timer = np.where(self.motion == MANOEUVRING,
                               rng.uniform(0.0, straight_max, size=n), np.inf)
         self._index = {int(t): k for k, t in enumerate(self.ids)}
+        self._vel_key: tuple[bytes, bytes, bytes] | None = None
+        self._vel = np.zeros((n, 2))
 
     def __len__(self) -> int:
         return int(self.ids.size)
@@ -101,8 +103,12 @@ class Targets:
     @property
     def vel(self) -> np.ndarray:
         """Velocities, shape (n, 2), m/s (zero for stationary and destroyed targets)."""
-        v = self.speed * self.alive * (self.motion != STATIONARY)
-        return np.stack([v * np.cos(self.heading), v * np.sin(self.heading)], axis=1)
+        key = (self.heading.tobytes(), self.speed.tobytes(), self.alive.tobytes())
+        if self._vel_key != key:
+            v = self.speed * self.alive * (self.motion != STATIONARY)
+            self._vel = np.stack([v * np.cos(self.heading), v * np.sin(self.heading)], axis=1)
+            self._vel_key = key
+        return self._vel
 
     def step(self, dt: float) -> None:
         """Advance every live target by ``dt`` s."""

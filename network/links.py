@@ -31,11 +31,16 @@ def within(d2: np.ndarray | float, comm_range: float) -> np.ndarray | bool:
     return d2 <= comm_range * comm_range
 
 
+#: Up to this many nodes the pairs come from a dense table (at most 2016 pairs).
+_DENSE_MAX = 64
+
+
 def unit_disk_pairs(pos: np.ndarray, comm_range: float) -> np.ndarray:
     """All pairs ``(i, j)``, ``i < j``, of rows of ``pos`` within ``comm_range``.
 
     Uses :meth:`scipy.spatial.cKDTree.query_pairs`, then the exact predicate
-    :func:`within`.
+    :func:`within`; fleets of at most ``_DENSE_MAX`` nodes use a dense table of
+    all pairs instead, which is faster at that size and gives the same pairs.
 
     Parameters
     ----------
@@ -53,8 +58,14 @@ def unit_disk_pairs(pos: np.ndarray, comm_range: float) -> np.ndarray:
     [[0, 1], [1, 2]]
     """
     pos = np.asarray(pos, dtype=np.float64)
-    if len(pos) < 2:
+    n = len(pos)
+    if n < 2:
         return np.empty((0, 2), dtype=np.int64)
+    if n <= _DENSE_MAX:  # a small fleet: one dense table beats building a tree
+        i, j = np.triu_indices(n, 1)
+        d = pos[i] - pos[j]
+        keep = within(np.einsum("ij,ij->i", d, d), comm_range)
+        return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)  # already sorted
     pairs = cKDTree(pos).query_pairs(comm_range * (1 + _SLACK) + _SLACK, output_type="ndarray")
     pairs = np.sort(pairs.astype(np.int64, copy=False), axis=1)
     d = pos[pairs[:, 0]] - pos[pairs[:, 1]]

@@ -118,3 +118,17 @@ def test_late_events_follow_ordinary_ones_and_urgent_precede_them():
     env.run()
     assert order == ["urgent", "normal", "process", "process again", "late"]
     assert env.now == 1.0
+
+
+def test_dense_and_tree_unit_disk_pairs_agree():
+    from network import links
+
+    rng = np.random.default_rng(11)
+    pos = rng.uniform(0, 1000, size=(60, 2))
+    dense = links.unit_disk_pairs(pos, 200.0)
+    old, links._DENSE_MAX = links._DENSE_MAX, 0
+    try:
+        tree = links.unit_disk_pairs(pos, 200.0)
+    finally:
+        links._DENSE_MAX = old
+    np.testing.assert_array_equal(dense, tree)
