@@ -148,7 +148,10 @@ class Mission:
         self._pointed: set[tuple[int, int]] = set()  # (uav, target) directed searches sent
         self.algorithm, self.timing, self.rng = algorithm, timing, rng
         self.leading: dict[int, int] = {}  # leader id -> target id
-        self.known_taken: defaultdict[int, set[int]] = defaultdict(set)
+        # uav -> {target: until when it counts as taken}; a coalition that has not
+        # destroyed its target by then (a member never heard the decision, a link
+        # broke) lets the target be led again, for what it still requires
+        self.known_taken: defaultdict[int, dict[int, float]] = defaultdict(dict)
         self.plans: dict[tuple[int, float], _Plan] = {}  # (target, go_ahead) -> plan
         self.member_plan: dict[int, _Plan] = {}
         self.tracking: dict[int, _Plan] = {}  # leader id -> plan of the target it follows
@@ -243,7 +246,7 @@ class Mission:
         for row, col in zip(rows.tolist(), cols.tolist(), strict=True):
             uid = int(f.ids[slots[row]])
             tid = int(tg.ids[live_t[col]])
-            if tid in self.known_taken[uid]:
+            if self._taken(uid, tid):
                 continue
             s = int(slots[row])
             if f.phase[s] != SEARCH and (uid, tid) not in self._pointed:
@@ -259,6 +262,27 @@ class Mission:
             self.leading[uid] = tid
             self._trace("detect", uav=uid, target=tid)
             self.world.env.process(self._lead(uid, tid))
+
+    def _taken(self, uid: int, tid: int) -> bool:
+        """Whether ``uid`` knows a coalition is (still) on its way to ``tid``: it is in it,
+        it is tracking the target for one, or it heard of one due to strike no more than
+        ``retry`` s ago."""
+        f = self.world.fleet
+        if f.task[f.slot(uid)] == tid:
+            return True
+        plan = self.tracking.get(uid)
+        if plan is not None and plan.target == tid:
+            return True
+        until = self.known_taken[uid].get(tid)
+        return until is not None and self.world.now <= until
+
+    def _mark_taken(self, uid: int, tid: int, strike_t: float) -> None:
+        """``uid`` learnt of a coalition for ``tid`` striking at ``strike_t`` (s)."""
+        grace = self.timing.retry  # late members still count as on their way
+        self._taken_until(uid, tid, strike_t + grace)
+
+    def _taken_until(self, uid: int, tid: int, until: float) -> None:
+        self.known_taken[uid][tid] = max(self.known_taken[uid].get(tid, -math.inf), until)
 
     def _sees(self, uid: int, tid: int) -> bool:
         f, tg = self.world.fleet, self.targets
@@ -289,7 +313,7 @@ class Mission:
         try:
             while True:
                 k = tg.index(tid)
-                if not tg.alive[k] or tid in self.known_taken[uid]:
+                if not tg.alive[k] or self._taken(uid, tid):
                     return
                 t0 = env.now
                 req = tg.remaining[k].copy()
@@ -363,7 +387,7 @@ class Mission:
                      {int(m): spend[i] for i, m in enumerate(members)}, tuple(members))
         self.plans[(tid, go_ahead)] = plan
         self.formed += 1
-        self.known_taken[leader].add(tid)
+        self._mark_taken(leader, tid, plan.strike_t)
         self._trace("coalition_decision", uav=leader, target=tid, origin=leader,
                     data={"members": [int(m) for m in members], "coalition_time": ctime,
                           "go_ahead": go_ahead, "strike_t": plan.strike_t,
@@ -392,7 +416,10 @@ class Mission:
             self._heard_decision(d)
         elif isinstance(m, TargetUpdate):
             self._last_seen[m.target] = np.asarray(m.target_pos[:2], dtype=float)
-        elif isinstance(m, DirectedSearch) and m.target not in self.known_taken[d.uav]:
+            # a coalition is still prosecuting it (strikes on a manoeuvring target come
+            # one by one, often after the planned time)
+            self._taken_until(d.uav, m.target, d.t + 2 * self.timing.update_every)
+        elif isinstance(m, DirectedSearch) and not self._taken(d.uav, m.target):
             f = self.world.fleet
             s = f.slot(d.uav)
             if f.phase[s] == SEARCH:  # steer the search to where the target was seen
@@ -448,7 +475,7 @@ class Mission:
     def _heard_decision(self, d: Delivery) -> None:
         m: Decision = d.message  # type: ignore[assignment]
         if m.members:
-            self.known_taken[d.uav].add(m.target)
+            self._mark_taken(d.uav, m.target, m.go_ahead + (m.coalition_time or 0.0))
         f = self.world.fleet
         try:
             s = f.slot(d.uav)
@@ -510,6 +537,7 @@ class Mission:
             if self._sees(leader, plan.target) or self._member_sees(plan):
                 p, v = tg.pos[k], tg.vel[k]
                 self._last_seen[plan.target] = p.copy()
+                self._taken_until(leader, plan.target, env.now + 2 * tm.update_every)
                 self.radio.broadcast(leader, TargetUpdate(
                     origin=leader, go_ahead=env.now + tm.update_every, target=plan.target,
                     target_pos=(*p, 0.0), target_vel=(*v, 0.0), t_obs=env.now))
@@ -590,8 +618,6 @@ class Mission:
             tg.alive[k] = False
             tg.t_destroyed[k] = t
             self._trace("target_destroyed", target=int(tg.ids[k]), uav=uid)
-            for members in self.known_taken.values():
-                members.add(int(tg.ids[k]))
 
     # -- metrics -------------------------------------------------------------------
     def summary(self, duration: float) -> dict[str, Any]:
