@@ -28,8 +28,9 @@ SCHEMA = {
     "region": Section({"size": Field("lengths", REQUIRED, positive=True, length=(2,),
                                      doc="[width, height] of the region [0, w] x [0, h]"),
                        "margin": Field("length", 0.0, nonnegative=True,
-                                       doc="a moving target closer than this to the boundary "
-                                           "is watched before a request (5.5.3)")},
+                                       doc="a moving target whose course reaches the boundary "
+                                           "within this distance is watched before a "
+                                           "request (5.5.3)")},
                       required=True),
     "network": Section(
         {

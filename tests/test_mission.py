@@ -222,21 +222,23 @@ def test_busy_member_sends_a_directed_search_and_searchers_steer_to_it():
 
 
 def test_moving_target_near_the_boundary_is_watched_before_a_request():
+    """5.5.3: a target about to reach the boundary (where it turns at random) is watched
+    until its course keeps it inside; one moving along inside is not held up."""
     d = _doc()
     d["region"]["margin"] = 150.0
-    d["uavs"] = [{"id": 1, "pos": [500.0, 150.0], "heading_deg": 0.0, "resources": [0, 0, 0]},
-                 {"id": 2, "pos": [500.0, 300.0], "heading_deg": 0.0, "resources": [5, 5, 5]}]
-    # the target starts 50 m from the southern boundary and heads north at 5 m/s
-    d["targets"] = [{"id": 1, "pos": [500.0, 50.0], "motion": "constant", "speed": 5.0,
-                     "heading_deg": 90.0, "requires": [1, 1, 1]}]
+    d["uavs"] = [{"id": 1, "pos": [500.0, 250.0], "heading_deg": 0.0, "resources": [0, 0, 0]},
+                 {"id": 2, "pos": [500.0, 800.0], "heading_deg": 0.0, "resources": [5, 5, 5]}]
+    # 120 m from the southern boundary, heading south at 5 m/s: it bounces after 24 s
+    d["targets"] = [{"id": 1, "pos": [500.0, 120.0], "motion": "constant", "speed": 5.0,
+                     "heading_deg": -90.0, "requires": [1, 1, 1]}]
     d["scenario"]["duration"] = 60.0
-    res = run(load_document(d, "edge.toml"))
-    det = _events(res, "detect").iloc[0]
+    res = run(load_document(copy.deepcopy(d), "edge.toml"))
+    assert _events(res, "detect").iloc[0]["t"] == pytest.approx(0.0)
     req = _events(res, "coalition_request").iloc[0]
-    assert det["t"] == pytest.approx(0.0)
-    # inside the 150 m margin only after (150 - 50) / 5 = 20 s
-    assert req["t"] >= 20.0 - 1e-9
-    assert req["t"] < 22.0
+    assert 24.0 - 1e-9 <= req["t"] < 26.0
+    d["targets"][0]["heading_deg"] = 0.0  # along the boundary: 500 m to the eastern edge
+    res = run(load_document(d, "edge.toml"))
+    assert _events(res, "coalition_request").iloc[0]["t"] == pytest.approx(0.0)
 
 
 def test_pso_plans_the_whole_known_mission_and_it_is_flown_on_time():

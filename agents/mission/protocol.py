@@ -48,7 +48,7 @@ from scipy.spatial import cKDTree
 
 from agents.coalition import consumption, form_coalition
 from agents.mission.state import COMMITTED, HOLD, SEARCH, STRIKE, TRACK
-from agents.strike.intercept import intercept_point
+from agents.strike.intercept import intercept_point, region_exit
 from agents.strike.roundabout import roundabout_eta, roundabout_path
 from agents.strike.simultaneous import strike_radius
 from agents.targets import CONSTANT, MANOEUVRING, STATIONARY, Targets
@@ -155,6 +155,7 @@ class Mission:
         self.plans: dict[tuple[int, float], _Plan] = {}  # (target, go_ahead) -> plan
         self.member_plan: dict[int, _Plan] = {}
         self.tracking: dict[int, _Plan] = {}  # leader id -> plan of the target it follows
+        self._watching: dict[int, int] = {}  # leader id -> target near the boundary
         self._proposals: dict[tuple[int, int, float], list[Proposal]] = {}
         self._pending: defaultdict[int, list[Delivery]] = defaultdict(list)
         self._last_seen: dict[int, np.ndarray] = {}  # target id -> last reported position
@@ -320,13 +321,19 @@ class Mission:
                 s = f.slot(uid)
                 pos, vel = tg.pos[k].copy(), tg.vel[k].copy()
                 if (tg.motion[k] != STATIONARY and self.margin > 0
-                        and not tg.region.inside(pos, self.margin)[0]):
-                    # 5.5.3: a moving target near the boundary may turn at random;
-                    # watch it until it is well inside before asking for a coalition
+                        and tg.speed[k] * region_exit(pos, vel, tg.region.bounds)
+                        < self.margin):
+                    # 5.5.3: a moving target about to reach the boundary turns at random
+                    # there; follow it until its course keeps it `margin` m inside
+                    if f.phase[s] == SEARCH:
+                        f.phase[s] = TRACK
+                        f.turn_dir[s] = 0
+                        self._watching[uid] = tid
                     yield env.timeout(exact_delay(env.now, env.now + tm.update_every))
                     if not self._sees(uid, tid):
                         return
                     continue
+                self._stop_watching(uid)
                 if f.phase[s] == SEARCH and np.all(f.resources[s, : req.size] >= req):
                     eta = self._eta(uid, tid, t0, pos, vel)
                     if math.isfinite(eta):
@@ -368,6 +375,7 @@ class Mission:
                     return  # out of sensor range: forget the target
         finally:
             self.leading.pop(uid, None)
+            self._stop_watching(uid)
 
     def _algo_kwargs(self) -> dict[str, Any]:
         return {"seed": self.rng} if self.algorithm == "pso" else {}
@@ -544,9 +552,18 @@ class Mission:
             yield env.timeout(tm.update_every)
 
     # -- strikes -------------------------------------------------------------------
+    def _stop_watching(self, uid: int) -> None:
+        """End the follow of a target near the boundary (back to the search)."""
+        if self._watching.pop(uid, None) is not None:
+            s = self.world.fleet.slot(uid)
+            if self.world.fleet.phase[s] == TRACK:
+                self.world.fleet.phase[s] = SEARCH
+
     def _follow(self) -> None:
         """Tracking leaders aim at their target; they stop once a member sees it."""
         f, tg = self.world.fleet, self.targets
+        for uid, tid in self._watching.items():
+            f.aim[f.slot(uid)] = tg.pos[tg.index(tid)]
         for leader, plan in list(self.tracking.items()):
             s = f.slot(leader)
             k = tg.index(plan.target)
