@@ -14,36 +14,16 @@ from agents.behaviours.homing import Homing
 from agents.sensing import sense
 from desim.world import World
 from tests.conftest import MILE, V500
+from tests.pairs import min_separation, pair_world
 
 W5 = math.radians(5.0)
 
 
 def _pair_world(theta1_deg: float, theta2_deg: float, method: str = "rca2d") -> World:
-    """U1 at (0,0), U2 at (10 mi, 0), engagement angles of Fig. 2.1."""
-    w = World(dt=1.0, seed=0)
-    r = 10 * MILE
-    h1 = math.radians(theta1_deg)
-    h2 = math.pi - math.radians(theta2_deg)
-    for uid, p, h in ((1, (0.0, 0.0, 0.0), h1), (2, (r, 0.0, 0.0), h2)):
-        far = np.array(p) + 60 * MILE * np.array([math.cos(h), math.sin(h), 0.0])
-        w.spawn(id=uid, pos=p, heading=h, speed=V500, turn_rate_max=W5,
-                sensor_range=10 * MILE, dest=far)
-    w.add_behaviour(Avoidance(method, r_des=6 * MILE, lam=0.5))
-    w.add_behaviour(Homing())
-    return w
+    return pair_world(theta1_deg, theta2_deg, method, r_des=6 * MILE, lam=0.5)
 
 
-def _min_separation(w: World, seconds: float) -> float:
-    best = math.inf
-
-    def hook(world: World, t: float) -> None:
-        nonlocal best
-        p = world.fleet.pos[world.fleet.live()]
-        best = min(best, float(np.linalg.norm(p[0] - p[1])))
-
-    w.add_hook(hook)
-    w.run(seconds)
-    return best
+_min_separation = min_separation
 
 
 @pytest.mark.parametrize(("t1", "t2"), [(0, 0), (0, 45), (15, 45), (45, 45), (-45, 30)])
