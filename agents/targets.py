@@ -92,6 +92,7 @@ class Targets:
         self._index = {int(t): k for k, t in enumerate(self.ids)}
         self._vel_key: tuple[bytes, bytes, bytes] | None = None
         self._vel = np.zeros((n, 2))
+        self._moving = self.motion != STATIONARY
 
     def __len__(self) -> int:
         return int(self.ids.size)
@@ -127,8 +128,9 @@ class Targets:
             turn = man & self.turning
             self.heading[turn] += (self.turn_sign[turn] * self.speed[turn]
                                    / self.turn_radius * dt)
-        self.pos += self.vel * dt
-        self._keep_inside()
+        if self._moving.any():
+            self.pos += self.vel * dt
+            self._keep_inside()
 
     def _keep_inside(self) -> None:
         r = self.region

@@ -17,7 +17,7 @@ from agents.behaviours.base import PRIORITY
 from agents.context import TickContext
 from agents.fleet import MODE_PROSECUTE
 from agents.geometry.angles import wrap_pi
-from agents.mission.state import COMMITTED, HOLD, STRIKE, TRACK, lateral
+from agents.mission.state import SEARCH, STRIKE, lateral
 
 
 class Prosecution:
@@ -32,9 +32,9 @@ class Prosecution:
         f = ctx.fleet
         s = ctx.slots[rows]
         phase = f.phase[s]
-        active = (phase == HOLD) | (phase == COMMITTED) | (phase == STRIKE) | (phase == TRACK)
+        active = phase != SEARCH  # HOLD, COMMITTED, STRIKE or TRACK
         accel = np.zeros((s.size, 3))
-        k = np.flatnonzero((phase == STRIKE) | (phase == TRACK))
+        k = np.flatnonzero(phase >= STRIKE)  # STRIKE or TRACK
         if k.size == 0:
             return accel, active
         ss = s[k]

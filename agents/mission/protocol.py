@@ -575,7 +575,8 @@ class Mission:
                 f.aim[s] = tg.pos[k]
 
     def _strikes(self, t: float) -> None:
-        self._follow()
+        if self.tracking or self._watching:
+            self._follow()
         f, tg = self.world.fleet, self.targets
         slots = f.live()
         striking = slots[f.phase[slots] == STRIKE]

@@ -6,7 +6,8 @@ import numpy as np
 
 from agents.fleet import Fleet
 
-#: Mission phases in ``fleet.phase``.
+#: Mission phases in ``fleet.phase`` (the order matters: STRIKE and TRACK are the
+#: phases that steer at ``fleet.aim``, every phase but SEARCH belongs to prosecution).
 SEARCH = 0  # random search (4.5.1)
 HOLD = 1  # answered a request: fly straight to the go-ahead location (5.2.2)
 COMMITTED = 2  # chosen for a coalition, before its go-ahead time: still straight
