@@ -56,10 +56,12 @@ class TickContext:
         if self._sensed is None:
             t0 = time.perf_counter()
             f, s = self.fleet, self.slots
+            tree_slots, tree = f.live_tree()
             self._sensed = sense(
                 f.pos[s], f.vel[s], f.sensor_range[s],
                 sigma_pos=self.sigma_pos, sigma_heading=self.sigma_heading,
                 rng=self.sensor_rng,
+                tree=tree if np.array_equal(tree_slots, s) else None,
             )
             self.sensing_wall = time.perf_counter() - t0
         return self._sensed

@@ -76,6 +76,8 @@ class Fleet:
         self.t_tick = 0.0
         self._next_id = 1
         self._slot_of: dict[int, int] = {}
+        self._changes = 0  # spawns and removals, for the cached k-d tree
+        self._tree: tuple[tuple[Any, ...], np.ndarray, Any] | None = None
         self.add_column("pos", (3,), np.float64, 0.0)
         self.add_column("vel", (3,), np.float64, 0.0)
         self.add_column("heading", (), np.float64, 0.0)
@@ -187,6 +189,7 @@ class Fleet:
             h, v = self.heading[s], self.speed[s]
             self.vel[s] = (v * np.cos(h), v * np.sin(h), 0.0)
         self.ids[s] = uav_id
+        self._changes += 1
         self.alive[s] = True
         self.t_spawn[s] = t
         self._slot_of[uav_id] = s
@@ -196,6 +199,7 @@ class Fleet:
         """Remove the UAVs in ``slots``; their slots become free."""
         for s in np.atleast_1d(np.asarray(slots, dtype=np.int64)):
             if self.alive[s]:
+                self._changes += 1
                 self._slot_of.pop(int(self.ids[s]), None)
                 self.alive[s] = False
                 self.ids[s] = -1
@@ -209,6 +213,23 @@ class Fleet:
         r = np.asarray(radius, dtype=float)
         r = r[slots] if r.ndim else r
         return slots[np.einsum("ij,ij->i", gap, gap) <= r**2]
+
+    def live_tree(self) -> tuple[np.ndarray, Any]:
+        """Live slots and a :class:`scipy.spatial.cKDTree` of their positions at the tick.
+
+        Built once per fleet state and shared by everything that searches
+        neighbours at a tick (sensing, near misses, separation), so no tick
+        builds the same tree twice. The state is identified by the tick time and
+        the count of spawns and removals (positions change only when the model
+        integrates to a new tick, or on a spawn).
+        """
+        from scipy.spatial import cKDTree
+
+        key = (self.t_tick, self._changes, id(self.pos))
+        if self._tree is None or self._tree[0] != key:
+            slots = self.live()
+            self._tree = (key, slots, cKDTree(self.pos[slots]))
+        return self._tree[1], self._tree[2]
 
     # -- geometry ----------------------------------------------------------
     def positions_at(self, t: float, slots: np.ndarray | None = None) -> np.ndarray:

@@ -40,7 +40,9 @@ class Sensed:
         return int(self.i.size)
 
 
-def directed_pairs(pos: np.ndarray, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def directed_pairs(
+    pos: np.ndarray, ranges: np.ndarray, tree: cKDTree | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """All ordered pairs ``(i, j)``, ``i != j``, with ``|p_i - p_j| <= ranges[i]``.
 
     Parameters
@@ -48,6 +50,8 @@ def directed_pairs(pos: np.ndarray, ranges: np.ndarray) -> tuple[np.ndarray, np.
     pos : ndarray, shape (n, d), m
     ranges : ndarray, shape (n,), m
         Sensor range of each observer.
+    tree : cKDTree, optional
+        A tree already built on ``pos`` (see :meth:`agents.fleet.Fleet.live_tree`).
 
     Returns
     -------
@@ -59,7 +63,7 @@ def directed_pairs(pos: np.ndarray, ranges: np.ndarray) -> tuple[np.ndarray, np.
         empty = np.empty(0, dtype=np.int64)
         return empty, empty.copy()
     rmax = float(np.max(ranges))
-    pairs = cKDTree(pos).query_pairs(rmax, output_type="ndarray")
+    pairs = (tree if tree is not None else cKDTree(pos)).query_pairs(rmax, output_type="ndarray")
     if pairs.size == 0:
         empty = np.empty(0, dtype=np.int64)
         return empty, empty.copy()
@@ -82,6 +86,7 @@ def sense(
     sigma_pos: float = 0.0,
     sigma_heading: float = 0.0,
     rng: np.random.Generator | None = None,
+    tree: cKDTree | None = None,
 ) -> Sensed:
     """Perceived neighbour states of every UAV.
 
@@ -101,12 +106,14 @@ def sense(
         heading (Table 2.4); the velocity is rotated about the vertical.
     rng : numpy.random.Generator, optional
         Noise stream; required when a sigma is positive.
+    tree : cKDTree, optional
+        A tree already built on ``pos``.
 
     Returns
     -------
     Sensed
     """
-    i, j = directed_pairs(pos, ranges)
+    i, j = directed_pairs(pos, ranges, tree)
     dp = pos[j] - pos[i]
     vj = vel[j]
     if (sigma_pos > 0 or sigma_heading > 0) and i.size:

@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.world import World
@@ -51,8 +50,9 @@ class NearMissMonitor:
         if slots.size < 2:
             self._inside = np.empty(0, np.int64)
             return
+        slots, tree = f.live_tree()  # the tick's shared tree of live positions
         pos = f.pos[slots]
-        pairs = cKDTree(pos).query_pairs(self.radius, output_type="ndarray")
+        pairs = tree.query_pairs(self.radius, output_type="ndarray")
         if pairs.size == 0:
             self._inside = np.empty(0, np.int64)
             return
@@ -103,8 +103,9 @@ class MinSeparation:
         slots = f.live()
         if slots.size < 2:
             return
+        slots, tree = f.live_tree()
         pos = f.pos[slots]
-        d, j = cKDTree(pos).query(pos, k=2)
+        d, j = tree.query(pos, k=2)
         i = int(np.argmin(d[:, 1]))
         if d[i, 1] < self.distance:
             a, b = int(f.ids[slots[i]]), int(f.ids[slots[j[i, 1]]])
