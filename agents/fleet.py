@@ -78,6 +78,7 @@ class Fleet:
         self._slot_of: dict[int, int] = {}
         self._changes = 0  # spawns and removals, for the cached k-d tree
         self._tree: tuple[tuple[Any, ...], np.ndarray, Any] | None = None
+        self._live: tuple[tuple[int, int], np.ndarray] | None = None
         self.add_column("pos", (3,), np.float64, 0.0)
         self.add_column("vel", (3,), np.float64, 0.0)
         self.add_column("heading", (), np.float64, 0.0)
@@ -134,8 +135,17 @@ class Fleet:
 
     # -- membership --------------------------------------------------------
     def live(self) -> np.ndarray:
-        """Slots of the UAVs flying now, ascending (int64 array)."""
-        return np.flatnonzero(self.alive)
+        """Slots of the UAVs flying now, ascending (int64 array, read-only).
+
+        Cached until the next spawn or removal: the tick path asks for it many
+        times per tick.
+        """
+        key = (self._changes, id(self.alive))
+        if self._live is None or self._live[0] != key:
+            slots = np.flatnonzero(self.alive)
+            slots.setflags(write=False)
+            self._live = (key, slots)
+        return self._live[1]
 
     def __len__(self) -> int:
         return int(np.count_nonzero(self.alive))

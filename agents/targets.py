@@ -14,9 +14,12 @@ motion:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from desim.jit import kernel
 
 STATIONARY, CONSTANT, MANOEUVRING = 0, 1, 2
 MOTIONS = {"stationary": STATIONARY, "constant": CONSTANT, "manoeuvring": MANOEUVRING}
@@ -93,6 +96,8 @@ class Targets:
         self._vel_key: tuple[bytes, bytes, bytes] | None = None
         self._vel = np.zeros((n, 2))
         self._moving = self.motion != STATIONARY
+        self._manoeuvring = self.motion == MANOEUVRING
+        self._any_manoeuvring = bool(self._manoeuvring.any())
 
     def __len__(self) -> int:
         return int(self.ids.size)
@@ -113,8 +118,8 @@ class Targets:
 
     def step(self, dt: float) -> None:
         """Advance every live target by ``dt`` s."""
-        man = (self.motion == MANOEUVRING) & self.alive
-        if man.any():
+        if self._any_manoeuvring:
+            man = self._manoeuvring & self.alive
             self.timer[man] -= dt
             flip = man & (self.timer <= 0.0)
             if flip.any():
@@ -129,17 +134,9 @@ class Targets:
             self.heading[turn] += (self.turn_sign[turn] * self.speed[turn]
                                    / self.turn_radius * dt)
         if self._moving.any():
-            self.pos += self.vel * dt
-            self._keep_inside()
-
-    def _keep_inside(self) -> None:
-        r = self.region
-        c, s = np.cos(self.heading), np.sin(self.heading)
-        out_x = ((self.pos[:, 0] < r.x_min) & (c < 0)) | ((self.pos[:, 0] > r.x_max) & (c > 0))
-        out_y = ((self.pos[:, 1] < r.y_min) & (s < 0)) | ((self.pos[:, 1] > r.y_max) & (s > 0))
-        c = np.where(out_x, -c, c)
-        s = np.where(out_y, -s, s)
-        self.heading = np.arctan2(s, c)
+            r = self.region
+            _advance(self.pos, self.heading, self.speed, self.alive, self._moving, float(dt),
+                     r.x_min, r.y_min, r.x_max, r.y_max)
 
     def hit(self, k: int, resources: np.ndarray) -> bool:
         """Apply a strike with ``resources`` to target row ``k``; True when destroyed."""
@@ -150,3 +147,20 @@ class Targets:
             self.speed[k] *= self.rng.uniform(0.5, 1.0)
             self.heading[k] += self.rng.uniform(-np.pi, np.pi)
         return not np.any(self.remaining[k] > 1e-9)
+
+
+@kernel
+def _advance(pos, heading, speed, alive, moving, dt, x_min, y_min, x_max, y_max):
+    """Move the live moving targets along their headings for ``dt`` s, then turn back
+    in every target past the boundary and heading out (its velocity component across
+    that edge reversed). In place (compiled; see :mod:`desim.jit`)."""  # pragma: no cover
+    for k in range(heading.size):
+        c, s = math.cos(heading[k]), math.sin(heading[k])
+        if alive[k] and moving[k]:
+            pos[k, 0] += speed[k] * c * dt
+            pos[k, 1] += speed[k] * s * dt
+        x, y = pos[k, 0], pos[k, 1]
+        out_x = (x < x_min and c < 0) or (x > x_max and c > 0)
+        out_y = (y < y_min and s < 0) or (y > y_max and s > 0)
+        if out_x or out_y:
+            heading[k] = math.atan2(-s if out_y else s, -c if out_x else c)

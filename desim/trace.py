@@ -82,6 +82,11 @@ def _dumps(data: dict[str, Any] | None) -> str:
     return "{" + ",".join(parts) + "}"
 
 
+def encode(data: dict[str, Any] | None) -> str:
+    """The ``data`` column's text for ``data``: sorted-key compact JSON."""
+    return _dumps(data)
+
+
 def _encode_fields(fields: dict[str, np.ndarray], n: int) -> list[str]:
     """JSON objects, one per row, from columns of numbers (keys sorted, as ``_dumps``)."""
     keys = sorted(fields)
@@ -152,6 +157,16 @@ class Trace:
         """
         self._rows.append((float(t), kind, int(uav), int(other), int(target), int(msg),
                            int(origin), mtype, int(hops_left), _dumps(data)))
+
+    def extend(self, rows: Iterable[tuple[Any, ...]]) -> None:
+        """Append prebuilt rows, the batch path of producers that write many rows.
+
+        Each row is ``(t, kind, uav, other, target, msg, origin, mtype,
+        hops_left, data)`` with ``t`` a float, the ids Python ints, ``mtype`` a
+        str and ``data`` already encoded by :func:`encode` -- what
+        :meth:`event` would store. Nothing is converted or checked.
+        """
+        self._rows.extend(rows)
 
     def events(
         self,

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import simpy
 
+from desim.trace import encode
 from network.faults import Faults
 from network.links import stays_in_range, within
 from network.neighbours import NeighbourIndex
@@ -35,6 +36,7 @@ MODES = ("limited", "global")
 
 _OK, _FAILED, _OUT, _LOST = 0, 1, 2, 3
 _REASON = {_FAILED: "failed", _OUT: "out_of_range", _LOST: "lost"}
+_REASON_JSON = {code: encode({"reason": why}) for code, why in _REASON.items()}
 
 
 class Transmission:
@@ -283,25 +285,26 @@ class Channel:
 
     def _trace_arrivals(self, t: float, txs: list[Transmission], ids: np.ndarray,
                         status: np.ndarray, present: np.ndarray, d2: np.ndarray | None) -> None:
-        ev = self.trace.event
+        t = float(t)
         codes = status.tolist()
         uids = ids.tolist()
+        rows: list[tuple[Any, ...]] = []
+        add = rows.append
         i = 0
         for tx in txs:
             c = tx.copy
-            sid, hl, msg, origin, mtype = tx.sender, c.hops_left, c.msg, c.origin, c.mtype
+            sid, hl, msg, origin = int(tx.sender), int(c.hops_left), int(c.msg), int(c.origin)
+            mtype = c.mtype
             for _ in range(len(tx.slots)):
                 code = codes[i]
                 if code == _OK:
-                    ev(t, "recv", uav=uids[i], other=sid, msg=msg, origin=origin, mtype=mtype,
-                       hops_left=hl)
+                    add((t, "recv", uids[i], sid, -1, msg, origin, mtype, hl, "{}"))
+                elif code == _OUT and d2 is not None and present[i]:
+                    add((t, "drop", uids[i], sid, -1, msg, origin, mtype, hl,
+                         encode({"reason": _REASON[code], "distance": float(np.sqrt(d2[i]))})))
                 else:
-                    data: dict[str, Any] = {"reason": _REASON[code]}
-                    if code == _OUT and d2 is not None and present[i]:
-                        data["distance"] = float(np.sqrt(d2[i]))
-                    ev(t, "drop", uav=uids[i], other=sid, msg=msg, origin=origin, mtype=mtype,
-                       hops_left=hl, data=data)
+                    add((t, "drop", uids[i], sid, -1, msg, origin, mtype, hl, _REASON_JSON[code]))
                 i += 1
-
+        self.trace.extend(rows)
 
 __all__ = ["MODES", "Channel", "Reception", "Transmission"]

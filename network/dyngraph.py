@@ -109,17 +109,24 @@ class DynamicGraph:
         self.t_last = -np.inf
         self._ids = np.empty(0, dtype=np.int64)
         self._keys = np.empty(0, dtype=np.int64)
+        self._nodes: tuple[Any, np.ndarray, np.ndarray] | None = None
 
     def _radio_nodes(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         f = self.fleet
         live = f.live()
-        if "failed" in f.columns:
-            live = live[~f.failed[live]]
-        ids = f.ids[live]
-        order = np.argsort(ids, kind="stable")
-        live, ids = live[order], ids[order]
-        if len(ids) and (ids[0] < 0 or ids[-1] >= _ID_LIMIT):
-            raise ValueError(f"UAV ids must lie in [0, 2**31) for link keys, got {ids[[0, -1]]}")
+        failed = f.failed[live].tobytes() if "failed" in f.columns else b""
+        key = (f._changes, id(f.alive), failed)
+        if self._nodes is None or self._nodes[0] != key:
+            if failed:
+                live = live[~f.failed[live]]
+            ids = f.ids[live]
+            order = np.argsort(ids, kind="stable")
+            live, ids = live[order], ids[order]
+            if len(ids) and (ids[0] < 0 or ids[-1] >= _ID_LIMIT):
+                raise ValueError(
+                    f"UAV ids must lie in [0, 2**31) for link keys, got {ids[[0, -1]]}")
+            self._nodes = (key, live, ids)
+        _, live, ids = self._nodes
         return ids, f.positions_at(t, live)
 
     def update(self, t: float) -> tuple[np.ndarray, np.ndarray]:

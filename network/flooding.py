@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 import simpy
 
+from desim.trace import encode
 from network.channel import Channel, Reception
 from network.messages import Delivery, Message
 from network.relaylog import RelayLog
@@ -55,6 +56,12 @@ class Flood:
         self.t0 = t0
         self.hmax = hmax
         self.go_ahead = float(message.go_ahead)
+
+
+_LATE = encode({"reason": "ttl", "after_go_ahead": True})
+_DUPLICATE = encode({"reason": "duplicate"})
+_NOT_INVARIANT = encode({"reason": "not_invariant"})
+_TTL = encode({"reason": "ttl"})
 
 
 class Copy:
@@ -208,6 +215,9 @@ class Flooding:
         listening = bool(self._stores or self._callbacks or self._any)
         n_acc = 0
         last = -1
+        rows: list[tuple[Any, ...]] = []  # trace rows, appended in one go
+        add = rows.append
+        t = float(t)
         for i, (k, slot, uid) in enumerate(
             zip(rec.tx.tolist(), rec.slots.tolist(), rec.ids.tolist(), strict=True)
         ):
@@ -215,43 +225,35 @@ class Flooding:
                 last = k
                 copy = txs[k].copy
                 flood = copy.flood
-                msg, origin, mtype = flood.msg, flood.origin, flood.mtype
-                hl, sender = copy.hops_left, copy.sender
+                msg, origin, mtype = int(flood.msg), int(flood.origin), flood.mtype
+                hl, sender = int(copy.hops_left), int(copy.sender)
                 handled = log.handlers(msg)
                 expired = handled is None or t > flood.go_ahead
             if expired:
-                if tr is not None:
-                    tr.event(t, "drop", uav=uid, other=sender, msg=msg, origin=origin,
-                             mtype=mtype, hops_left=hl,
-                             data={"reason": "ttl", "after_go_ahead": True})
+                add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _LATE))
                 continue
             if uid in handled:
-                if tr is not None:
-                    tr.event(t, "drop", uav=uid, other=sender, msg=msg, origin=origin,
-                             mtype=mtype, hops_left=hl, data={"reason": "duplicate"})
+                add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _DUPLICATE))
                 continue
             if not invariant[i]:
-                if tr is not None:
-                    tr.event(t, "drop", uav=uid, other=sender, msg=msg, origin=origin,
-                             mtype=mtype, hops_left=hl, data={"reason": "not_invariant"})
+                add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _NOT_INVARIANT))
                 continue
             handled.add(uid)
             if monitor is not None:
                 monitor.watch(flood, sender, uid, t)
             if hl > 0:
-                if tr is not None:
-                    tr.event(t, "relay", uav=uid, other=sender, msg=msg, origin=origin,
-                             mtype=mtype, hops_left=hl - 1)
+                add((t, "relay", uid, sender, -1, msg, origin, mtype, hl - 1, "{}"))
                 hop = copy.hop + 1
                 relays.append(slot)
                 relay_copies.append(Copy(flood, uid, hop))
                 arrivals.append(flood.t0 + hop * self.hop_delay)
-            elif tr is not None:
-                tr.event(t, "drop", uav=uid, other=sender, msg=msg, origin=origin, mtype=mtype,
-                         hops_left=hl, data={"reason": "ttl"})
+            else:
+                add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _TTL))
             n_acc += 1
             if listening:
                 handed.append(Delivery(t, uid, sender, msg, hl, flood.message))
+        if tr is not None:
+            tr.extend(rows)
         self.n_accepted += n_acc
         self.n_relays += len(relays)
         if relays:

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from desim.jit import kernel
+
 #: Relative slack of KD-tree range queries; candidates are then checked exactly.
 _SLACK = 1e-9
 
@@ -61,11 +63,8 @@ def unit_disk_pairs(pos: np.ndarray, comm_range: float) -> np.ndarray:
     n = len(pos)
     if n < 2:
         return np.empty((0, 2), dtype=np.int64)
-    if n <= _DENSE_MAX:  # a small fleet: one dense table beats building a tree
-        i, j = np.triu_indices(n, 1)
-        d = pos[i] - pos[j]
-        keep = within(np.einsum("ij,ij->i", d, d), comm_range)
-        return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)  # already sorted
+    if n <= _DENSE_MAX:  # a small fleet: one pass over all pairs beats building a tree
+        return _dense_pairs(np.ascontiguousarray(pos), float(comm_range))
     pairs = cKDTree(pos).query_pairs(comm_range * (1 + _SLACK) + _SLACK, output_type="ndarray")
     pairs = np.sort(pairs.astype(np.int64, copy=False), axis=1)
     d = pos[pairs[:, 0]] - pos[pairs[:, 1]]
@@ -73,6 +72,26 @@ def unit_disk_pairs(pos: np.ndarray, comm_range: float) -> np.ndarray:
     if len(pairs):
         pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
     return pairs
+
+
+@kernel
+def _dense_pairs(pos, comm_range):  # pragma: no cover - compiled
+    """All pairs ``i < j`` with :func:`within`, lexicographic (compiled loop)."""
+    n, dim = pos.shape
+    r2 = comm_range * comm_range
+    out = np.empty((n * (n - 1) // 2, 2), dtype=np.int64)
+    k = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            d2 = 0.0
+            for c in range(dim):
+                e = pos[i, c] - pos[j, c]
+                d2 += e * e
+            if d2 <= r2:
+                out[k, 0] = i
+                out[k, 1] = j
+                k += 1
+    return out[:k].copy()
 
 
 def stays_in_range(

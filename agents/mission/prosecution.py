@@ -11,13 +11,15 @@ is within one step of turn of its heading, then flies straight at it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from agents.behaviours.base import PRIORITY
 from agents.context import TickContext
 from agents.fleet import MODE_PROSECUTE
-from agents.geometry.angles import wrap_pi
-from agents.mission.state import SEARCH, STRIKE, lateral
+from agents.mission.state import SEARCH, STRIKE
+from desim.jit import kernel
 
 
 class Prosecution:
@@ -30,28 +32,36 @@ class Prosecution:
     def command(self, ctx: TickContext, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Straight flight while holding; roundabout guidance while striking."""
         f = ctx.fleet
-        s = ctx.slots[rows]
-        phase = f.phase[s]
-        active = phase != SEARCH  # HOLD, COMMITTED, STRIKE or TRACK
+        s = np.ascontiguousarray(ctx.slots[rows], dtype=np.int64)
         accel = np.zeros((s.size, 3))
-        k = np.flatnonzero(phase >= STRIKE)  # STRIKE or TRACK
-        if k.size == 0:
-            return accel, active
-        ss = s[k]
-        xy = f.pos[ss, :2]
-        aim = f.aim[ss]
-        psi = f.heading[ss]
-        V = f.speed[ss]
-        wmax = f.turn_rate_max[ss]
-        err = wrap_pi(np.arctan2(aim[:, 1] - xy[:, 1], aim[:, 0] - xy[:, 0]) - psi)
-        turning = f.turn_dir[ss] != 0
-        turn_rate = np.minimum(V / np.where(turning, f.turn_r[ss], 1.0), wmax)
-        # the tangent is reached when the aim point comes within one step of the heading
-        tangent = turning & (np.abs(err) <= turn_rate * ctx.dt)
-        if tangent.any():
-            f.turn_dir[ss[tangent]] = 0
-            turning &= ~tangent
-        rate = np.where(turning, f.turn_dir[ss] * turn_rate,
-                        np.clip(err / ctx.dt, -wmax, wmax))
-        accel[k] = lateral(f, ss, rate)
+        active = _prosecute(f.phase, f.pos, f.heading, f.speed, f.turn_rate_max, f.aim,
+                            f.turn_r, f.turn_dir, s, float(ctx.dt), SEARCH, STRIKE, accel)
         return accel, active
+
+
+@kernel
+def _prosecute(phase, pos, heading, speed, wmax, aim, turn_r, turn_dir, slots, dt,
+               search, strike, accel):  # pragma: no cover - compiled
+    """Rows not searching are active; those striking or tracking steer (4.3): turn at
+    ``V / R`` in ``turn_dir`` until the aim point is within one step of turn of the
+    heading (then ``turn_dir`` becomes 0), else straight at the aim point."""
+    n = slots.size
+    active = np.zeros(n, dtype=np.bool_)
+    two_pi = 2.0 * math.pi
+    for k in range(n):
+        s = slots[k]
+        p = phase[s]
+        active[k] = p != search
+        if p < strike:  # SEARCH, HOLD, COMMITTED: no command (straight)
+            continue
+        psi, v, w = heading[s], speed[s], wmax[s]
+        err = (math.atan2(aim[s, 1] - pos[s, 1], aim[s, 0] - pos[s, 0]) - psi + math.pi) \
+            % two_pi - math.pi
+        turn_rate = min(v / turn_r[s], w) if turn_dir[s] != 0 else 0.0
+        if turn_dir[s] != 0 and abs(err) <= turn_rate * dt:  # the tangent is reached
+            turn_dir[s] = 0
+        rate = turn_dir[s] * turn_rate if turn_dir[s] != 0 else min(max(err / dt, -w), w)
+        a = v * rate
+        accel[k, 0] = -math.sin(psi) * a
+        accel[k, 1] = math.cos(psi) * a
+    return active

@@ -52,6 +52,7 @@ from agents.strike.intercept import intercept_point, region_exit
 from agents.strike.roundabout import roundabout_eta, roundabout_path
 from agents.strike.simultaneous import strike_radius
 from agents.targets import CONSTANT, MANOEUVRING, STATIONARY, Targets
+from desim.jit import kernel
 from network.messages import (
     Decision,
     Delivery,
@@ -71,17 +72,43 @@ if TYPE_CHECKING:  # pragma: no cover
 _DENSE_PAIRS = 4096
 
 
-def _in_range(uav_xy: np.ndarray, ranges: np.ndarray, target_xy: np.ndarray) -> np.ndarray:
-    """Boolean table ``[uav, target]``: the target lies within the UAV's sensor range."""
+def _sightings(uav_xy: np.ndarray, ranges: np.ndarray, target_xy: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs ``(uav row, target row)`` with the target within the UAV's sensor range,
+    by UAV row, then target row."""
     if uav_xy.shape[0] * target_xy.shape[0] <= _DENSE_PAIRS:
-        d2 = ((uav_xy[:, None, :] - target_xy[None, :, :]) ** 2).sum(axis=2)
-        return d2 <= (ranges**2)[:, None]
-    out = np.zeros((uav_xy.shape[0], target_xy.shape[0]), dtype=bool)
+        return _dense_sightings(np.ascontiguousarray(uav_xy), np.ascontiguousarray(ranges),
+                                np.ascontiguousarray(target_xy))
+    rows, cols = [], []
     for row, hits in enumerate(cKDTree(target_xy).query_ball_point(uav_xy, float(ranges.max()))):
         if hits:
+            hits = np.sort(np.asarray(hits, dtype=np.int64))
             d2 = ((target_xy[hits] - uav_xy[row]) ** 2).sum(axis=1)
-            out[row, np.asarray(hits)[d2 <= ranges[row] ** 2]] = True
-    return out
+            keep = hits[d2 <= ranges[row] ** 2]
+            rows.append(np.full(keep.size, row, dtype=np.int64))
+            cols.append(keep)
+    if not rows:
+        return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
+    return np.concatenate(rows), np.concatenate(cols)
+
+
+@kernel
+def _dense_sightings(uav_xy, ranges, target_xy):  # pragma: no cover - compiled
+    """:func:`_sightings` over all pairs (compiled loop)."""
+    n, m = uav_xy.shape[0], target_xy.shape[0]
+    rows = np.empty(n * m, dtype=np.int64)
+    cols = np.empty(n * m, dtype=np.int64)
+    k = 0
+    for i in range(n):
+        r2 = ranges[i] * ranges[i]
+        for j in range(m):
+            dx = uav_xy[i, 0] - target_xy[j, 0]
+            dy = uav_xy[i, 1] - target_xy[j, 1]
+            if dx * dx + dy * dy <= r2:
+                rows[k] = i
+                cols[k] = j
+                k += 1
+    return rows[:k].copy(), cols[:k].copy()
 
 
 def _late(env, t: float):
@@ -242,8 +269,8 @@ class Mission:
         live_t = np.flatnonzero(tg.alive)
         if slots.size == 0 or live_t.size == 0:
             return
-        seen = _in_range(f.pos[slots, :2], f.sensor_range[slots], tg.pos[live_t])
-        rows, cols = np.nonzero(seen)  # row-major: by UAV, then target row (id order)
+        # by UAV, then target row (id order)
+        rows, cols = _sightings(f.pos[slots, :2], f.sensor_range[slots], tg.pos[live_t])
         for row, col in zip(rows.tolist(), cols.tolist(), strict=True):
             uid = int(f.ids[slots[row]])
             tid = int(tg.ids[live_t[col]])
@@ -597,15 +624,17 @@ class Mission:
                 if self._sees(uid, plan.target):
                     f.aim[s] = tg.pos[k]
             dt = self.world.dt
-            reach = (f.speed[s] + tg.speed[k]) * dt
-            gap = f.pos[s, :2] - tg.pos[k]
-            d_now = np.hypot(*gap)
-            d_next = np.hypot(*(gap + (f.vel[s, :2] - tg.vel[k]) * dt))
+            reach = float(f.speed[s] + tg.speed[k]) * dt
+            x, y = f.pos[s, :2].tolist()
+            tx, ty = tg.pos[k].tolist()
+            vx, vy = (f.vel[s, :2] - tg.vel[k]).tolist()
+            d_now = math.hypot(x - tx, y - ty)
+            d_next = math.hypot(x - tx + vx * dt, y - ty + vy * dt)
             # strike at the closest approach: within a step of the target, and the next
             # step would not bring it closer (so each member is off by half a step at most)
             if d_now <= reach and d_next >= d_now:
                 self._strike(uid, s, plan, k, t)
-            elif f.turn_dir[s] == 0 and np.hypot(*(f.pos[s, :2] - f.aim[s])) <= reach:
+            elif f.turn_dir[s] == 0 and math.hypot(*(f.pos[s, :2] - f.aim[s]).tolist()) <= reach:
                 f.aim[s] = tg.pos[k]  # at the aim point without the target: pursue it
 
     def _release(self, uid: int, s: int) -> None:

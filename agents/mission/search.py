@@ -11,14 +11,16 @@ its minimum radius (``|psi'| = omega_max`` toward the region's centre), as in
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from agents.behaviours.base import PRIORITY
 from agents.context import TickContext
 from agents.fleet import MODE_SEARCH
-from agents.geometry.angles import wrap_pi
-from agents.mission.state import SEARCH, lateral
+from agents.mission.state import SEARCH
 from agents.targets import Region
+from desim.jit import kernel
 
 
 class RandomSearch:
@@ -52,29 +54,60 @@ class RandomSearch:
     def command(self, ctx: TickContext, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Commands for the searching UAVs among ``rows``."""
         f = ctx.fleet
-        s = ctx.slots[rows]
-        active = f.phase[s] == SEARCH
-        s_act = s[active]
+        s = np.ascontiguousarray(ctx.slots[rows], dtype=np.int64)
+        reach = f.sensor_range if self.reach is None else np.full(len(f.alive), self.reach)
+        active, renew = _search_state(f.phase, f.pos, f.waypoint, reach, s, SEARCH)
         accel = np.zeros((s.size, 3))
-        if s_act.size == 0:
+        if not active.any():
             return accel, active
-        xy = f.pos[s_act, :2]
-        wp = f.waypoint[s_act]
-        reach = f.sensor_range[s_act] if self.reach is None else np.full(s_act.size, self.reach)
-        renew = np.isnan(wp[:, 0]) | (np.hypot(*(wp - xy).T) <= reach)
         if renew.any():
-            wp[renew] = self._draw(int(renew.sum()))
-            f.waypoint[s_act] = wp
-        psi = f.heading[s_act]
-        wmax = f.turn_rate_max[s_act]
-        err = wrap_pi(np.arctan2(wp[:, 1] - xy[:, 1], wp[:, 0] - xy[:, 0]) - psi)
-        rate = np.clip(self.gain * err, -wmax, wmax)
-        outside = ~self.region.inside(xy)
-        if outside.any():
-            c = self.region.centre
-            back = wrap_pi(np.arctan2(c[1] - xy[outside, 1], c[0] - xy[outside, 0])
-                           - psi[outside])
-            rate[outside] = np.where(np.abs(back) <= wmax[outside] * ctx.dt,
-                                     back / ctx.dt, np.sign(back) * wmax[outside])
-        accel[active] = lateral(f, s_act, rate)
+            f.waypoint[s[renew]] = self._draw(int(renew.sum()))
+        r = self.region
+        _search_accel(f.pos, f.heading, f.speed, f.turn_rate_max, f.waypoint, s, active,
+                      self.gain, float(ctx.dt), r.x_min, r.y_min, r.x_max, r.y_max, accel)
         return accel, active
+
+
+@kernel
+def _search_state(phase, pos, waypoint, reach, slots, search):  # pragma: no cover - compiled
+    """Which ``slots`` search, and which of those need a new waypoint (none yet, or
+    within ``reach`` of it)."""
+    n = slots.size
+    active = np.zeros(n, dtype=np.bool_)
+    renew = np.zeros(n, dtype=np.bool_)
+    for k in range(n):
+        s = slots[k]
+        if phase[s] != search:
+            continue
+        active[k] = True
+        wx = waypoint[s, 0]
+        renew[k] = np.isnan(wx) or math.hypot(wx - pos[s, 0], waypoint[s, 1] - pos[s, 1]) \
+            <= reach[s]
+    return active, renew
+
+
+@kernel
+def _search_accel(pos, heading, speed, wmax, waypoint, slots, active, gain, dt,
+                  x_min, y_min, x_max, y_max, accel):  # pragma: no cover - compiled
+    """Eqs. (4.7)-(4.8) toward the waypoint, or the minimum-radius turn back toward
+    the centre outside the region; lateral acceleration into ``accel`` rows."""
+    cx, cy = (x_min + x_max) / 2, (y_min + y_max) / 2
+    two_pi = 2.0 * math.pi
+    for k in range(slots.size):
+        if not active[k]:
+            continue
+        s = slots[k]
+        x, y, psi, w = pos[s, 0], pos[s, 1], heading[s], wmax[s]
+        if x_min <= x <= x_max and y_min <= y <= y_max:
+            err = (math.atan2(waypoint[s, 1] - y, waypoint[s, 0] - x) - psi + math.pi) \
+                % two_pi - math.pi
+            rate = min(max(gain * err, -w), w)
+        else:
+            back = (math.atan2(cy - y, cx - x) - psi + math.pi) % two_pi - math.pi
+            if abs(back) <= w * dt:
+                rate = back / dt
+            else:
+                rate = math.copysign(w, back) if back != 0 else 0.0
+        a = speed[s] * rate
+        accel[k, 0] = -math.sin(psi) * a
+        accel[k, 1] = math.cos(psi) * a

@@ -38,12 +38,3 @@ def attach_mission_columns(fleet: Fleet, n_resources: int) -> None:
     fleet.add_column("waypoint", (2,), np.float64, np.nan)
     fleet.add_column("hold_until", (), np.float64, np.nan)
 
-
-def lateral(fleet: Fleet, slots: np.ndarray, rate: np.ndarray) -> np.ndarray:
-    """Acceleration commands that turn ``slots`` at ``rate`` (rad/s) in the plane."""
-    psi = fleet.heading[slots]
-    a = fleet.speed[slots] * rate
-    out = np.zeros((slots.size, 3))
-    out[:, 0] = -np.sin(psi) * a
-    out[:, 1] = np.cos(psi) * a
-    return out

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from agents.fleet import Fleet
+from desim.jit import kernel
 
 
 class Kinematic2D:
@@ -26,18 +29,29 @@ class Kinematic2D:
 
     def step(self, fleet: Fleet, slots: np.ndarray, accel: np.ndarray, dt: float) -> None:
         """Advance ``slots`` by ``dt`` s under lateral acceleration ``accel`` (m/s^2)."""
-        psi = fleet.heading[slots]
-        V = fleet.speed[slots]
-        a_lat = -np.sin(psi) * accel[:, 0] + np.cos(psi) * accel[:, 1]
-        wmax = fleet.turn_rate_max[slots]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rate = np.where(V > 0, a_lat / V, 0.0)
-        psi = psi + np.clip(rate, -wmax, wmax) * dt
-        psi = np.mod(psi + np.pi, 2.0 * np.pi) - np.pi
-        vx, vy = V * np.cos(psi), V * np.sin(psi)
-        fleet.heading[slots] = psi
-        fleet.vel[slots, 0] = vx
-        fleet.vel[slots, 1] = vy
-        fleet.vel[slots, 2] = 0.0
-        fleet.pos[slots, 0] += vx * dt
-        fleet.pos[slots, 1] += vy * dt
+        _step(fleet.heading, fleet.speed, fleet.turn_rate_max, fleet.pos, fleet.vel,
+              np.ascontiguousarray(slots, dtype=np.int64),
+              np.ascontiguousarray(accel, dtype=np.float64), float(dt))
+
+
+@kernel
+def _step(heading, speed, wmax, pos, vel, slots, accel, dt):  # pragma: no cover - compiled
+    """Step 6 of 2.4.1 for each slot, in place (compiled; see :mod:`desim.jit`)."""
+    two_pi = 2.0 * math.pi
+    for k in range(slots.size):
+        s = slots[k]
+        psi = heading[s]
+        v = speed[s]
+        a_lat = -math.sin(psi) * accel[k, 0] + math.cos(psi) * accel[k, 1]
+        rate = a_lat / v if v > 0 else 0.0
+        w = wmax[s]
+        rate = min(max(rate, -w), w)
+        psi = (psi + rate * dt + math.pi) % two_pi - math.pi
+        vx = v * math.cos(psi)
+        vy = v * math.sin(psi)
+        heading[s] = psi
+        vel[s, 0] = vx
+        vel[s, 1] = vy
+        vel[s, 2] = 0.0
+        pos[s, 0] += vx * dt
+        pos[s, 1] += vy * dt

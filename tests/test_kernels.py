@@ -1,0 +1,200 @@
+"""Compiled tick kernels: the same results as their Python source and as array formulas."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agents.fleet import Fleet
+from agents.mission.prosecution import _prosecute
+from agents.mission.protocol import _dense_sightings, _sightings
+from agents.mission.search import _search_accel, _search_state
+from agents.mission.state import SEARCH, STRIKE
+from agents.targets import _advance
+from agents.vehicles.kinematic2d import Kinematic2D, _step
+from network.links import _dense_pairs
+
+seeds = st.integers(0, 2**32 - 1)
+
+
+def py(kernel):
+    """The uncompiled source of a kernel (itself when compilation is off)."""
+    return getattr(kernel, "py_func", kernel)
+
+
+def _fleet_arrays(rng, n):
+    heading = rng.uniform(-np.pi, np.pi, n)
+    speed = rng.uniform(0.0, 30.0, n)
+    speed[rng.random(n) < 0.2] = 0.0
+    wmax = rng.uniform(0.05, 0.5, n)
+    pos = rng.uniform(-500.0, 1500.0, (n, 3))
+    vel = np.zeros((n, 3))
+    return heading, speed, wmax, pos, vel
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(1, 30))
+def test_kinematic_step_matches_its_source_and_the_array_formula(seed, n):
+    rng = np.random.default_rng(seed)
+    heading, speed, wmax, pos, vel = _fleet_arrays(rng, n)
+    slots = np.sort(rng.choice(n, size=rng.integers(1, n + 1), replace=False)).astype(np.int64)
+    accel = rng.normal(0.0, 5.0, (slots.size, 3))
+    runs = []
+    for fn in (_step, py(_step)):
+        h, p, v = heading.copy(), pos.copy(), vel.copy()
+        fn(h, speed, wmax, p, v, slots, accel, 0.1)
+        runs.append((h, p, v))
+    for a, b in zip(runs[0], runs[1], strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+    # Eq. (2.1), heading first (Step 6 of 2.4.1), written with arrays
+    psi, V = heading[slots], speed[slots]
+    a_lat = -np.sin(psi) * accel[:, 0] + np.cos(psi) * accel[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rate = np.where(V > 0, a_lat / V, 0.0)
+    psi = np.mod(psi + np.clip(rate, -wmax[slots], wmax[slots]) * 0.1 + np.pi, 2 * np.pi) - np.pi
+    h, p, _v = runs[0]
+    np.testing.assert_allclose(h[slots], psi, atol=1e-12)
+    np.testing.assert_allclose(p[slots, 0], pos[slots, 0] + V * np.cos(psi) * 0.1, atol=1e-9)
+    np.testing.assert_allclose(p[slots, 1], pos[slots, 1] + V * np.sin(psi) * 0.1, atol=1e-9)
+    others = np.setdiff1d(np.arange(n), slots)
+    assert np.array_equal(h[others], heading[others])  # only the given slots move
+
+
+def test_kinematic_model_turns_on_the_circle_of_its_rate():
+    f = Fleet()
+    s = f.spawn(0.0, pos=[0.0, 0.0, 0.0], heading=0.0, speed=10.0, turn_rate_max=0.2)
+    a = 10.0 * 0.1  # a = V psi' with psi' = 0.1 rad/s, along the left normal
+    for _ in range(round(2 * np.pi / 0.1 / 0.01)):
+        psi = f.heading[s]
+        accel = np.array([[-np.sin(psi) * a, np.cos(psi) * a, 0.0]])
+        Kinematic2D().step(f, np.array([s]), accel, 0.01)
+    # one full turn of radius V / psi' = 100 m ends where it started (to O(dt))
+    assert np.hypot(*f.pos[s, :2]) < 0.1
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(0, 40), r=st.floats(1.0, 800.0))
+def test_dense_pairs_match_brute_force(seed, n, r):
+    pos = np.random.default_rng(seed).uniform(0.0, 1000.0, (n, 3))
+    want = [[i, j] for i in range(n) for j in range(i + 1, n)
+            if np.sum((pos[i] - pos[j]) ** 2) <= r * r]
+    assert _dense_pairs(pos, r).tolist() == want
+    assert py(_dense_pairs)(pos, r).tolist() == want
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(0, 30), m=st.integers(0, 20))
+def test_sightings_match_the_distance_table(seed, n, m):
+    rng = np.random.default_rng(seed)
+    uav, tgt = rng.uniform(0, 1000, (n, 2)), rng.uniform(0, 1000, (m, 2))
+    ranges = rng.uniform(50, 400, n)
+    d2 = ((uav[:, None, :] - tgt[None, :, :]) ** 2).sum(axis=2)
+    want = np.nonzero(d2 <= (ranges**2)[:, None])
+    for fn in (_sightings, _dense_sightings, py(_dense_sightings)):
+        rows, cols = fn(uav, ranges, tgt)
+        assert rows.tolist() == want[0].tolist()
+        assert cols.tolist() == want[1].tolist()
+
+
+def test_sightings_of_a_large_table_use_the_tree_and_agree():
+    rng = np.random.default_rng(3)
+    uav, tgt = rng.uniform(0, 1000, (300, 2)), rng.uniform(0, 1000, (40, 2))
+    ranges = rng.uniform(50, 150, 300)
+    rows, cols = _sightings(uav, ranges, tgt)  # 12000 pairs: the k-d tree path
+    want_rows, want_cols = _dense_sightings(uav, ranges, tgt)
+    assert rows.tolist() == want_rows.tolist()
+    assert cols.tolist() == want_cols.tolist()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(1, 20))
+def test_target_advance_moves_live_movers_and_reflects_at_the_boundary(seed, n):
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(-50.0, 1050.0, (n, 2))
+    heading = rng.uniform(-np.pi, np.pi, n)
+    speed = rng.uniform(0.0, 10.0, n)
+    alive = rng.random(n) < 0.8
+    moving = rng.random(n) < 0.7
+    runs = []
+    for fn in (_advance, py(_advance)):
+        p, h = pos.copy(), heading.copy()
+        fn(p, h, speed, alive, moving, 0.1, 0.0, 0.0, 1000.0, 1000.0)
+        runs.append((p, h))
+    np.testing.assert_allclose(runs[0][0], runs[1][0], atol=1e-12)
+    np.testing.assert_allclose(runs[0][1], runs[1][1], atol=1e-12)
+    p, h = runs[0]
+    v = (speed * alive * moving)[:, None] * np.column_stack([np.cos(heading), np.sin(heading)])
+    np.testing.assert_allclose(p, pos + v * 0.1, atol=1e-9)
+    c, s = np.cos(heading), np.sin(heading)
+    out_x = ((p[:, 0] < 0) & (c < 0)) | ((p[:, 0] > 1000) & (c > 0))
+    out_y = ((p[:, 1] < 0) & (s < 0)) | ((p[:, 1] > 1000) & (s > 0))
+    np.testing.assert_allclose(np.cos(h), np.where(out_x, -c, c), atol=1e-12)
+    np.testing.assert_allclose(np.sin(h), np.where(out_y, -s, s), atol=1e-12)
+
+
+def _mission_arrays(rng, n):
+    heading, speed, wmax, pos, _ = _fleet_arrays(rng, n)
+    speed = np.maximum(speed, 1.0)
+    pos = rng.uniform(-100.0, 1100.0, (n, 3))
+    waypoint = rng.uniform(0.0, 1000.0, (n, 2))
+    waypoint[rng.random(n) < 0.2] = np.nan
+    return heading, speed, wmax, pos, waypoint
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(1, 25))
+def test_search_kernels_match_their_source_and_eqs_4_7_4_8(seed, n):
+    rng = np.random.default_rng(seed)
+    heading, speed, wmax, pos, waypoint = _mission_arrays(rng, n)
+    phase = np.where(rng.random(n) < 0.7, SEARCH, STRIKE).astype(np.int8)
+    reach = np.full(n, 150.0)
+    slots = np.arange(n, dtype=np.int64)
+    active, renew = _search_state(phase, pos, waypoint, reach, slots, SEARCH)
+    a2, r2 = py(_search_state)(phase, pos, waypoint, reach, slots, SEARCH)
+    assert active.tolist() == a2.tolist() == (phase == SEARCH).tolist()
+    gap = np.hypot(*(waypoint - pos[:, :2]).T)
+    assert renew.tolist() == r2.tolist() == (active & (np.isnan(gap) | (gap <= 150.0))).tolist()
+    waypoint[np.isnan(waypoint)] = 500.0
+    out = [np.zeros((n, 3)), np.zeros((n, 3))]
+    for fn, acc in zip((_search_accel, py(_search_accel)), out, strict=True):
+        fn(pos, heading, speed, wmax, waypoint, slots, active, 1.0, 0.1,
+           0.0, 0.0, 1000.0, 1000.0, acc)
+    np.testing.assert_allclose(out[0], out[1], atol=1e-12)
+    # inside the region: psi' = clip(k (psi_d - psi)) (Eqs. 4.7-4.8), as a lateral command
+    x, y = pos[:, 0], pos[:, 1]
+    inside = active & (x >= 0) & (x <= 1000) & (y >= 0) & (y <= 1000)
+    err = np.mod(np.arctan2(waypoint[:, 1] - y, waypoint[:, 0] - x) - heading + np.pi,
+                 2 * np.pi) - np.pi
+    rate = np.clip(err, -wmax, wmax)
+    a_lat = -np.sin(heading) * out[0][:, 0] + np.cos(heading) * out[0][:, 1]
+    np.testing.assert_allclose(a_lat[inside], (speed * rate)[inside], atol=1e-9)
+    # outside: the minimum-radius turn (or the exact remainder) toward the centre
+    outside = active & ~inside
+    assert np.all(np.abs(a_lat[outside]) <= speed[outside] * wmax[outside] + 1e-9)
+    assert not out[0][~active].any()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(1, 25))
+def test_prosecution_kernel_matches_its_source(seed, n):
+    rng = np.random.default_rng(seed)
+    heading, speed, wmax, pos, aim = _mission_arrays(rng, n)
+    aim[np.isnan(aim)] = 10.0
+    phase = rng.integers(0, 5, n).astype(np.int8)
+    turn_r = rng.uniform(20.0, 200.0, n)
+    turn_dir = rng.choice([-1, 0, 1], n).astype(np.int8)
+    slots = np.arange(n, dtype=np.int64)
+    res = []
+    for fn in (_prosecute, py(_prosecute)):
+        acc, td = np.zeros((n, 3)), turn_dir.copy()
+        active = fn(phase, pos, heading, speed, wmax, aim, turn_r, td, slots, 0.1,
+                    SEARCH, STRIKE, acc)
+        res.append((active, acc, td))
+    assert res[0][0].tolist() == res[1][0].tolist() == (phase != SEARCH).tolist()
+    np.testing.assert_allclose(res[0][1], res[1][1], atol=1e-12)
+    assert res[0][2].tolist() == res[1][2].tolist()
+    steering = phase >= STRIKE
+    a_lat = -np.sin(heading) * res[0][1][:, 0] + np.cos(heading) * res[0][1][:, 1]
+    turning = steering & (res[0][2] != 0)  # still on the turn: at V / R (capped) its way
+    want = res[0][2] * np.minimum(speed / turn_r, wmax) * speed
+    np.testing.assert_allclose(a_lat[turning], want[turning], atol=1e-9)
+    assert not res[0][1][~steering].any()
