@@ -256,9 +256,10 @@ class Fleet:
         -------
         ndarray, shape (n, 3), m
         """
+        h = t - self.t_tick
         if slots is None:
-            return self.pos + self.vel * (t - self.t_tick)
-        return self.pos[slots] + self.vel[slots] * (t - self.t_tick)
+            return self.pos.copy() if h == 0.0 else self.pos + self.vel * h
+        return self.pos[slots] if h == 0.0 else self.pos[slots] + self.vel[slots] * h
 
     @property
     def r_min(self) -> np.ndarray:

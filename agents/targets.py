@@ -98,6 +98,7 @@ class Targets:
         self._moving = self.motion != STATIONARY
         self._manoeuvring = self.motion == MANOEUVRING
         self._any_manoeuvring = bool(self._manoeuvring.any())
+        self._any_moving = bool(self._moving.any())
 
     def __len__(self) -> int:
         return int(self.ids.size)
@@ -133,7 +134,7 @@ class Targets:
             turn = man & self.turning
             self.heading[turn] += (self.turn_sign[turn] * self.speed[turn]
                                    / self.turn_radius * dt)
-        if self._moving.any():
+        if self._any_moving:
             r = self.region
             _advance(self.pos, self.heading, self.speed, self.alive, self._moving, float(dt),
                      r.x_min, r.y_min, r.x_max, r.y_max)

@@ -7,6 +7,10 @@ Usage::
 Runs `scenarios/files/search-prosecute-10x10.toml` (10 UAVs, 10 targets, limited
 radio, dt = 0.1 s) and the same with 40 UAVs and 15 targets, with state sampling
 off, and prints a Markdown table (the form of docs/RESULTS.md).
+
+A first, untimed mission loads the compiled tick kernels (``desim.jit``; a
+one-off cost per process, printed first: compiling them after an edit takes a
+few seconds, loading them from the on-disk cache a fraction of one).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -29,6 +34,9 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=5)
     a = p.parse_args()
+    t0 = time.perf_counter()
+    run(scenarios.load(FILE, {"scenario.duration": 5.0, "trace.sample_every": 0.0}))
+    print(f"kernel load (first mission of the process): {time.perf_counter() - t0:.2f} s\n")
     print("| UAVs x targets | seeds | mean mission time s | mean wall s | real-time factor "
           "(sim s / wall s) | CPU ms per tick |")
     print("|---|---|---|---|---|---|")

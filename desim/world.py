@@ -235,6 +235,13 @@ class World:
             t0 = time.perf_counter()
             cmd, active = b.command(ctx, pending)
             self.timers[b.name] += time.perf_counter() - t0
+            n_active = np.count_nonzero(active)
+            if n_active == 0:
+                continue
+            if n_active == pending.size:  # this behaviour takes every UAV left
+                accel[pending] = cmd
+                mode[pending] = b.mode
+                break
             take = pending[active]
             accel[take] = cmd[active]
             mode[take] = b.mode

@@ -2,7 +2,7 @@
 
 At every fleet tick :meth:`DynamicGraph.update` computes the link set of the
 UAVs whose radio works (flying, not failed) -- the unit-disk graph of the
-tick's positions, found with :func:`network.links.unit_disk_pairs` -- and
+tick's positions, found with :func:`network.links.unit_disk_keys` -- and
 appends only the differences to the previous tick: one record ``(t, link,
 up)`` per link that came up or went down, and one ``(t, uav, up)`` per UAV
 that joined or left. Memory grows with the number of changes, not of ticks.
@@ -22,9 +22,14 @@ import numpy as np
 import pandas as pd
 
 from network.channel import MODES
-from network.links import link_key, split_key, unit_disk_pairs
+from network.links import link_key, split_key, unit_disk_keys
 
 _ID_LIMIT = 1 << 31
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    """``np.array_equal`` of two 1-d arrays, in two C calls."""
+    return a.shape == b.shape and not np.count_nonzero(a != b)
 
 
 class ChangeLog:
@@ -145,7 +150,7 @@ class DynamicGraph:
         ids, pos = self._radio_nodes(t)
         old_ids = self._ids
         empty = np.empty(0, dtype=np.int64)
-        if np.array_equal(ids, old_ids):  # the common tick: nobody joined or left
+        if ids is old_ids or _same(ids, old_ids):  # the common tick: nobody joined or left
             joined = left = empty
         else:
             joined = np.setdiff1d(ids, old_ids, assume_unique=True)
@@ -153,9 +158,8 @@ class DynamicGraph:
         self.nodes.append(t, left, False)
         self.nodes.append(t, joined, True)
         if self.limited:
-            pairs = unit_disk_pairs(pos, self.comm_range)
-            keys = np.sort(link_key(ids[pairs[:, 0]], ids[pairs[:, 1]]))
-            if np.array_equal(keys, self._keys):  # no link changed (most ticks)
+            keys = unit_disk_keys(pos, ids, self.comm_range)
+            if _same(keys, self._keys):  # no link changed (most ticks)
                 up = down = empty
             else:
                 up = np.setdiff1d(keys, self._keys, assume_unique=True)

@@ -94,6 +94,39 @@ def _dense_pairs(pos, comm_range):  # pragma: no cover - compiled
     return out[:k].copy()
 
 
+def unit_disk_keys(pos: np.ndarray, ids: np.ndarray, comm_range: float) -> np.ndarray:
+    """Sorted :func:`link_key` of the pairs of :func:`unit_disk_pairs`.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (n, d), m
+    ids : ndarray of int64, shape (n,)
+        Id of each row, ascending and in ``[0, 2**31)``.
+    comm_range : float, m
+
+    Returns
+    -------
+    ndarray of int64
+        One key per link, ascending.
+    """
+    pos = np.asarray(pos, dtype=np.float64)
+    if 2 <= len(pos) <= _DENSE_MAX:  # ids ascending: lexicographic pairs give sorted keys
+        return _dense_keys(np.ascontiguousarray(pos), np.ascontiguousarray(ids, dtype=np.int64),
+                           float(comm_range))
+    pairs = unit_disk_pairs(pos, comm_range)
+    return np.sort(link_key(ids[pairs[:, 0]], ids[pairs[:, 1]]))
+
+
+@kernel
+def _dense_keys(pos, ids, comm_range):  # pragma: no cover - compiled
+    """:func:`unit_disk_keys` over all pairs (compiled loop)."""
+    pairs = _dense_pairs(pos, comm_range)
+    keys = np.empty(pairs.shape[0], dtype=np.int64)
+    for k in range(pairs.shape[0]):
+        keys[k] = (ids[pairs[k, 0]] << 32) | ids[pairs[k, 1]]
+    return keys
+
+
 def stays_in_range(
     dp: np.ndarray, dv: np.ndarray, comm_range: float, duration: float
 ) -> np.ndarray:
@@ -150,4 +183,5 @@ def split_key(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return key >> 32, key & 0xFFFFFFFF
 
 
-__all__ = ["link_key", "split_key", "stays_in_range", "unit_disk_pairs", "within"]
+__all__ = ["link_key", "split_key", "stays_in_range", "unit_disk_keys", "unit_disk_pairs",
+           "within"]

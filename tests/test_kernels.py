@@ -9,9 +9,10 @@ from agents.mission.prosecution import _prosecute
 from agents.mission.protocol import _dense_sightings, _sightings
 from agents.mission.search import _search_accel, _search_state
 from agents.mission.state import SEARCH, STRIKE
+from agents.strike.roundabout import _roundabout
 from agents.targets import _advance
 from agents.vehicles.kinematic2d import Kinematic2D, _step
-from network.links import _dense_pairs
+from network.links import _dense_pairs, link_key, unit_disk_keys, unit_disk_pairs
 
 seeds = st.integers(0, 2**32 - 1)
 
@@ -198,3 +199,31 @@ def test_prosecution_kernel_matches_its_source(seed, n):
     want = res[0][2] * np.minimum(speed / turn_r, wmax) * speed
     np.testing.assert_allclose(a_lat[turning], want[turning], atol=1e-9)
     assert not res[0][1][~steering].any()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(1, 30))
+def test_roundabout_kernel_matches_its_source(seed, n):
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(-100, 100, (n, 2))
+    t = rng.uniform(-100, 100, (n, 2))
+    psi = rng.uniform(-np.pi, np.pi, n)
+    t[: n // 3] = p[: n // 3] + 50.0 * np.column_stack([np.cos(psi), np.sin(psi)])[: n // 3]
+    t[-1] = p[-1]  # one at the target, some dead ahead
+    R = rng.uniform(5, 80, n)
+    loop = rng.random(n) < 0.5
+    a = _roundabout(p, psi, R, t, loop, 1e-9)
+    b = py(_roundabout)(p, psi, R, t, loop, 1e-9)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-9)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=seeds, n=st.integers(0, 90), r=st.floats(10.0, 600.0))
+def test_unit_disk_keys_are_the_sorted_keys_of_the_pairs(seed, n, r):
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(0.0, 1000.0, (n, 3))
+    ids = np.sort(rng.choice(10_000, size=n, replace=False)).astype(np.int64)
+    pairs = unit_disk_pairs(pos, r)
+    want = np.sort(link_key(ids[pairs[:, 0]], ids[pairs[:, 1]])) if n else []
+    assert unit_disk_keys(pos, ids, r).tolist() == list(want)

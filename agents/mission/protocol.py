@@ -111,6 +111,32 @@ def _dense_sightings(uav_xy, ranges, target_xy):  # pragma: no cover - compiled
     return rows[:k].copy(), cols[:k].copy()
 
 
+#: Answers of :func:`_closest_approach`.
+_FLY_ON, _STRIKE_NOW, _PURSUE = 0, 1, 2
+
+
+@kernel
+def _closest_approach(pos, vel, speed, turn_dir, aim, slots, rows, tpos, tvel, tspeed, dt
+                      ):  # pragma: no cover - compiled
+    """Per striking member (slot, target row): strike now at the closest approach
+    (within a step of the target, and the next step would not bring it closer, so
+    each member is off by half a step at most); or, on the straight leg at its aim
+    point without the target there, pursue the target; or fly on."""
+    out = np.zeros(slots.size, dtype=np.int8)
+    for i in range(slots.size):
+        s, k = slots[i], rows[i]
+        reach = (speed[s] + tspeed[k]) * dt
+        gx, gy = pos[s, 0] - tpos[k, 0], pos[s, 1] - tpos[k, 1]
+        vx, vy = vel[s, 0] - tvel[k, 0], vel[s, 1] - tvel[k, 1]
+        d_now = math.hypot(gx, gy)
+        if d_now <= reach and math.hypot(gx + vx * dt, gy + vy * dt) >= d_now:
+            out[i] = _STRIKE_NOW
+        elif turn_dir[s] == 0 and math.hypot(pos[s, 0] - aim[s, 0], pos[s, 1] - aim[s, 1]) \
+                <= reach:
+            out[i] = _PURSUE
+    return out
+
+
 def _late(env, t: float):
     """An event at ``t`` processed after every ordinary event of that instant."""
     return call_at(env, t, _noop, priority=LATE)
@@ -255,7 +281,7 @@ class Mission:
         if t > 0:
             tg.step(world.dt)
         self._strikes(t)
-        if not tg.alive.any():
+        if not np.count_nonzero(tg.alive):
             if self.mission_time is None:
                 self.mission_time = t
                 world.stop()
@@ -271,13 +297,15 @@ class Mission:
             return
         # by UAV, then target row (id order)
         rows, cols = _sightings(f.pos[slots, :2], f.sensor_range[slots], tg.pos[live_t])
-        for row, col in zip(rows.tolist(), cols.tolist(), strict=True):
-            uid = int(f.ids[slots[row]])
-            tid = int(tg.ids[live_t[col]])
+        if rows.size == 0:
+            return
+        seer = slots[rows]
+        for uid, phase, col, tid in zip(f.ids[seer].tolist(), f.phase[seer].tolist(),
+                                        cols.tolist(), tg.ids[live_t[cols]].tolist(),
+                                        strict=True):
             if self._taken(uid, tid):
                 continue
-            s = int(slots[row])
-            if f.phase[s] != SEARCH and (uid, tid) not in self._pointed:
+            if phase != SEARCH and (uid, tid) not in self._pointed:
                 self._pointed.add((uid, tid))  # 5.5.2: a busy UAV draws searchers to it
                 p = tg.pos[live_t[col]]
                 msg = self.radio.broadcast(uid, DirectedSearch(
@@ -609,32 +637,32 @@ class Mission:
         striking = slots[f.phase[slots] == STRIKE]
         if striking.size == 0:
             return
-        for s in striking.tolist():
-            uid = int(f.ids[s])
-            plan = self.member_plan[uid]
-            k = tg.index(plan.target)
+        uids = f.ids[striking].tolist()
+        plans = [self.member_plan[u] for u in uids]
+        rows = np.array([tg.index(p.target) for p in plans], dtype=np.int64)
+        dt = self.world.dt
+        # what each member would do on the state at the start of the loop; a strike
+        # changes no other member's answer except by destroying the target (then
+        # they abort) or by hitting a manoeuvring one (handled one by one below)
+        act = _closest_approach(f.pos, f.vel, f.speed, f.turn_dir, f.aim, striking, rows,
+                                tg.pos, tg.vel, tg.speed, dt)
+        for s, uid, plan, k, a in zip(striking.tolist(), uids, plans, rows.tolist(),
+                                      act.tolist(), strict=True):
             if not tg.alive[k]:  # destroyed by another coalition: nothing to spend
                 self._release(uid, s)
                 self._trace("abort", uav=uid, target=plan.target,
                             data={"reason": "target_destroyed"})
                 continue
-            moving = tg.motion[k] == MANOEUVRING
-            if moving:
+            if tg.motion[k] == MANOEUVRING:
                 f.aim[s] = self._last_seen.get(plan.target, tg.pos[k])
                 if self._sees(uid, plan.target):
                     f.aim[s] = tg.pos[k]
-            dt = self.world.dt
-            reach = float(f.speed[s] + tg.speed[k]) * dt
-            x, y = f.pos[s, :2].tolist()
-            tx, ty = tg.pos[k].tolist()
-            vx, vy = (f.vel[s, :2] - tg.vel[k]).tolist()
-            d_now = math.hypot(x - tx, y - ty)
-            d_next = math.hypot(x - tx + vx * dt, y - ty + vy * dt)
-            # strike at the closest approach: within a step of the target, and the next
-            # step would not bring it closer (so each member is off by half a step at most)
-            if d_now <= reach and d_next >= d_now:
+                a = int(_closest_approach(f.pos, f.vel, f.speed, f.turn_dir, f.aim,
+                                          np.array([s]), np.array([k]), tg.pos, tg.vel,
+                                          tg.speed, dt)[0])
+            if a == _STRIKE_NOW:
                 self._strike(uid, s, plan, k, t)
-            elif f.turn_dir[s] == 0 and math.hypot(*(f.pos[s, :2] - f.aim[s]).tolist()) <= reach:
+            elif a == _PURSUE:
                 f.aim[s] = tg.pos[k]  # at the aim point without the target: pursue it
 
     def _release(self, uid: int, s: int) -> None:

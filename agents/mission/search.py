@@ -58,10 +58,11 @@ class RandomSearch:
         reach = f.sensor_range if self.reach is None else np.full(len(f.alive), self.reach)
         active, renew = _search_state(f.phase, f.pos, f.waypoint, reach, s, SEARCH)
         accel = np.zeros((s.size, 3))
-        if not active.any():
+        if not np.count_nonzero(active):
             return accel, active
-        if renew.any():
-            f.waypoint[s[renew]] = self._draw(int(renew.sum()))
+        n_renew = np.count_nonzero(renew)
+        if n_renew:
+            f.waypoint[s[renew]] = self._draw(n_renew)
         r = self.region
         _search_accel(f.pos, f.heading, f.speed, f.turn_rate_max, f.waypoint, s, active,
                       self.gain, float(ctx.dt), r.x_min, r.y_min, r.x_max, r.y_max, accel)

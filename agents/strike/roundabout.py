@@ -39,11 +39,14 @@ the path exists for every radius and every target.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
-_TWO_PI = 2.0 * np.pi
+from desim.jit import kernel
+
+_TWO_PI = 2.0 * math.pi
 #: Lateral offset, relative to the distance, below which a target ahead is dead ahead.
 AHEAD_TOL = 1e-9
 
@@ -125,53 +128,78 @@ def roundabout_path(
         raise ValueError("turn radius must be positive")
     shape = np.broadcast_shapes(p.shape[:-1], t.shape[:-1], psi.shape, R.shape,
                                 np.shape(loop_ahead))
-    p = np.broadcast_to(p, (*shape, 2))
-    t = np.broadcast_to(t, (*shape, 2))
-    psi = np.broadcast_to(psi, shape)
-    R = np.broadcast_to(R, shape)
-    loop = np.broadcast_to(np.asarray(loop_ahead, dtype=bool), shape)
 
-    cos_psi, sin_psi = np.cos(psi), np.sin(psi)
-    dx, dy = t[..., 0] - p[..., 0], t[..., 1] - p[..., 1]
-    a = cos_psi * dx + sin_psi * dy          # along the heading
-    b = -sin_psi * dx + cos_psi * dy         # to the left of the heading
-    ahead = (a > 0.0) & (np.abs(b) <= ahead_tol * np.hypot(a, b))
-    b = np.where(ahead, 0.0, b)
-    turn = np.where(b > 0.0, -1, 1)          # case (b) clockwise, else case (a)
+    def flat(x: np.ndarray, trail: tuple[int, ...] = ()) -> np.ndarray:
+        full = (*shape, *trail)
+        if x.shape != full:
+            x = np.broadcast_to(x, full)
+        return np.ascontiguousarray(x).reshape((-1, *trail))
 
-    # Work in the UAV frame: centre at (0, turn * R); mirror case (b) onto
-    # case (a) by flipping the sign of the lateral coordinate.
-    bm = np.where(turn == 1, b, -b)          # <= 0: target on the right
-    ex, ey = a, bm - R                       # target relative to the centre
-    # d^2 - R^2 = a^2 + bm (bm - 2R) >= 0 without cancellation, and
-    # theta1 = arccos(R / d) = arctan(straight / R), which stays accurate
-    # when the target is close to the circle.
-    straight = np.sqrt(np.maximum(a * a + bm * (bm - 2.0 * R), 0.0))
-    theta1 = np.arctan2(straight, R)
-    arc = np.mod(np.arctan2(ey, ex) - theta1 + 0.5 * np.pi, _TWO_PI)
-    # Off the heading line the arc lies in (pi, 2 pi); a value near 0 there is
-    # round-off of a value near 2 pi.
-    arc = np.where(arc < 0.5 * np.pi, arc + _TWO_PI, arc)
-    arc = np.minimum(arc, _TWO_PI)
-    straight = np.where(ahead, a, straight)
-    arc = np.where(ahead, np.where(loop, _TWO_PI, 0.0), arc)
-    turn = np.where(ahead & ~loop, 0, turn)
-    at_target = (dx == 0.0) & (dy == 0.0)
-    arc = np.where(at_target, np.where(loop, _TWO_PI, 0.0), arc)
-    straight = np.where(at_target, 0.0, straight)
-    turn = np.where(at_target & ~loop, 0, turn)
-
-    s = np.where(turn == 0, 1.0, turn.astype(float))
-    nx, ny = -sin_psi * s, cos_psi * s       # unit vector from UAV to centre
-    center = np.stack([p[..., 0] + R * nx, p[..., 1] + R * ny], axis=-1)
-    phi0 = np.arctan2(-ny, -nx)              # UAV's angle seen from the centre
-    phit = phi0 + s * arc
-    tangent = np.stack([center[..., 0] + R * np.cos(phit),
-                        center[..., 1] + R * np.sin(phit)], axis=-1)
-    tangent = np.where((turn == 0)[..., None], p, tangent)
-    exit_heading = np.mod(psi + s * arc + np.pi, _TWO_PI) - np.pi
-    length = R * arc + straight
+    out = _roundabout(flat(p, (2,)), flat(psi), flat(R), flat(t, (2,)),
+                      flat(np.asarray(loop_ahead, dtype=bool)), float(ahead_tol))
+    turn, center, arc, straight, length, tangent, exit_heading = (
+        x.reshape((*shape, *x.shape[1:])) for x in out)
     return RoundaboutPath(turn, center, arc, straight, length, tangent, exit_heading)
+
+
+@kernel
+def _roundabout(p, psi, R, t, loop, ahead_tol):  # pragma: no cover - compiled
+    """:func:`roundabout_path` over flat inputs (compiled loop)."""
+    n = psi.size
+    turn = np.empty(n, dtype=np.int64)
+    center = np.empty((n, 2))
+    arc = np.empty(n)
+    straight = np.empty(n)
+    length = np.empty(n)
+    tangent = np.empty((n, 2))
+    exit_heading = np.empty(n)
+    half_pi = 0.5 * math.pi
+    for k in range(n):
+        r = R[k]
+        c, s = math.cos(psi[k]), math.sin(psi[k])
+        dx, dy = t[k, 0] - p[k, 0], t[k, 1] - p[k, 1]
+        a = c * dx + s * dy  # along the heading
+        b = -s * dx + c * dy  # to the left of the heading
+        ahead = a > 0.0 and abs(b) <= ahead_tol * math.hypot(a, b)
+        if ahead:
+            b = 0.0
+        tr = -1 if b > 0.0 else 1  # case (b) clockwise, else case (a)
+        # in the UAV frame the centre is at (0, tr R); mirror case (b) onto case (a)
+        bm = b if tr == 1 else -b  # <= 0: target on the right
+        # d^2 - R^2 = a^2 + bm (bm - 2R) >= 0 without cancellation, and
+        # theta1 = arccos(R / d) = arctan(straight / R), accurate near the circle
+        st = math.sqrt(max(a * a + bm * (bm - 2.0 * r), 0.0))
+        theta1 = math.atan2(st, r)
+        sweep = (math.atan2(bm - r, a) - theta1 + half_pi) % _TWO_PI
+        # off the heading line the arc lies in (pi, 2 pi); near 0 is round-off of 2 pi
+        if sweep < half_pi:
+            sweep += _TWO_PI
+        sweep = min(sweep, _TWO_PI)
+        if ahead:
+            st = a
+            sweep = _TWO_PI if loop[k] else 0.0
+            if not loop[k]:
+                tr = 0
+        if dx == 0.0 and dy == 0.0:  # at the target
+            sweep = _TWO_PI if loop[k] else 0.0
+            st = 0.0
+            if not loop[k]:
+                tr = 0
+        sg = 1.0 if tr == 0 else float(tr)
+        nx, ny = -s * sg, c * sg  # unit vector from the UAV to the centre
+        cx, cy = p[k, 0] + r * nx, p[k, 1] + r * ny
+        if tr == 0:
+            tangent[k, 0], tangent[k, 1] = p[k, 0], p[k, 1]
+        else:
+            phit = math.atan2(-ny, -nx) + sg * sweep  # UAV's angle from the centre, swept
+            tangent[k, 0], tangent[k, 1] = cx + r * math.cos(phit), cy + r * math.sin(phit)
+        turn[k] = tr
+        center[k, 0], center[k, 1] = cx, cy
+        arc[k] = sweep
+        straight[k] = st
+        length[k] = r * sweep + st
+        exit_heading[k] = (psi[k] + sg * sweep + math.pi) % _TWO_PI - math.pi
+    return turn, center, arc, straight, length, tangent, exit_heading
 
 
 def roundabout_length(
