@@ -150,6 +150,11 @@ class Fleet:
     def __len__(self) -> int:
         return int(np.count_nonzero(self.alive))
 
+    @property
+    def changes(self) -> int:
+        """Number of spawns and removals so far (what caches of the live set key on)."""
+        return self._changes
+
     def slot(self, uav_id: int) -> int:
         """Slot of the live UAV with scenario id ``uav_id``."""
         try:

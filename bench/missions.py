@@ -2,7 +2,7 @@
 
 Usage::
 
-    python bench/missions.py [--seeds 5]
+    python bench/missions.py [--seeds 5] [--repeat 3]
 
 Runs `scenarios/files/search-prosecute-10x10.toml` (10 UAVs, 10 targets, limited
 radio, dt = 0.1 s) and the same with 40 UAVs and 15 targets, with state sampling
@@ -33,6 +33,9 @@ FILE = ROOT / "scenarios" / "files" / "search-prosecute-10x10.toml"
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--repeat", type=int, default=3,
+                   help="runs of each mission; the fastest counts (the machine's noise only "
+                        "ever adds time)")
     a = p.parse_args()
     t0 = time.perf_counter()
     run(scenarios.load(FILE, {"scenario.duration": 5.0, "trace.sample_every": 0.0}))
@@ -45,7 +48,8 @@ def main() -> None:
         for seed in range(1, a.seeds + 1):
             sc = scenarios.load(FILE, {"random.uavs": uavs, "random.targets": targets,
                                        "scenario.seed": seed, "trace.sample_every": 0.0})
-            rows.append(run(sc).summary)
+            runs = [run(sc).summary for _ in range(a.repeat)]
+            rows.append(min(runs, key=lambda r: r["wall_time_s"]))
         sim = sum(r["sim_time_s"] for r in rows)
         wall = sum(r["wall_time_s"] for r in rows)
         ticks = sum(r["ticks"] for r in rows)

@@ -29,7 +29,7 @@ import simpy
 
 from agents.behaviours.base import Behaviour
 from agents.context import TickContext
-from agents.fleet import MODE_IDLE, Fleet
+from agents.fleet import Fleet
 from agents.vehicles import MODELS
 from agents.vehicles.base import VehicleModel
 from desim.rng import Streams
@@ -95,6 +95,7 @@ class World:
         self.behaviours: list[Behaviour] = []
         self.hooks: list[TickHook] = []
         self.late_hooks: list[TickHook] = []
+        self._arange = np.arange(0)
         self.timers: dict[str, float] = {"integrate": 0.0, "hooks": 0.0, "sensing": 0.0}
         self.uav_seconds = 0.0
         self.ticks = 0
@@ -227,20 +228,23 @@ class World:
         if n == 0:
             return
         accel = np.zeros((n, 3))
-        mode = np.full(n, MODE_IDLE, dtype=np.int8)
-        pending = np.arange(n)
+        mode = np.zeros(n, dtype=np.int8)  # agents.fleet.MODE_IDLE is 0
+        pending = self._rows(n)
+        timers, clock = self.timers, time.perf_counter
         for b in self.behaviours:
-            if pending.size == 0:
-                break
-            t0 = time.perf_counter()
+            t0 = clock()
             cmd, active = b.command(ctx, pending)
-            self.timers[b.name] += time.perf_counter() - t0
+            timers[b.name] += clock() - t0
             n_active = np.count_nonzero(active)
             if n_active == 0:
                 continue
             if n_active == pending.size:  # this behaviour takes every UAV left
-                accel[pending] = cmd
-                mode[pending] = b.mode
+                if pending.size == n:
+                    accel[:] = cmd
+                    mode[:] = b.mode
+                else:
+                    accel[pending] = cmd
+                    mode[pending] = b.mode
                 break
             take = pending[active]
             accel[take] = cmd[active]
@@ -254,6 +258,14 @@ class World:
             if starts is not None and starts.uav.size:
                 self.trace.events(t, "conflict", starts.uav, starts.other,
                                   fields={"zem": starts.zem, "tgo": starts.tgo})
+
+    def _rows(self, n: int) -> np.ndarray:
+        """``np.arange(n)``, cached (read-only): the rows of a tick's live slots."""
+        rows = self._arange
+        if rows.size != n:
+            rows = self._arange = np.arange(n)
+            rows.setflags(write=False)
+        return rows
 
     @property
     def decision_time(self) -> float:

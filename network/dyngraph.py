@@ -2,7 +2,7 @@
 
 At every fleet tick :meth:`DynamicGraph.update` computes the link set of the
 UAVs whose radio works (flying, not failed) -- the unit-disk graph of the
-tick's positions, found with :func:`network.links.unit_disk_keys` -- and
+tick's positions, found with :func:`network.links.fleet_link_keys` -- and
 appends only the differences to the previous tick: one record ``(t, link,
 up)`` per link that came up or went down, and one ``(t, uav, up)`` per UAV
 that joined or left. Memory grows with the number of changes, not of ticks.
@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from network.channel import MODES
-from network.links import link_key, split_key, unit_disk_keys
+from network.links import fleet_link_keys, link_key, split_key
 
 _ID_LIMIT = 1 << 31
 
@@ -116,11 +116,12 @@ class DynamicGraph:
         self._keys = np.empty(0, dtype=np.int64)
         self._nodes: tuple[Any, np.ndarray, np.ndarray] | None = None
 
-    def _radio_nodes(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def _radio_nodes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Slots and ids of the UAVs whose radio works, in ascending id order."""
         f = self.fleet
         live = f.live()
         failed = f.failed[live].tobytes() if "failed" in f.columns else b""
-        key = (f._changes, id(f.alive), failed)
+        key = (f.changes, id(f.alive), failed)
         if self._nodes is None or self._nodes[0] != key:
             if failed:
                 live = live[~f.failed[live]]
@@ -131,8 +132,7 @@ class DynamicGraph:
                 raise ValueError(
                     f"UAV ids must lie in [0, 2**31) for link keys, got {ids[[0, -1]]}")
             self._nodes = (key, live, ids)
-        _, live, ids = self._nodes
-        return ids, f.positions_at(t, live)
+        return self._nodes[1], self._nodes[2]
 
     def update(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Record the link set at tick time ``t`` (s, non-decreasing).
@@ -147,7 +147,7 @@ class DynamicGraph:
         t = float(t)
         if t < self.t_last:
             raise ValueError(f"update at {t} s is before the last one ({self.t_last} s)")
-        ids, pos = self._radio_nodes(t)
+        live, ids = self._radio_nodes()
         old_ids = self._ids
         empty = np.empty(0, dtype=np.int64)
         if ids is old_ids or _same(ids, old_ids):  # the common tick: nobody joined or left
@@ -158,7 +158,8 @@ class DynamicGraph:
         self.nodes.append(t, left, False)
         self.nodes.append(t, joined, True)
         if self.limited:
-            keys = unit_disk_keys(pos, ids, self.comm_range)
+            f = self.fleet
+            keys = fleet_link_keys(f.pos, f.vel, t - f.t_tick, live, ids, self.comm_range)
             if _same(keys, self._keys):  # no link changed (most ticks)
                 up = down = empty
             else:

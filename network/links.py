@@ -127,6 +127,29 @@ def _dense_keys(pos, ids, comm_range):  # pragma: no cover - compiled
     return keys
 
 
+def fleet_link_keys(pos: np.ndarray, vel: np.ndarray, h: float, slots: np.ndarray,
+                    ids: np.ndarray, comm_range: float) -> np.ndarray:
+    """:func:`unit_disk_keys` of fleet slots at ``h`` s after their last tick.
+
+    The positions are ``pos[slots] + vel[slots] * h`` (the fleet's straight-line
+    extrapolation); ``ids`` are the slots' ids, ascending. One compiled call for
+    fleets of up to ``_DENSE_MAX`` nodes (the radio graph's per-tick update).
+    """
+    if 2 <= len(slots) <= _DENSE_MAX:
+        return _fleet_keys(pos, vel, float(h), slots, ids, float(comm_range))
+    return unit_disk_keys(pos[slots] + vel[slots] * h, ids, comm_range)
+
+
+@kernel
+def _fleet_keys(pos, vel, h, slots, ids, comm_range):  # pragma: no cover - compiled
+    n, dim = slots.size, pos.shape[1]
+    p = np.empty((n, dim))
+    for i in range(n):
+        for c in range(dim):
+            p[i, c] = pos[slots[i], c] + vel[slots[i], c] * h
+    return _dense_keys(p, ids, comm_range)
+
+
 def stays_in_range(
     dp: np.ndarray, dv: np.ndarray, comm_range: float, duration: float
 ) -> np.ndarray:
@@ -183,5 +206,12 @@ def split_key(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return key >> 32, key & 0xFFFFFFFF
 
 
-__all__ = ["link_key", "split_key", "stays_in_range", "unit_disk_keys", "unit_disk_pairs",
-           "within"]
+__all__ = [
+    "fleet_link_keys",
+    "link_key",
+    "split_key",
+    "stays_in_range",
+    "unit_disk_keys",
+    "unit_disk_pairs",
+    "within",
+]

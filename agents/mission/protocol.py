@@ -292,7 +292,7 @@ class Mission:
     def _detect(self, t: float) -> None:
         f, tg = self.world.fleet, self.targets
         slots = f.live()
-        live_t = np.flatnonzero(tg.alive)
+        live_t = tg.alive.nonzero()[0]
         if slots.size == 0 or live_t.size == 0:
             return
         # by UAV, then target row (id order)
@@ -300,9 +300,12 @@ class Mission:
         if rows.size == 0:
             return
         seer = slots[rows]
+        leading, pointed = self.leading, self._pointed
         for uid, phase, col, tid in zip(f.ids[seer].tolist(), f.phase[seer].tolist(),
                                         cols.tolist(), tg.ids[live_t[cols]].tolist(),
                                         strict=True):
+            if uid in leading and (phase == SEARCH or (uid, tid) in pointed):
+                continue  # nothing below would happen (the common case)
             if self._taken(uid, tid):
                 continue
             if phase != SEARCH and (uid, tid) not in self._pointed:

@@ -153,53 +153,63 @@ def _roundabout(p, psi, R, t, loop, ahead_tol):  # pragma: no cover - compiled
     length = np.empty(n)
     tangent = np.empty((n, 2))
     exit_heading = np.empty(n)
-    half_pi = 0.5 * math.pi
     for k in range(n):
-        r = R[k]
-        c, s = math.cos(psi[k]), math.sin(psi[k])
-        dx, dy = t[k, 0] - p[k, 0], t[k, 1] - p[k, 1]
-        a = c * dx + s * dy  # along the heading
-        b = -s * dx + c * dy  # to the left of the heading
-        ahead = a > 0.0 and abs(b) <= ahead_tol * math.hypot(a, b)
-        if ahead:
-            b = 0.0
-        tr = -1 if b > 0.0 else 1  # case (b) clockwise, else case (a)
-        # in the UAV frame the centre is at (0, tr R); mirror case (b) onto case (a)
-        bm = b if tr == 1 else -b  # <= 0: target on the right
-        # d^2 - R^2 = a^2 + bm (bm - 2R) >= 0 without cancellation, and
-        # theta1 = arccos(R / d) = arctan(straight / R), accurate near the circle
-        st = math.sqrt(max(a * a + bm * (bm - 2.0 * r), 0.0))
-        theta1 = math.atan2(st, r)
-        sweep = (math.atan2(bm - r, a) - theta1 + half_pi) % _TWO_PI
-        # off the heading line the arc lies in (pi, 2 pi); near 0 is round-off of 2 pi
-        if sweep < half_pi:
-            sweep += _TWO_PI
-        sweep = min(sweep, _TWO_PI)
-        if ahead:
-            st = a
-            sweep = _TWO_PI if loop[k] else 0.0
-            if not loop[k]:
-                tr = 0
-        if dx == 0.0 and dy == 0.0:  # at the target
-            sweep = _TWO_PI if loop[k] else 0.0
-            st = 0.0
-            if not loop[k]:
-                tr = 0
-        sg = 1.0 if tr == 0 else float(tr)
-        nx, ny = -s * sg, c * sg  # unit vector from the UAV to the centre
-        cx, cy = p[k, 0] + r * nx, p[k, 1] + r * ny
-        if tr == 0:
-            tangent[k, 0], tangent[k, 1] = p[k, 0], p[k, 1]
-        else:
-            phit = math.atan2(-ny, -nx) + sg * sweep  # UAV's angle from the centre, swept
-            tangent[k, 0], tangent[k, 1] = cx + r * math.cos(phit), cy + r * math.sin(phit)
+        tr, cx, cy, sweep, st, qx, qy, ex = _roundabout_one(
+            p[k, 0], p[k, 1], psi[k], R[k], t[k, 0], t[k, 1], loop[k], ahead_tol)
         turn[k] = tr
         center[k, 0], center[k, 1] = cx, cy
         arc[k] = sweep
         straight[k] = st
-        length[k] = r * sweep + st
-        exit_heading[k] = (psi[k] + sg * sweep + math.pi) % _TWO_PI - math.pi
+        length[k] = R[k] * sweep + st
+        tangent[k, 0], tangent[k, 1] = qx, qy
+        exit_heading[k] = ex
     return turn, center, arc, straight, length, tangent, exit_heading
+
+
+@kernel
+def _roundabout_one(px, py, psi, r, tx, ty, loop, ahead_tol):  # pragma: no cover - compiled
+    """One roundabout path: ``(turn, centre x, centre y, arc, straight, tangent x,
+    tangent y, exit heading)``."""
+    half_pi = 0.5 * math.pi
+    c, s = math.cos(psi), math.sin(psi)
+    dx, dy = tx - px, ty - py
+    a = c * dx + s * dy  # along the heading
+    b = -s * dx + c * dy  # to the left of the heading
+    ahead = a > 0.0 and abs(b) <= ahead_tol * math.hypot(a, b)
+    if ahead:
+        b = 0.0
+    tr = -1 if b > 0.0 else 1  # case (b) clockwise, else case (a)
+    # in the UAV frame the centre is at (0, tr R); mirror case (b) onto case (a)
+    bm = b if tr == 1 else -b  # <= 0: target on the right
+    # d^2 - R^2 = a^2 + bm (bm - 2R) >= 0 without cancellation, and
+    # theta1 = arccos(R / d) = arctan(straight / R), accurate near the circle
+    st = math.sqrt(max(a * a + bm * (bm - 2.0 * r), 0.0))
+    theta1 = math.atan2(st, r)
+    sweep = (math.atan2(bm - r, a) - theta1 + half_pi) % _TWO_PI
+    # off the heading line the arc lies in (pi, 2 pi); near 0 is round-off of 2 pi
+    if sweep < half_pi:
+        sweep += _TWO_PI
+    sweep = min(sweep, _TWO_PI)
+    if ahead:
+        st = a
+        sweep = _TWO_PI if loop else 0.0
+        if not loop:
+            tr = 0
+    if dx == 0.0 and dy == 0.0:  # at the target
+        sweep = _TWO_PI if loop else 0.0
+        st = 0.0
+        if not loop:
+            tr = 0
+    sg = 1.0 if tr == 0 else float(tr)
+    nx, ny = -s * sg, c * sg  # unit vector from the UAV to the centre
+    cx, cy = px + r * nx, py + r * ny
+    if tr == 0:
+        qx, qy = px, py
+    else:
+        phit = math.atan2(-ny, -nx) + sg * sweep  # UAV's angle from the centre, swept
+        qx, qy = cx + r * math.cos(phit), cy + r * math.sin(phit)
+    ex = (psi + sg * sweep + math.pi) % _TWO_PI - math.pi
+    return tr, cx, cy, sweep, st, qx, qy, ex
 
 
 def roundabout_length(
@@ -254,6 +264,16 @@ def roundabout_eta(
     v = np.asarray(speed, dtype=float)
     if np.any(v <= 0.0):
         raise ValueError("speed must be positive")
+    if (v.ndim == 0 and np.ndim(heading) == 0 and np.ndim(radius) == 0
+            and np.ndim(loop_ahead) == 0 and np.shape(position) == (2,)
+            and np.shape(target) == (2,)):  # one path: skip the array machinery
+        r = float(radius)
+        if r <= 0.0:
+            raise ValueError("turn radius must be positive")
+        px, py = np.asarray(position, dtype=float).tolist()
+        tx, ty = np.asarray(target, dtype=float).tolist()
+        path = _roundabout_one(px, py, float(heading), r, tx, ty, bool(loop_ahead), AHEAD_TOL)
+        return np.float64((r * path[3] + path[4]) / float(v))
     return roundabout_path(position, heading, radius, target, loop_ahead=loop_ahead).length / v
 
 
