@@ -21,6 +21,7 @@ import networkx as nx
 import numpy as np
 import pandas as pd
 
+from desim.jit import kernel
 from network.channel import MODES
 from network.links import fleet_link_keys, link_key, split_key
 
@@ -30,6 +31,36 @@ _ID_LIMIT = 1 << 31
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
     """``np.array_equal`` of two 1-d arrays, in two C calls."""
     return a.shape == b.shape and not np.count_nonzero(a != b)
+
+
+@kernel
+def _sorted_diff(a, b):  # pragma: no cover - compiled
+    """``(a - b, b - a)`` of two ascending arrays of unique keys, in one merge pass
+    (what ``np.setdiff1d(..., assume_unique=True)`` gives both ways)."""
+    only_a = np.empty(a.size, dtype=a.dtype)
+    only_b = np.empty(b.size, dtype=b.dtype)
+    i = j = na = nb = 0
+    while i < a.size and j < b.size:
+        if a[i] == b[j]:
+            i += 1
+            j += 1
+        elif a[i] < b[j]:
+            only_a[na] = a[i]
+            na += 1
+            i += 1
+        else:
+            only_b[nb] = b[j]
+            nb += 1
+            j += 1
+    while i < a.size:
+        only_a[na] = a[i]
+        na += 1
+        i += 1
+    while j < b.size:
+        only_b[nb] = b[j]
+        nb += 1
+        j += 1
+    return only_a[:na].copy(), only_b[:nb].copy()
 
 
 class ChangeLog:
@@ -163,8 +194,7 @@ class DynamicGraph:
             if _same(keys, self._keys):  # no link changed (most ticks)
                 up = down = empty
             else:
-                up = np.setdiff1d(keys, self._keys, assume_unique=True)
-                down = np.setdiff1d(self._keys, keys, assume_unique=True)
+                up, down = _sorted_diff(keys, self._keys)
             self.edges.append(t, down, False)
             self.edges.append(t, up, True)
             self._keys = keys

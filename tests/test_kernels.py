@@ -12,6 +12,7 @@ from agents.mission.state import SEARCH, STRIKE
 from agents.strike.roundabout import _roundabout
 from agents.targets import _advance
 from agents.vehicles.kinematic2d import Kinematic2D, _step
+from network.dyngraph import _sorted_diff
 from network.links import _dense_pairs, link_key, unit_disk_keys, unit_disk_pairs
 
 seeds = st.integers(0, 2**32 - 1)
@@ -227,3 +228,14 @@ def test_unit_disk_keys_are_the_sorted_keys_of_the_pairs(seed, n, r):
     pairs = unit_disk_pairs(pos, r)
     want = np.sort(link_key(ids[pairs[:, 0]], ids[pairs[:, 1]])) if n else []
     assert unit_disk_keys(pos, ids, r).tolist() == list(want)
+
+
+@settings(max_examples=60, deadline=None)
+@given(a=st.sets(st.integers(0, 200)), b=st.sets(st.integers(0, 200)))
+def test_sorted_diff_is_setdiff_both_ways(a, b):
+    x = np.array(sorted(a), dtype=np.int64)
+    y = np.array(sorted(b), dtype=np.int64)
+    for fn in (_sorted_diff, py(_sorted_diff)):
+        only_x, only_y = fn(x, y)
+        assert only_x.tolist() == np.setdiff1d(x, y, assume_unique=True).tolist()
+        assert only_y.tolist() == np.setdiff1d(y, x, assume_unique=True).tolist()
