@@ -349,7 +349,9 @@ class Mission:
         if not tg.alive[k]:
             return False
         s = f.slot(uid)
-        return bool(np.hypot(*(tg.pos[k] - f.pos[s, :2])) <= f.sensor_range[s])
+        tx, ty = tg.pos[k].tolist()
+        x, y = f.pos[s, :2].tolist()
+        return math.hypot(tx - x, ty - y) <= float(f.sensor_range[s])
 
     # -- ETA (5.3) ---------------------------------------------------------------
     def _eta(self, uid: int, tid: int, t_start: float, target_pos: np.ndarray,

@@ -40,6 +40,7 @@ Choices where the thesis is loose:
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -86,22 +87,20 @@ def region_exit(position: np.ndarray, velocity: np.ndarray, region: Region) -> f
         ``0`` if the point is already outside (or on the edge and moving out),
         ``inf`` if it does not move.
     """
-    p = np.asarray(position, dtype=float)
-    v = np.asarray(velocity, dtype=float)
-    lo = np.array(region[:2], dtype=float)
-    hi = np.array(region[2:], dtype=float)
-    if np.any(hi <= lo):
+    px, py = np.asarray(position, dtype=float).reshape(2).tolist()
+    vx, vy = np.asarray(velocity, dtype=float).reshape(2).tolist()
+    x_min, y_min, x_max, y_max = (float(b) for b in region)
+    if not (x_max > x_min and y_max > y_min):
         raise ValueError(f"region {region} must be (x_min, y_min, x_max, y_max) with max > min")
-    if np.any(p < lo) or np.any(p > hi):
+    if px < x_min or px > x_max or py < y_min or py > y_max:
         return 0.0
-    t = np.inf
-    with np.errstate(over="ignore"):          # a tiny velocity component: inf
-        for k in range(2):
-            if v[k] > 0.0:
-                t = min(t, (hi[k] - p[k]) / v[k])
-            elif v[k] < 0.0:
-                t = min(t, (lo[k] - p[k]) / v[k])
-    return float(t)
+    t = math.inf  # float division by a tiny velocity component gives inf, no error
+    for p, v, lo, hi in ((px, vx, x_min, x_max), (py, vy, y_min, y_max)):
+        if v > 0.0:
+            t = min(t, (hi - p) / v)
+        elif v < 0.0:
+            t = min(t, (lo - p) / v)
+    return t
 
 
 def intercept_point(
