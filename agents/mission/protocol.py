@@ -622,8 +622,9 @@ class Mission:
     def _follow(self) -> None:
         """Tracking leaders aim at their target; they stop once a member sees it."""
         f, tg = self.world.fleet, self.targets
-        for uid, tid in self._watching.items():
-            f.aim[f.slot(uid)] = tg.pos[tg.index(tid)]
+        if self._watching:
+            f.aim[[f.slot(u) for u in self._watching]] = tg.pos[
+                [tg.index(t) for t in self._watching.values()]]
         for leader, plan in list(self.tracking.items()):
             s = f.slot(leader)
             k = tg.index(plan.target)
