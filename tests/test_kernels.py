@@ -9,6 +9,7 @@ from agents.mission.prosecution import _prosecute
 from agents.mission.protocol import _dense_sightings, _sightings
 from agents.mission.search import _search_accel, _search_state
 from agents.mission.state import SEARCH, STRIKE
+from agents.strike.intercept import _intercept
 from agents.strike.roundabout import _roundabout
 from agents.targets import _advance
 from agents.vehicles.kinematic2d import Kinematic2D, _step
@@ -239,3 +240,15 @@ def test_sorted_diff_is_setdiff_both_ways(a, b):
         only_x, only_y = fn(x, y)
         assert only_x.tolist() == np.setdiff1d(x, y, assume_unique=True).tolist()
         assert only_y.tolist() == np.setdiff1d(y, x, assume_unique=True).tolist()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds)
+def test_interception_kernel_matches_its_source(seed):
+    rng = np.random.default_rng(seed)
+    g, i0 = rng.uniform(0, 1000, 2), rng.uniform(0, 1000, 2)
+    v = rng.uniform(-10, 10, 2)
+    args = (*g, rng.uniform(-np.pi, np.pi), rng.uniform(10, 20), 50.0, *i0, *v,
+            rng.uniform(1, 200), 0.1, 64, 1e-9)
+    a, b = _intercept(*args), py(_intercept)(*args)
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)

@@ -45,7 +45,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from agents.strike.roundabout import AHEAD_TOL, roundabout_eta
+from agents.strike.roundabout import AHEAD_TOL, _roundabout_one
+from desim.jit import kernel
 
 Region = tuple[float, float, float, float]
 
@@ -157,61 +158,69 @@ def intercept_point(
     i0 = np.asarray(target_position, dtype=float)
     v = np.asarray(target_velocity, dtype=float)
 
-    def tau_u(points: np.ndarray) -> np.ndarray:
-        return roundabout_eta(g, uav_heading, uav_speed, min_radius, points, loop_ahead=True)
-
     if not _inside(i0, region):
         return None
     if np.array_equal(g, i0):
         return Interception(i0.copy(), 0.0, 0.0, region_exit(i0, v, region))
     t_exit = region_exit(i0, v, region)
+    gx, gy = g.tolist()
+    ix, iy = i0.tolist()
+    vx, vy = v.tolist()
+    args = (gx, gy, float(uav_heading), float(uav_speed), float(min_radius))
     if not np.isfinite(t_exit):
-        e = float(tau_u(i0))
+        e = _tau_u(*args, ix, iy)
         return Interception(i0.copy(), e, e, np.inf)
     if t_exit <= 0.0:
         return None
-
-    times = np.linspace(0.0, t_exit, scan + 1)
-    gap = tau_u(i0 + times[:, None] * v) - times
-    hits = np.flatnonzero(gap <= 0.0)
-    t_hit = np.inf
-    if hits.size:
-        # Algorithm 5.1 on the bracket [I(t_{k-1}), I(t_k)], times along the track.
-        k = int(hits[0])
-        near, far = times[max(k - 1, 0)], times[k]
-        speed_t = float(np.hypot(*v))
-        while (far - near) * speed_t >= tol:
-            mid = 0.5 * (near + far)
-            if tau_u(i0 + mid * v) < mid:
-                far = mid
-            else:
-                near = mid
-        t_hit = far
-    eta = None
-    t_line = _straight_meeting(g, uav_heading, uav_speed, i0, v)
-    if t_line is not None and t_line <= min(t_hit, t_exit):
-        t_hit, eta = t_line, t_line
+    t_hit, eta = _intercept(*args, ix, iy, vx, vy, t_exit, float(tol), int(scan), AHEAD_TOL)
     if not np.isfinite(t_hit):
         return None
-    point = i0 + t_hit * v
-    return Interception(point, float(t_hit),
-                        float(tau_u(point)) if eta is None else eta, t_exit)
+    return Interception(i0 + t_hit * v, t_hit, eta, t_exit)
 
 
-def _straight_meeting(
-    g: np.ndarray, heading: float, speed: float, i0: np.ndarray, v: np.ndarray
-) -> float | None:
-    """Time the UAV flying straight meets a target moving along its heading line."""
-    h = np.array([np.cos(heading), np.sin(heading)])
-    rel = i0 - g
-    if (abs(h[0] * rel[1] - h[1] * rel[0]) > AHEAD_TOL * np.hypot(*rel)
-            or abs(h[0] * v[1] - h[1] * v[0]) > AHEAD_TOL * np.hypot(*v)):
-        return None
-    closing = speed - float(h @ v)
-    if closing == 0.0:
-        return None
-    t = float(h @ rel) / closing
-    return t if t > 0.0 else None
+@kernel
+def _tau_u(gx, gy, psi, speed, rmin, px, py):  # pragma: no cover - compiled
+    """Minimum-radius roundabout time to ``(px, py)``, a point dead ahead after one loop."""
+    path = _roundabout_one(gx, gy, psi, rmin, px, py, True, AHEAD_TOL)
+    return (rmin * path[3] + path[4]) / speed
+
+
+@kernel
+def _intercept(gx, gy, psi, speed, rmin, ix, iy, vx, vy, t_exit, tol, scan, ahead_tol
+               ):  # pragma: no cover - compiled
+    """Interception time and ETA along a finite track: the scan, the bisection of
+    Algorithm 5.1 from the first sampled step that can be intercepted, and the
+    closed-form straight meeting; ``(inf, nan)`` when none."""
+    t_hit = math.inf
+    step = t_exit / scan
+    for k in range(scan + 1):
+        tk = k * step if k < scan else t_exit  # np.linspace(0, t_exit, scan + 1)
+        if _tau_u(gx, gy, psi, speed, rmin, ix + tk * vx, iy + tk * vy) - tk <= 0.0:
+            # Algorithm 5.1 on the bracket [I(t_{k-1}), I(t_k)], times along the track
+            near = max(k - 1, 0) * step
+            far = tk
+            speed_t = math.hypot(vx, vy)
+            while (far - near) * speed_t >= tol:
+                mid = 0.5 * (near + far)
+                if _tau_u(gx, gy, psi, speed, rmin, ix + mid * vx, iy + mid * vy) < mid:
+                    far = mid
+                else:
+                    near = mid
+            t_hit = far
+            break
+    # flying straight meets the target only if its track runs along the heading line
+    hx, hy = math.cos(psi), math.sin(psi)
+    rx, ry = ix - gx, iy - gy
+    if (abs(hx * ry - hy * rx) <= ahead_tol * math.hypot(rx, ry)
+            and abs(hx * vy - hy * vx) <= ahead_tol * math.hypot(vx, vy)):
+        closing = speed - (hx * vx + hy * vy)
+        if closing != 0.0:
+            t_line = (hx * rx + hy * ry) / closing
+            if t_line > 0.0 and t_line <= min(t_hit, t_exit):
+                return t_line, t_line
+    if not math.isfinite(t_hit):
+        return math.inf, math.nan
+    return t_hit, _tau_u(gx, gy, psi, speed, rmin, ix + t_hit * vx, iy + t_hit * vy)
 
 
 def _inside(p: np.ndarray, region: Region) -> bool:
