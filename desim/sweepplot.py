@@ -11,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
+import numpy as np
 import pandas as pd
 
 from desim.aggregate import aggregate
@@ -120,8 +121,10 @@ def plot_sweep(
         label = None if hue is None else f"{value}"
         ax.errorbar(xs, g[f"{y}_mean"], yerr=g[f"{y}_ci95"].fillna(0.0), marker="o",
                     capsize=4, lw=1.2, label=label)
-    if not categorical and df[x].nunique() <= 12:
-        ax.set_xticks(sorted(df[x].unique()))
+    ticks = np.sort(df[x].unique()).astype(float) if not categorical else np.empty(0)
+    # a tick at each grid value, unless two would print on top of each other
+    if 1 < ticks.size <= 12 and np.diff(ticks).min() >= 0.04 * (ticks[-1] - ticks[0]):
+        ax.set_xticks(ticks)
     ax.set_xlabel(_label(x, units.get(x, "")))
     ax.set_ylabel(_label(y, metric_unit(y)))
     fixed = "".join(f", {k} = {v}" for k, v in (where or {}).items())
