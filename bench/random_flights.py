@@ -7,6 +7,8 @@ Usage::
     python bench/random_flights.py pairwise                                # Fig. 2.2
     python bench/random_flights.py noise     [--seeds 20] [--workers 2]   # Tables 2.3, 2.4
     python bench/random_flights.py three_d   [--seeds 20] [--workers 2]   # Tables 2.5, 2.6
+    python bench/random_flights.py split     [--seeds 20] [--workers 2]   # Table 2.5, tie split
+    python bench/random_flights.py cost      [--seeds 3]                  # Table 2.6, 1 process
     python bench/random_flights.py perturbed [--seeds 10] [--workers 2]   # Table 2.7
     python bench/random_flights.py modified  [--seeds 10] [--workers 2]   # Table 2.8
     python bench/random_flights.py density   [--seeds 20] [--workers 2]   # Figs. 2.12-2.14
@@ -249,6 +251,40 @@ def three_d(seeds: int, workers: int) -> None:
               f"({d}) | {t2:.3f} ({e}) | {t3:.3f} ({f}) | {t3 / t2:.2f} |")
 
 
+def split(seeds: int, workers: int) -> None:
+    """Table 2.5 with RCA-3D-O as printed and with the planar tie of its sign test split."""
+    methods = ("rca2d", "rca3d_o", "rca3d_o_split")
+    jobs = [{"random_flights.count": n, "avoidance.method": m, "scenario.seed": s}
+            for n in THESIS_T25 for m in methods for s in range(1, seeds + 1)]
+    cells = _cells(jobs, _many(jobs, workers), ("random_flights.count", "avoidance.method"))
+    print(f"Table 2.5: planar random flights, {seeds} seeds (thesis in brackets)\n")
+    print("| aircraft | NM RCA-2D | NM RCA-3D-O | NM RCA-3D-O, tie split | eff. RCA-2D % | "
+          "eff. RCA-3D-O % | eff. RCA-3D-O, tie split % |")
+    print("|---|---|---|---|---|---|---|")
+    for n, (a, b, c, d, _e, _f) in THESIS_T25.items():
+        r2, r3, rs = (cells[(n, m)] for m in methods)
+        print(f"| {n} | {_mean(r2, 'near_misses'):.2f} ({a}) | {_mean(r3, 'near_misses'):.2f} "
+              f"({b}) | {_mean(rs, 'near_misses'):.2f} ({b}) | {_mean(r2, 'efficiency'):.2f} "
+              f"({c}) | {_mean(r3, 'efficiency'):.2f} ({d}) | {_mean(rs, 'efficiency'):.2f} "
+              f"({d}) |")
+
+
+def cost(seeds: int) -> None:
+    """Table 2.6: decision time of the 3-D laws against RCA-2D, one process, in turn."""
+    methods = ("rca2d", "rca3d_o", "rca3d_i")
+    jobs = [{"random_flights.count": n, "avoidance.method": m, "scenario.seed": s}
+            for n in THESIS_T25 for s in range(1, seeds + 1) for m in methods]
+    cells = _cells(jobs, _many(jobs, 1), ("random_flights.count", "avoidance.method"))
+    print(f"Table 2.6: decision time per UAV and simulated second, {seeds} seeds, one "
+          "process (the laws of a seed run one after another)\n")
+    print("| aircraft | RCA-2D us | RCA-3D-O us | RCA-3D-I us | 3D-O / 2D | 3D-I / 2D |")
+    print("|---|---|---|---|---|---|")
+    for n in THESIS_T25:
+        t = [1e6 * _mean(cells[(n, m)], "decision_time_per_uav_s") for m in methods]
+        print(f"| {n} | {t[0]:.2f} | {t[1]:.2f} | {t[2]:.2f} | {t[1] / t[0]:.2f} | "
+              f"{t[2] / t[0]:.2f} |")
+
+
 def _two_laws(files: dict[str, tuple], seeds: int, workers: int, title: str) -> None:
     jobs = [{"file": path, "avoidance.method": m, "scenario.seed": s}
             for path in files for m in ("rca3d_i", "rca3d_o") for s in range(1, seeds + 1)]
@@ -300,7 +336,8 @@ def density(seeds: int, workers: int) -> None:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("study", choices=("table", "arrival", "pairwise", "noise", "three_d",
-                                      "perturbed", "modified", "density", "scaling"))
+                                      "split", "cost", "perturbed", "modified", "density",
+                                      "scaling"))
     p.add_argument("--seeds", type=int, default=None)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--sizes", type=int, nargs="+", default=[20, 60, 200, 1000, 5000])
@@ -319,7 +356,9 @@ def main() -> None:
         arrival(a.seeds or 20, a.workers)
     elif a.study == "pairwise":
         pairwise()
-    elif a.study in ("noise", "three_d", "density"):
+    elif a.study == "cost":
+        cost(a.seeds or 3)
+    elif a.study in ("noise", "three_d", "split", "density"):
         globals()[a.study](a.seeds or 20, a.workers)
     elif a.study in ("perturbed", "modified"):
         globals()[a.study](a.seeds or 10, a.workers)

@@ -83,7 +83,7 @@ SENSING = Section(
 NO_R_DES = ("none", "sgt")
 
 #: Laws that command accelerations out of the horizontal plane.
-THREE_D_METHODS = ("rca3d_o", "rca3d_i")
+THREE_D_METHODS = ("rca3d_o", "rca3d_i", "rca3d_o_split")
 
 
 def check_planar_law(c: Checked, src: str) -> None:

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from agents.avoidance.base import OwnState
 from agents.avoidance.rca2d import RCA2D
-from agents.avoidance.rca3d import RCA3DI, RCA3DO, collision_plane_normal
+from agents.avoidance.rca3d import RCA3DI, RCA3DO, RCA3DOSplit, collision_plane_normal
 from agents.behaviours.avoidance import Avoidance
 from agents.behaviours.homing import Homing, dubins_accel_3d, dubins_heading_change
 from agents.sensing import sense
@@ -149,3 +149,25 @@ def test_3d_homing_reaches_destinations(dest):
         0, min(best[0], float(np.linalg.norm(world.fleet.pos[0] - np.array(dest))))))
     w.run(600.0)
     assert best[0] < 20.0 * 0.5
+
+
+@pytest.mark.parametrize("offset_mi", [0.0, 0.5, 2.0])
+def test_split_variant_sends_a_planar_pair_opposite_ways_where_the_printed_rule_does_not(
+        offset_mi):
+    # nearly head-on in the plane: the printed sign test ties for both (n . v_i = 0)
+    own = _own([[0.0, 0.0, 0.0], [8 * MILE, offset_mi * MILE, 0.0]], [0.0, math.pi])
+    sensed = sense(own.pos, own.vel, np.full(2, 10 * MILE))
+    printed = RCA3DO(r_des=6 * MILE).decide(own, sensed, 1.0)
+    split = RCA3DOSplit(r_des=6 * MILE).decide(own, sensed, 1.0)
+    assert printed.active.all() and split.active.all()
+    assert np.sign(printed.accel[0, 2]) == np.sign(printed.accel[1, 2])  # both the same way
+    assert np.sign(split.accel[0, 2]) == -np.sign(split.accel[1, 2]) != 0  # one up, one down
+    np.testing.assert_allclose(np.abs(split.accel), np.abs(printed.accel))  # same magnitude
+
+
+def test_split_variant_is_rca3d_o_off_the_tie():
+    own = _own([[0.0, 0.0, 0.0], [8 * MILE, 1 * MILE, 0.5 * MILE]], [0.0, 3.0], [0.05, -0.1])
+    sensed = sense(own.pos, own.vel, np.full(2, 10 * MILE))
+    a = RCA3DO(r_des=6 * MILE).decide(own, sensed, 1.0)
+    b = RCA3DOSplit(r_des=6 * MILE).decide(own, sensed, 1.0)
+    np.testing.assert_array_equal(a.accel, b.accel)

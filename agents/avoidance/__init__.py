@@ -11,7 +11,7 @@ from __future__ import annotations
 from agents.avoidance.base import AvoidanceLaw, AvoidanceResult
 from agents.avoidance.none import NoAvoidance
 from agents.avoidance.rca2d import RCA2D
-from agents.avoidance.rca3d import RCA3DI, RCA3DO
+from agents.avoidance.rca3d import RCA3DI, RCA3DO, RCA3DOSplit
 from agents.avoidance.sgt import SGT
 
 METHODS: dict[str, type[AvoidanceLaw]] = {
@@ -19,6 +19,7 @@ METHODS: dict[str, type[AvoidanceLaw]] = {
     "rca2d": RCA2D,
     "rca3d_o": RCA3DO,
     "rca3d_i": RCA3DI,
+    "rca3d_o_split": RCA3DOSplit,
     "sgt": SGT,
 }
 
@@ -31,4 +32,5 @@ __all__ = [
     "AvoidanceLaw",
     "AvoidanceResult",
     "NoAvoidance",
+    "RCA3DOSplit",
 ]

@@ -68,7 +68,8 @@ def _perp(a: np.ndarray, u: np.ndarray) -> np.ndarray:
     return a - np.einsum("ij,ij->i", a, u)[:, None] * u
 
 
-def out_of_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
+def out_of_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray, *,
+                 split_ties: bool = False) -> np.ndarray:
     """Unit command direction of RCA-3D-O, Steps 4-6 of 2.4.2.
 
     With ``n = v_j x (p_j - p_i)`` and ``a`` the part of ``n`` normal to ``v_i``:
@@ -81,6 +82,13 @@ def out_of_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
         Own and threat velocities.
     dp : ndarray, shape (n, 3), m
         ``p_j - p_i``.
+    split_ties : bool
+        Where the printed sign test ties (``n . v_i`` zero to rounding, which is
+        every planar engagement: ``n`` is vertical and ``v_i`` level), send the
+        two UAVs of the pair opposite ways instead of both along ``-a``: the one
+        with its threat to the west (``dp_x < 0``; north-south pairs: to the
+        south) takes ``+a``. ``dp`` is antisymmetric in the pair, so the partner
+        takes ``-a``. Not in the thesis (see :class:`RCA3DOSplit`).
 
     Returns
     -------
@@ -94,7 +102,13 @@ def out_of_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
     if flat.any():
         z = np.broadcast_to([0.0, 0.0, 1.0], ui[flat].shape)
         a[flat] = _unit(_perp(z, ui[flat]))[0]
-    sign = np.where(np.einsum("ij,ij->i", n, vi) > 0.0, 1.0, -1.0)
+    nv = np.einsum("ij,ij->i", n, vi)
+    sign = np.where(nv > 0.0, 1.0, -1.0)
+    if split_ties:
+        tie = np.abs(nv) <= _TINY * np.maximum(norm(vi), 1.0)
+        if tie.any():
+            side = np.where(dp[tie, 0] != 0.0, dp[tie, 0], dp[tie, 1])
+            sign[tie] = np.where(side < 0.0, 1.0, -1.0)
     return a * sign[:, None]
 
 
@@ -172,3 +186,21 @@ class RCA3DI(CollisionPlaneLaw):
 
     name = "rca3d_i"
     direction = staticmethod(in_plane)
+
+
+def _out_of_plane_split(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
+    return out_of_plane(vi, vj, dp, split_ties=True)
+
+
+class RCA3DOSplit(CollisionPlaneLaw):
+    """RCA-3D-O with the planar tie split (an experiment, not the thesis' rule).
+
+    For a planar pair the printed sign test of Step 6 of 2.4.2 ties (``n . v_i
+    = 0``) and sends both UAVs of a nearly head-on pair the same vertical way.
+    This variant breaks the tie so that they go opposite ways (see
+    :func:`out_of_plane`, ``split_ties``); elsewhere it is RCA-3D-O. It exists to
+    measure how much of Table 2.5 that tie explains (docs/RESULTS.md).
+    """
+
+    name = "rca3d_o_split"
+    direction = staticmethod(_out_of_plane_split)
