@@ -13,6 +13,8 @@ from agents.fleet import MODE_HOMING
 from agents.geometry.angles import wrap_pi
 from agents.geometry.vectors import cross, norm
 
+_UP = np.array([0.0, 0.0, 1.0])
+
 
 def dubins_heading_change(
     pos: np.ndarray,
@@ -110,9 +112,8 @@ def dubins_accel_3d(
     perp = d - along[:, None] * u
     pn = norm(perp)
     behind = pn <= 1e-9 * np.maximum(dist, 1.0)
-    if behind.any():  # destination dead ahead or dead behind: pick the horizontal normal
-        z = np.broadcast_to([0.0, 0.0, 1.0], u[behind].shape)
-        alt = cross(z, u[behind])
+    if np.count_nonzero(behind):  # destination dead ahead or behind: the horizontal normal
+        alt = cross(_UP, u[behind])
         alt_n = norm(alt)
         alt[alt_n <= 1e-12] = [1.0, 0.0, 0.0]
         perp[behind] = alt
@@ -160,11 +161,14 @@ class Homing:
         dest = f.dest[s]
         active = ~np.isnan(dest[:, 0])
         if not self.planar:
+            everyone = np.count_nonzero(active) == s.size  # the common case: skip the mask
+            pos = f.pos[s]
             accel = dubins_accel_3d(
-                f.pos[s], f.vel[s], np.where(active[:, None], dest, f.pos[s]),
+                pos, f.vel[s], dest if everyone else np.where(active[:, None], dest, pos),
                 f.r_min[s], f.turn_rate_max[s], ctx.dt, self.gain,
             )
-            accel[~active] = 0.0
+            if not everyone:
+                accel[~active] = 0.0
             return accel, active
         psi = f.heading[s]
         dpsi = dubins_heading_change(
