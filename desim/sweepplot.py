@@ -48,6 +48,27 @@ def _label(name: str, unit: str) -> str:
     return f"{name} ({unit})" if unit else name
 
 
+def grid_ticks(values: Any, max_ticks: int = 12, min_gap: float = 0.04) -> np.ndarray | None:
+    """A tick at every grid value, or ``None`` to leave the ticks to matplotlib.
+
+    ``None`` for more than ``max_ticks`` values, or when two neighbours are
+    closer than ``min_gap`` of the axis span (their labels would overlap).
+
+    Examples
+    --------
+    >>> grid_ticks([1, 2, 3, 4, 5]).tolist()
+    [1.0, 2.0, 3.0, 4.0, 5.0]
+    >>> grid_ticks([0.0, 0.1, 0.5, 1.0, 2.0, 5.0]) is None
+    True
+    """
+    ticks = np.sort(np.asarray(values, dtype=float))
+    if not 1 < ticks.size <= max_ticks:
+        return None
+    if np.diff(ticks).min() < min_gap * (ticks[-1] - ticks[0]):
+        return None
+    return ticks
+
+
 def plot_sweep(
     folder: str | os.PathLike[str],
     x: str,
@@ -121,9 +142,8 @@ def plot_sweep(
         label = None if hue is None else f"{value}"
         ax.errorbar(xs, g[f"{y}_mean"], yerr=g[f"{y}_ci95"].fillna(0.0), marker="o",
                     capsize=4, lw=1.2, label=label)
-    ticks = np.sort(df[x].unique()).astype(float) if not categorical else np.empty(0)
-    # a tick at each grid value, unless two would print on top of each other
-    if 1 < ticks.size <= 12 and np.diff(ticks).min() >= 0.04 * (ticks[-1] - ticks[0]):
+    ticks = None if categorical else grid_ticks(df[x].unique())
+    if ticks is not None:
         ax.set_xticks(ticks)
     ax.set_xlabel(_label(x, units.get(x, "")))
     ax.set_ylabel(_label(y, metric_unit(y)))
