@@ -20,6 +20,7 @@ batch. Neighbours come from a :class:`~network.neighbours.NeighbourIndex`
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -125,10 +126,13 @@ class Channel:
         self.on_receive = on_receive
         self.index = NeighbourIndex(fleet, comm_range) if self.limited else None
         self._due: dict[float, list[Transmission]] = {}
-        #: Counters: transmissions, copies delivered, copies dropped.
+        #: Counters: transmissions, transmissions by a message's origin, copies
+        #: delivered, copies dropped, and drops by reason (kept with or without a trace).
         self.n_sent = 0
+        self.n_origin_sent = 0
         self.n_received = 0
         self.n_dropped = 0
+        self.drops: Counter[str] = Counter()
 
     # -- geometry ----------------------------------------------------------
     def neighbours_many(self, slots: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -218,11 +222,14 @@ class Channel:
         for k, (slot, c) in enumerate(zip(slots, copies, strict=True)):
             if failed[slot]:
                 self.n_dropped += 1
+                self.drops["failed"] += 1
                 if tr is not None:
                     tr.event(t, "drop", uav=int(f.ids[slot]), msg=c.msg, origin=c.origin,
                              mtype=c.mtype, hops_left=c.hops_left, data={"reason": "failed"})
                 continue
             keep.append(k)
+            if f.ids[slot] == c.origin:
+                self.n_origin_sent += 1
             if tr is not None:
                 tr.event(t, "send", uav=int(f.ids[slot]), msg=c.msg, origin=c.origin,
                          mtype=c.mtype, hops_left=c.hops_left)
@@ -278,6 +285,10 @@ class Channel:
         n_ok = int(np.count_nonzero(ok))
         self.n_received += n_ok
         self.n_dropped += len(slots) - n_ok
+        if n_ok < len(slots):
+            codes, counts = np.unique(status[~ok], return_counts=True)
+            for code, count in zip(codes.tolist(), counts.tolist(), strict=True):
+                self.drops[_REASON[code]] += count
         if self.trace is not None:
             self._trace_arrivals(t, txs, ids, status, present, d2)
         if n_ok and self.on_receive is not None:

@@ -31,6 +31,7 @@ In global mode every UAV hears the origin directly: a flood has one hop.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
@@ -128,10 +129,12 @@ class Flooding:
         self._stores: dict[int, simpy.Store] = {}
         self._callbacks: dict[int, list[Callable[[Delivery], None]]] = {}
         self._any: list[Callable[[Delivery], None]] = []
-        #: Counters: messages broadcast, copies accepted, relays.
+        #: Counters: messages broadcast, copies accepted, relays, and copies dropped
+        #: here by reason (``ttl``, ``duplicate``, ``not_invariant``), trace or not.
         self.n_messages = 0
         self.n_accepted = 0
         self.n_relays = 0
+        self.drops: Counter[str] = Counter()
 
     # -- protocol-facing ---------------------------------------------------
     def inbox(self, uav: int) -> simpy.Store:
@@ -215,6 +218,7 @@ class Flooding:
         listening = bool(self._stores or self._callbacks or self._any)
         n_acc = 0
         last = -1
+        drops = self.drops
         rows: list[tuple[Any, ...]] = []  # trace rows, appended in one go
         add = rows.append
         t = float(t)
@@ -231,12 +235,15 @@ class Flooding:
                 expired = handled is None or t > flood.go_ahead
             if expired:
                 add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _LATE))
+                drops["ttl"] += 1
                 continue
             if uid in handled:
                 add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _DUPLICATE))
+                drops["duplicate"] += 1
                 continue
             if not invariant[i]:
                 add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _NOT_INVARIANT))
+                drops["not_invariant"] += 1
                 continue
             handled.add(uid)
             if monitor is not None:
@@ -249,6 +256,7 @@ class Flooding:
                 arrivals.append(flood.t0 + hop * self.hop_delay)
             else:
                 add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _TTL))
+                drops["ttl"] += 1
             n_acc += 1
             if listening:
                 handed.append(Delivery(t, uid, sender, msg, hl, flood.message))

@@ -72,6 +72,10 @@ class Radio:
     trace : desim.trace.Trace, optional
         Receives ``send``, ``recv``, ``relay``, ``drop``, ``failure`` and
         ``invariance_violation`` events.
+    trace_copies : bool
+        False: leave out the rows written per copy (``send``, ``recv``,
+        ``relay``, ``drop``) and keep ``failure`` and ``invariance_violation``;
+        :meth:`stats` and :meth:`drops` count the copies either way.
     """
 
     def __init__(
@@ -87,19 +91,21 @@ class Radio:
         failures: Iterable[Any] = (),
         seed: SeedLike = None,
         trace: Any = None,
+        trace_copies: bool = True,
     ) -> None:
         self.env = env
         self.fleet = fleet
         self.mode = mode
         self.trace = trace
         self.faults = Faults(env, fleet, loss=loss, failures=failures, seed=seed, trace=trace)
+        copies = trace if trace_copies else None
         self.channel = Channel(env, fleet, comm_range=comm_range, mode=mode, faults=self.faults,
-                               trace=trace)
+                               trace=copies)
         self.graph = DynamicGraph(fleet, comm_range=comm_range, mode=mode)
         self.monitor = InvarianceMonitor(env, trace=trace)
         self.log = RelayLog(env)
         self.flooding = Flooding(env, self.channel, hmax=hmax, hop_delay=hop_delay, log=self.log,
-                                 monitor=self.monitor, trace=trace)
+                                 monitor=self.monitor, trace=copies)
 
     # -- parameters ----------------------------------------------------------
     @property
@@ -210,12 +216,23 @@ class Radio:
         return self.faults.is_failed(uav)
 
     # -- counters ----------------------------------------------------------------
+    def drops(self) -> dict[str, int]:
+        """Copies dropped so far, by reason (the ``data.reason`` of ``drop`` rows).
+
+        Counted whether or not a trace is kept.
+        """
+        out = dict(self.channel.drops)
+        for reason, n in self.flooding.drops.items():
+            out[reason] = out.get(reason, 0) + n
+        return out
+
     def stats(self) -> dict[str, int]:
         """Counters: messages, transmissions, copies received / dropped, accepted, relays."""
         c, fl = self.channel, self.flooding
         return {
             "messages": fl.n_messages,
             "transmissions": c.n_sent,
+            "origin_transmissions": c.n_origin_sent,
             "received": c.n_received,
             "dropped": c.n_dropped,
             "accepted": fl.n_accepted,

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections import Counter
 from typing import Any
 
 import numpy as np
@@ -105,7 +104,17 @@ SCHEMA = {
         },
         doc="a random instance (4.5.2, 5.5.3) drawn from the seed",
     ),
-    "trace": TRACE,
+    "trace": Section(
+        {
+            **TRACE.fields,
+            "network": Field(
+                "bool", True,
+                doc="trace the network's rows per copy (send, recv, relay, drop); false "
+                    "keeps every other event and the summary's message counts, and is much "
+                    "faster for large fleets"),
+        },
+        doc=TRACE.doc,
+    ),
 }
 
 
@@ -208,7 +217,8 @@ def build(sc: Scenario) -> Built:
     radio = Radio(world.env, world.fleet, mode=net["mode"],
                   comm_range=math.inf if glob else net["comm_range"],
                   hop_delay=net["hop_delay"], hmax=1 if glob else net["hmax"], loss=net["loss"],
-                  seed=world.rng.get("network"), trace=world.trace)
+                  seed=world.rng.get("network"), trace=world.trace,
+                  trace_copies=si["trace"]["network"])
     if not glob:  # the link log only changes with positions in limited mode
         world.add_hook(lambda wd, t: radio.on_tick(t))
     timing = Timing(hmax=1 if glob else net["hmax"], hop_delay=net["hop_delay"],
@@ -226,11 +236,10 @@ def build(sc: Scenario) -> Built:
 
     def summary() -> dict[str, Any]:
         out = mission.summary(duration)
-        tr = world.trace.to_pandas()
-        sends = tr[tr["kind"] == "send"]
-        out["messages_sent"] = int((sends["uav"] == sends["origin"]).sum())
-        out["messages_relayed"] = int((tr["kind"] == "relay").sum())
-        drops = Counter(_reason(d) for d in tr.loc[tr["kind"] == "drop", "data"])
+        stats, drops = radio.stats(), radio.drops()
+        # the counters equal the counts of the trace's rows (tested), trace or not
+        out["messages_sent"] = stats["origin_transmissions"]
+        out["messages_relayed"] = stats["relays"]
         for reason in ("duplicate", "ttl", "not_invariant", "out_of_range", "lost", "failed"):
             out[f"dropped_{reason}"] = int(drops.get(reason, 0))
         out["uavs"] = len(uavs)
@@ -238,11 +247,6 @@ def build(sc: Scenario) -> Built:
 
     return Built(world=world, until=duration, summary=summary)
 
-
-def _reason(data: str) -> str:
-    import json
-
-    return json.loads(data).get("reason", "")
 
 
 KIND = register(Kind("search_prosecute", SCHEMA, build, _validate,

@@ -256,3 +256,34 @@ def test_pso_plans_the_whole_known_mission_and_it_is_flown_on_time():
         assert (abs(g["t"] - g["data.planned_t"]) <= 0.2).all()
     ptcfa = run(load(EX)).summary["mission_time"]
     assert s["mission_time"] <= ptcfa  # the global plan is no slower here
+
+
+_COPY_ROWS = ("send", "recv", "relay", "drop")
+
+
+@pytest.mark.parametrize(("name", "over"), [
+    ("ex-5.5.1.toml", {"scenario.seed": 2}),
+    ("search-prosecute-10x10.toml", {"scenario.seed": 1, "network.loss": 0.2,
+                                     "scenario.duration": 200.0}),
+])
+def test_network_trace_off_keeps_the_mission_and_its_message_counts(name, over):
+    on = run(load(SCENARIOS / name, over))
+    off = run(load(SCENARIOS / name, {**over, "trace.network": False}))
+    t_on, t_off = on.to_pandas(), off.to_pandas()
+    assert t_on["kind"].isin(_COPY_ROWS).any()
+    assert not t_off["kind"].isin(_COPY_ROWS).any()
+    # the same mission: every other row, and every metric but the timings
+    kept = t_on[~t_on["kind"].isin(_COPY_ROWS)].reset_index(drop=True)
+    assert kept.equals(t_off.reset_index(drop=True))
+    timing = {"wall_time_s", "timers_s", "decision_time_s", "decision_time_per_uav_s",
+              "mean_coalition_compute_s", "parameters", "overrides"}
+    assert {k: v for k, v in on.summary.items() if k not in timing} == \
+        {k: v for k, v in off.summary.items() if k not in timing}
+    # and the message counts are the counts of the copy rows
+    sends = t_on[t_on["kind"] == "send"]
+    assert on.summary["messages_sent"] == int((sends["uav"] == sends["origin"]).sum())
+    assert on.summary["messages_relayed"] == int((t_on["kind"] == "relay").sum())
+    reasons = [json.loads(d)["reason"] for d in t_on.loc[t_on["kind"] == "drop", "data"]]
+    for reason in ("duplicate", "ttl", "not_invariant", "out_of_range", "lost", "failed"):
+        assert on.summary[f"dropped_{reason}"] == reasons.count(reason)
+    assert on.summary["dropped_lost"] > 0 or "loss" not in str(over)
