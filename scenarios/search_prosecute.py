@@ -110,8 +110,8 @@ SCHEMA = {
             "network": Field(
                 "bool", True,
                 doc="trace the network's rows per copy (send, recv, relay, drop); false "
-                    "keeps every other event and the summary's message counts, and is much "
-                    "faster for large fleets"),
+                    "keeps every other event and the summary's message counts in a far "
+                    "smaller trace"),
         },
         doc=TRACE.doc,
     ),
