@@ -9,7 +9,6 @@ on their own.
 from __future__ import annotations
 
 import math
-from collections import Counter
 from typing import Any
 
 import numpy as np
@@ -137,9 +136,7 @@ def build(sc: Scenario) -> Built:
 
     def summary() -> dict[str, Any]:
         tr = world.trace.to_pandas()
-        drops = Counter(
-            d.get("reason", "") for d in map(_json, tr.loc[tr["kind"] == "drop", "data"])
-        )
+        drops = radio.drops()  # equal to the drop rows' reasons (tests/test_mission.py)
         recv = tr[(tr["kind"] == "recv") & (tr["uav"] != tr["origin"])]
         first = recv.groupby(["msg", "uav"])["t"].min().reset_index()
         sent = tr[(tr["kind"] == "send") & (tr["uav"] == tr["origin"])].groupby("msg")["t"].min()
@@ -158,12 +155,6 @@ def build(sc: Scenario) -> Built:
         return out
 
     return Built(world=world, until=si["scenario"]["duration"], summary=summary)
-
-
-def _json(s: str) -> dict[str, Any]:
-    import json
-
-    return json.loads(s)
 
 
 KIND = register(Kind("broadcast", SCHEMA, build, _validate,
