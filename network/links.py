@@ -1,9 +1,11 @@
 """Radio links as pure functions of positions and velocities (Section 5.1.1).
 
 Two UAVs are linked while their distance is at most ``comm_range`` (a unit-disk
-graph). One predicate, :func:`within`, decides every link in the package, so
-the radio, the dynamic graph and the invariance prediction agree at the
-boundary.
+graph). One predicate, :func:`within` (``d2 <= comm_range**2`` on the squared
+distance summed over the coordinates in order), decides every link in the
+package -- the compiled loops of the dense cases write out the same comparison
+-- so the radio, the dynamic graph and the invariance prediction agree at the
+boundary (tested against brute force, boundary included).
 """
 
 from __future__ import annotations
