@@ -79,17 +79,16 @@ def _sightings(uav_xy: np.ndarray, ranges: np.ndarray, target_xy: np.ndarray
     if uav_xy.shape[0] * target_xy.shape[0] <= _DENSE_PAIRS:
         return _dense_sightings(np.ascontiguousarray(uav_xy), np.ascontiguousarray(ranges),
                                 np.ascontiguousarray(target_xy))
-    rows, cols = [], []
-    for row, hits in enumerate(cKDTree(target_xy).query_ball_point(uav_xy, float(ranges.max()))):
-        if hits:
-            hits = np.sort(np.asarray(hits, dtype=np.int64))
-            d2 = ((target_xy[hits] - uav_xy[row]) ** 2).sum(axis=1)
-            keep = hits[d2 <= ranges[row] ** 2]
-            rows.append(np.full(keep.size, row, dtype=np.int64))
-            cols.append(keep)
-    if not rows:
-        return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
-    return np.concatenate(rows), np.concatenate(cols)
+    # candidates of the largest range from one tree-to-tree query, then the exact test
+    reach = float(ranges.max()) * (1.0 + 1e-9) + 1e-9
+    cand = cKDTree(uav_xy).sparse_distance_matrix(cKDTree(target_xy), reach,
+                                                  output_type="ndarray")
+    rows, cols = cand["i"].astype(np.int64), cand["j"].astype(np.int64)
+    d = uav_xy[rows] - target_xy[cols]
+    keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= ranges[rows] * ranges[rows]
+    rows, cols = rows[keep], cols[keep]
+    order = np.lexsort((cols, rows))
+    return rows[order], cols[order]
 
 
 @kernel
