@@ -13,6 +13,16 @@ as ``kernel.py_func``, which the tests run against the compiled one.
 
 Setting the environment variable ``NUMBA_DISABLE_JIT=1`` runs every kernel as
 plain Python (slow, but easy to step through in a debugger).
+
+The on-disk cache of a kernel is invalidated when *its own* source file
+changes, not when a kernel it calls in another module does. So kernels call
+kernels of their own module only, with one exception: the interception
+kernels of ``agents/strike/intercept.py`` call ``_roundabout_one`` of
+``agents/strike/roundabout.py``. After editing that function, touch
+``intercept.py`` (or delete the ``*.nbi`` / ``*.nbc`` files under
+``__pycache__``). An installed release is unaffected: every file is new.
+Small helpers such as the angle wrap are therefore written out in each kernel,
+not shared across modules.
 """
 
 from __future__ import annotations
