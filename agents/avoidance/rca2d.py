@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
-from agents.geometry.conflict import los_rate_2d
 from agents.sensing import Sensed
+from desim.jit import kernel
 
 
 def turn_radius(r_min: np.ndarray, zem: np.ndarray, r_des: float, lam: float) -> np.ndarray:
@@ -54,22 +56,39 @@ class RCA2D(ReactiveLaw):
         if th.rows.size == 0:
             return result
         rows = th.rows
-        j = sensed.j[th.pair]
-        rate = los_rate_2d(sensed.dp[th.pair], sensed.vj[th.pair] - own.vel[rows])
-        V = own.speed[rows]
         R = turn_radius(own.r_min[rows], th.zem, self.r_des, self.lam)
-        # Step 4: clockwise when the LOS rate >= 0. A rate within rounding of zero (a
-        # head-on pair: the heading -pi has a sine of -1.2e-16, not 0) counts as zero.
-        dv = sensed.vj[th.pair] - own.vel[rows]
-        scale = np.hypot(dv[:, 0], dv[:, 1]) / np.maximum(
-            np.hypot(sensed.dp[th.pair, 0], sensed.dp[th.pair, 1]), 1e-300)
-        turn = np.where(rate >= -1e-12 * scale, -1.0, 1.0)
-        a = turn * V * V / R
-        psi = own.heading[rows]
-        result.accel[rows, 0] = -np.sin(psi) * a
-        result.accel[rows, 1] = np.cos(psi) * a
+        _turn_accel(sensed.dp, sensed.vj, th.pair, own.vel, own.heading, own.speed, rows,
+                    R, result.accel)
         result.active[rows] = True
-        result.partner[rows] = j
+        result.partner[rows] = sensed.j[th.pair]
         result.zem[rows] = th.zem
         result.tgo[rows] = th.tgo
         return result
+
+
+@kernel
+def _turn_accel(dp, vj, pair, vel, heading, speed, rows, R, accel):  # pragma: no cover
+    """Step 4 of 2.4.1 for threat ``k`` of UAV ``rows[k]`` (pair ``pair[k]``), into ``accel``.
+
+    The LOS rate is Eq. (2.6) (:func:`agents.geometry.conflict.los_rate_2d`);
+    the turn is clockwise when it is ``>= 0``, where a rate within rounding of
+    zero (a head-on pair: the heading -pi has a sine of -1.2e-16, not 0) counts
+    as zero. ``R`` is Eq. (2.8), computed outside (NumPy's ``exp``, as the
+    array code this replaced, so that planar trajectories stay exactly the same).
+    """
+    for k in range(rows.size):
+        p = pair[k]
+        r = rows[k]
+        d0 = dp[p, 0]
+        d1 = dp[p, 1]
+        w0 = vj[p, 0] - vel[r, 0]
+        w1 = vj[p, 1] - vel[r, 1]
+        r2 = d0 * d0 + d1 * d1
+        rate = (d0 * w1 - d1 * w0) / r2 if r2 > 0.0 else 0.0
+        scale = math.hypot(w0, w1) / max(math.hypot(d0, d1), 1e-300)
+        turn = -1.0 if rate >= -1e-12 * scale else 1.0
+        V = speed[r]
+        a = turn * V * V / R[k]
+        psi = heading[r]
+        accel[r, 0] = -math.sin(psi) * a
+        accel[r, 1] = math.cos(psi) * a

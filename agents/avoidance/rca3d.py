@@ -9,20 +9,23 @@ uses the full 3-D zero-effort miss (Eq. 2.16).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
 from agents.avoidance.rca2d import turn_radius
-from agents.geometry.vectors import cross, norm
 from agents.sensing import Sensed
+from desim.jit import kernel
 
 _TINY = 1e-9
 
+#: Which command :func:`_directions` computes.
+_OUT, _OUT_SPLIT, _IN = 0, 1, 2
 
-def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit vectors of the rows of ``v`` and their norms (zero rows stay zero)."""
-    n = norm(v)
-    return v / np.where(n > 0, n, 1.0)[:, None], n
+
+def _rows(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(np.broadcast_to(a, np.shape(a)), dtype=np.float64)
 
 
 def collision_plane_normal(vj: np.ndarray, dp: np.ndarray, vi: np.ndarray) -> np.ndarray:
@@ -46,26 +49,10 @@ def collision_plane_normal(vj: np.ndarray, dp: np.ndarray, vi: np.ndarray) -> np
         (for level flight: the horizontal plane, normal +z), or the one through
         the LOS and ``v_i`` when the LOS is vertical.
     """
-    n = cross(vj, dp)
-    u, size = _unit(n)
-    scale = norm(vj) * norm(dp)
-    bad = size <= _TINY * np.maximum(scale, 1.0)
-    if bad.any():
-        d, _ = _unit(dp[bad])
-        z = np.array([0.0, 0.0, 1.0])
-        alt = z - (d @ z)[:, None] * d  # vertical, made normal to the LOS
-        alt_u, alt_n = _unit(alt)
-        vertical_los = alt_n <= _TINY
-        if vertical_los.any():
-            w = cross(vi[bad][vertical_los], d[vertical_los])
-            alt_u[vertical_los] = _unit(w)[0]
-        u[bad] = alt_u
-    return u
-
-
-def _perp(a: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Part of the rows of ``a`` normal to the unit rows of ``u``."""
-    return a - np.einsum("ij,ij->i", a, u)[:, None] * u
+    vi, vj, dp = _rows(vi), _rows(vj), _rows(dp)
+    out = np.empty(vi.shape)
+    _normals(vi, vj, dp, out)
+    return out
 
 
 def out_of_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray, *,
@@ -95,21 +82,10 @@ def out_of_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray, *,
     ndarray, shape (n, 3)
         Unit vectors normal to ``v_i``.
     """
-    n = collision_plane_normal(vj, dp, vi)
-    ui, _ = _unit(vi)
-    a, a_norm = _unit(_perp(n, ui))
-    flat = a_norm <= _TINY
-    if flat.any():
-        z = np.broadcast_to([0.0, 0.0, 1.0], ui[flat].shape)
-        a[flat] = _unit(_perp(z, ui[flat]))[0]
-    nv = np.einsum("ij,ij->i", n, vi)
-    sign = np.where(nv > 0.0, 1.0, -1.0)
-    if split_ties:
-        tie = np.abs(nv) <= _TINY * np.maximum(norm(vi), 1.0)
-        if tie.any():
-            side = np.where(dp[tie, 0] != 0.0, dp[tie, 0], dp[tie, 1])
-            sign[tie] = np.where(side < 0.0, 1.0, -1.0)
-    return a * sign[:, None]
+    vi, vj, dp = _rows(vi), _rows(vj), _rows(dp)
+    out = np.empty(vi.shape)
+    _directions(vi, vj, dp, _OUT_SPLIT if split_ties else _OUT, out)
+    return out
 
 
 def in_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
@@ -127,19 +103,84 @@ def in_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
     sign; the sign is taken about ``n`` and oriented so that for a planar
     engagement (``n`` vertical) the command is exactly RCA-2D's, which the
     thesis calls the limiting case of this algorithm (2.1.2). The direction is
-    normal to both ``v_ic`` and ``v_i``.
+    normal to both ``v_ic`` and ``v_i``. As in RCA-2D, a rate within rounding
+    of zero (head-on) counts as zero.
     """
-    n = collision_plane_normal(vj, dp, vi)
-    vic = _perp(vi, n)
-    rate = np.einsum("ij,ij->i", cross(dp, vj - vic), n)
-    side, side_norm = _unit(cross(vic, n))
-    flat = side_norm <= _TINY
-    if flat.any():  # v_i normal to the plane: no in-plane velocity; turn about the LOS
-        side[flat] = _unit(cross(vi[flat], dp[flat]))[0]
-    # as RCA-2D: a rate within rounding of zero (head-on) counts as zero
-    scale = norm(dp) * norm(vj - vic)
-    sign = np.where(rate >= -1e-12 * scale, 1.0, -1.0)
-    return side * sign[:, None]
+    vi, vj, dp = _rows(vi), _rows(vj), _rows(dp)
+    out = np.empty(vi.shape)
+    _directions(vi, vj, dp, _IN, out)
+    return out
+
+
+@kernel
+def _unit3(x, y, z):  # pragma: no cover - compiled
+    """``(x, y, z)`` scaled to unit length (a zero vector stays zero), and its norm."""
+    size = math.sqrt(x * x + y * y + z * z)
+    if size > 0.0:
+        return x / size, y / size, z / size, size
+    return x, y, z, size
+
+
+@kernel
+def _normal(vi0, vi1, vi2, vj0, vj1, vj2, d0, d1, d2):  # pragma: no cover - compiled
+    """One row of :func:`collision_plane_normal`."""
+    n0, n1, n2, size = _unit3(vj1 * d2 - vj2 * d1, vj2 * d0 - vj0 * d2, vj0 * d1 - vj1 * d0)
+    scale = math.sqrt(vj0 * vj0 + vj1 * vj1 + vj2 * vj2) * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if size > _TINY * max(scale, 1.0):
+        return n0, n1, n2
+    e0, e1, e2, _ = _unit3(d0, d1, d2)
+    # the vertical, made normal to the LOS
+    a0, a1, a2, alt = _unit3(-e2 * e0, -e2 * e1, 1.0 - e2 * e2)
+    if alt > _TINY:
+        return a0, a1, a2
+    w0, w1, w2, _ = _unit3(vi1 * e2 - vi2 * e1, vi2 * e0 - vi0 * e2, vi0 * e1 - vi1 * e0)
+    return w0, w1, w2
+
+
+@kernel
+def _normals(vi, vj, dp, out):  # pragma: no cover - compiled
+    """:func:`collision_plane_normal` for every row, into ``out``."""
+    for k in range(vi.shape[0]):
+        out[k, 0], out[k, 1], out[k, 2] = _normal(
+            vi[k, 0], vi[k, 1], vi[k, 2], vj[k, 0], vj[k, 1], vj[k, 2],
+            dp[k, 0], dp[k, 1], dp[k, 2])
+
+
+@kernel
+def _directions(vi, vj, dp, which, out):  # pragma: no cover - compiled
+    """Unit commands of RCA-3D-O (``which`` 0; 1: ties split) or RCA-3D-I (2), into ``out``."""
+    for k in range(vi.shape[0]):
+        vi0, vi1, vi2 = vi[k, 0], vi[k, 1], vi[k, 2]
+        vj0, vj1, vj2 = vj[k, 0], vj[k, 1], vj[k, 2]
+        d0, d1, d2 = dp[k, 0], dp[k, 1], dp[k, 2]
+        n0, n1, n2 = _normal(vi0, vi1, vi2, vj0, vj1, vj2, d0, d1, d2)
+        if which == _IN:
+            # v_ic: the own velocity projected on the collision plane
+            nv = vi0 * n0 + vi1 * n1 + vi2 * n2
+            c0, c1, c2 = vi0 - nv * n0, vi1 - nv * n1, vi2 - nv * n2
+            r0, r1, r2 = vj0 - c0, vj1 - c1, vj2 - c2
+            rate = ((d1 * r2 - d2 * r1) * n0 + (d2 * r0 - d0 * r2) * n1
+                    + (d0 * r1 - d1 * r0) * n2)
+            s0, s1, s2, side = _unit3(c1 * n2 - c2 * n1, c2 * n0 - c0 * n2, c0 * n1 - c1 * n0)
+            if side <= _TINY:  # v_i normal to the plane: turn about the LOS
+                s0, s1, s2, _ = _unit3(vi1 * d2 - vi2 * d1, vi2 * d0 - vi0 * d2,
+                                       vi0 * d1 - vi1 * d0)
+            scale = (math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+                     * math.sqrt(r0 * r0 + r1 * r1 + r2 * r2))
+            sign = 1.0 if rate >= -1e-12 * scale else -1.0
+            out[k, 0], out[k, 1], out[k, 2] = sign * s0, sign * s1, sign * s2
+            continue
+        u0, u1, u2, V = _unit3(vi0, vi1, vi2)
+        nu = n0 * u0 + n1 * u1 + n2 * u2
+        a0, a1, a2, size = _unit3(n0 - nu * u0, n1 - nu * u1, n2 - nu * u2)
+        if size <= _TINY:  # n along v_i: the vertical normal to v_i
+            a0, a1, a2, _ = _unit3(-u2 * u0, -u2 * u1, 1.0 - u2 * u2)
+        nv = n0 * vi0 + n1 * vi1 + n2 * vi2
+        sign = 1.0 if nv > 0.0 else -1.0
+        if which == _OUT_SPLIT and abs(nv) <= _TINY * max(V, 1.0):
+            side = d0 if d0 != 0.0 else d1
+            sign = 1.0 if side < 0.0 else -1.0
+        out[k, 0], out[k, 1], out[k, 2] = sign * a0, sign * a1, sign * a2
 
 
 class CollisionPlaneLaw(ReactiveLaw):

@@ -1,19 +1,28 @@
 """Homing to a destination by the Dubins path with free terminal heading.
 
-Algorithm 2.2 and Step 5 of 2.4.1, vectorised over the fleet.
+Algorithm 2.2 and Step 5 of 2.4.1 (planar), Step 7 of 2.4.2 (in space), as
+compiled loops over the fleet (:mod:`desim.jit`).
+
+The planar law takes the bearing to the destination from ``numpy.arctan2``
+outside the kernel. On machines with AVX-512, NumPy's ``arctan2`` comes from
+SIMD routines whose last bit can differ from the C library's; keeping it in
+NumPy keeps planar trajectories exactly those of the array code this replaced
+(and of the Ch. 2 tables in docs/RESULTS.md). The law in space uses only the C
+library (``acos``, ``sin``, ``cos``, ``hypot``) and sums in a fixed order, so a
+UAV's command does not depend on how many other UAVs share the call (MODEL.md,
+"Determinism and the compiled kernels").
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from agents.behaviours.base import PRIORITY
 from agents.context import TickContext
 from agents.fleet import MODE_HOMING
-from agents.geometry.angles import wrap_pi
-from agents.geometry.vectors import cross, norm
-
-_UP = np.array([0.0, 0.0, 1.0])
+from desim.jit import kernel
 
 
 def dubins_heading_change(
@@ -51,20 +60,18 @@ def dubins_heading_change(
     ndarray, shape (n,), rad
         Heading change over ``dt``, ``|.| <= turn_rate_max * dt``.
     """
-    dx = dest[:, 0] - pos[:, 0]
-    dy = dest[:, 1] - pos[:, 1]
-    c, s = np.cos(heading), np.sin(heading)
-    step = turn_rate_max * dt
-    err = wrap_pi(np.arctan2(dy, dx) - heading)
-    left = (c * dy - s * dx) > 0.0  # sgn_z(v x (p_t - p)) > 0: C+ is on the left
-    D = np.where(left, 1.0, -1.0)
-    xc = pos[:, 0] - D * r_min * s
-    yc = pos[:, 1] + D * r_min * c
-    inside = np.hypot(xc - dest[:, 0], yc - dest[:, 1]) <= r_min
-    dpsi = np.where(inside, -D, D) * step
-    near = np.abs(err) <= step
-    prop = np.clip(gain * err * dt, -step, step)
-    return np.where(near, prop, dpsi)
+    pos, dest = _f64(pos), _f64(dest)
+    heading = _f64(heading)
+    n = heading.size
+    r_min = _f64(np.broadcast_to(r_min, (n,)))
+    wmax = _f64(np.broadcast_to(turn_rate_max, (n,)))
+    bearing = np.arctan2(dest[:, 1] - pos[:, 1], dest[:, 0] - pos[:, 0])
+    dpsi = np.empty(n)
+    accel = np.zeros((n, 3))
+    active = np.ones(n, dtype=np.bool_)
+    _home_planar(pos, dest, heading, np.zeros(n), r_min, wmax, np.arange(n), bearing,
+                 float(dt), float(gain), dpsi, accel, active)
+    return dpsi
 
 
 def dubins_accel_3d(
@@ -87,8 +94,8 @@ def dubins_accel_3d(
     step of turn of the destination's direction the proportional law of
     :func:`dubins_heading_change` applies. (The thesis writes the C+ test as
     ``|(x_c, y_c - |d|)| > Rmin``; the destination is at ``(|d|, 0)``, so the
-    distance ``|(x_c - |d|, y_c)|`` is used.) For planar motion this is exactly
-    the 2-D law.
+    distance ``|(x_c - |d|, y_c)|`` is used.) For planar motion this is the
+    2-D law.
 
     Parameters
     ----------
@@ -103,32 +110,127 @@ def dubins_accel_3d(
     -------
     ndarray, shape (n, 3), m/s^2
     """
-    d = dest - pos
-    dist = norm(d)
-    V = norm(vel)
-    safe_v = np.where(V > 0, V, 1.0)
-    u = vel / safe_v[:, None]
-    along = np.einsum("ij,ij->i", d, u)
-    perp = d - along[:, None] * u
-    pn = norm(perp)
-    behind = pn <= 1e-9 * np.maximum(dist, 1.0)
-    if np.count_nonzero(behind):  # destination dead ahead or behind: the horizontal normal
-        alt = cross(_UP, u[behind])
-        alt_n = norm(alt)
-        alt[alt_n <= 1e-12] = [1.0, 0.0, 0.0]
-        perp[behind] = alt
-        pn[behind] = norm(alt)
-    dperp = perp / pn[:, None]
-    psi = np.arccos(np.clip(along / np.where(dist > 0, dist, 1.0), -1.0, 1.0))
-    xc, yc = r_min * np.sin(psi), -r_min * np.cos(psi)
-    # frame: x along d, heading psi above the x axis; C+ (turning toward the axis) is
-    # centred on the right of the velocity; the destination is at (dist, 0)
-    inside = np.hypot(xc - dist, yc) <= r_min
-    step = turn_rate_max * dt
-    rate = np.where(inside, -turn_rate_max, turn_rate_max)
-    near = (psi <= step) & (along > 0)
-    rate = np.where(near, np.minimum(gain * psi, turn_rate_max), rate)
-    return dperp * (V * rate)[:, None]
+    pos, vel, dest = _f64(pos), _f64(vel), _f64(dest)
+    n = pos.shape[0]
+    accel = np.zeros((n, 3))
+    active = np.ones(n, dtype=np.bool_)
+    _home_3d(pos, vel, dest, _f64(np.broadcast_to(r_min, (n,))),
+             _f64(np.broadcast_to(turn_rate_max, (n,))), np.arange(n), float(dt),
+             float(gain), accel, active)
+    return accel
+
+
+def _f64(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+@kernel
+def _home_planar(pos, dest, heading, speed, r_min, wmax, slots, bearing, dt, gain,
+                 dpsi, accel, active):  # pragma: no cover - compiled
+    """Step 5 of 2.4.1 for ``slots`` of the arrays; ``bearing[k]`` is ``atan2(dy, dx)``.
+
+    Writes, per row ``k``: the heading change ``dpsi[k]``, the lateral
+    acceleration ``speed * dpsi / dt`` along the left normal ``accel[k]``
+    and ``active[k]`` (False, and nothing else, where the destination is NaN).
+    """
+    two_pi = 2.0 * math.pi
+    for k in range(slots.size):
+        s = slots[k]
+        tx = dest[s, 0]
+        if tx != tx:  # no destination
+            active[k] = False
+            dpsi[k] = 0.0
+            accel[k, 0] = 0.0
+            accel[k, 1] = 0.0
+            accel[k, 2] = 0.0
+            continue
+        active[k] = True
+        ty = dest[s, 1]
+        x = pos[s, 0]
+        y = pos[s, 1]
+        dx = tx - x
+        dy = ty - y
+        psi = heading[s]
+        c = math.cos(psi)
+        sn = math.sin(psi)
+        step = wmax[s] * dt
+        err = (bearing[k] - psi + math.pi) % two_pi - math.pi
+        D = 1.0 if (c * dy - sn * dx) > 0.0 else -1.0  # C+ on the left
+        xc = x - D * r_min[s] * sn
+        yc = y + D * r_min[s] * c
+        inside = math.hypot(xc - tx, yc - ty) <= r_min[s]
+        if abs(err) <= step:
+            d = min(max(gain * err * dt, -step), step)
+        else:
+            d = (-D if inside else D) * step
+        dpsi[k] = d
+        a = speed[s] * d / dt
+        accel[k, 0] = -sn * a
+        accel[k, 1] = c * a
+        accel[k, 2] = 0.0
+
+
+@kernel
+def _home_3d(pos, vel, dest, r_min, wmax, slots, dt, gain, accel, active):  # pragma: no cover
+    """Step 7 of 2.4.2 for ``slots`` of the arrays, into ``accel`` and ``active``."""
+    for k in range(slots.size):
+        s = slots[k]
+        accel[k, 0] = 0.0
+        accel[k, 1] = 0.0
+        accel[k, 2] = 0.0
+        if dest[s, 0] != dest[s, 0]:  # no destination
+            active[k] = False
+            continue
+        active[k] = True
+        d0 = dest[s, 0] - pos[s, 0]
+        d1 = dest[s, 1] - pos[s, 1]
+        d2 = dest[s, 2] - pos[s, 2]
+        dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        v0 = vel[s, 0]
+        v1 = vel[s, 1]
+        v2 = vel[s, 2]
+        V = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        if V > 0.0:
+            u0 = v0 / V
+            u1 = v1 / V
+            u2 = v2 / V
+        else:
+            u0 = v0
+            u1 = v1
+            u2 = v2
+        along = d0 * u0 + d1 * u1 + d2 * u2
+        p0 = d0 - along * u0
+        p1 = d1 - along * u1
+        p2 = d2 - along * u2
+        pn = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+        if pn <= 1e-9 * max(dist, 1.0):
+            # destination dead ahead or behind: the horizontal normal z x u
+            p0 = -u1
+            p1 = u0
+            p2 = 0.0
+            pn = math.sqrt(p0 * p0 + p1 * p1)
+            if pn <= 1e-12:  # flying vertically
+                p0 = 1.0
+                p1 = 0.0
+                pn = 1.0
+        ratio = along / dist if dist > 0.0 else along
+        psi = math.acos(min(max(ratio, -1.0), 1.0))
+        w = wmax[s]
+        rm = r_min[s]
+        xc = rm * math.sin(psi)
+        yc = -rm * math.cos(psi)
+        # frame: x along d, heading psi above the x axis; C+ (turning toward the
+        # axis) is centred on the right of the velocity; the destination is at (dist, 0)
+        if psi <= w * dt and along > 0.0:
+            rate = min(gain * psi, w)
+        elif math.hypot(xc - dist, yc) <= rm:
+            rate = -w
+        else:
+            rate = w
+        g = V * rate / pn
+        accel[k, 0] = p0 * g
+        accel[k, 1] = p1 * g
+        accel[k, 2] = p2 * g
 
 
 class Homing:
@@ -157,26 +259,15 @@ class Homing:
     def command(self, ctx: TickContext, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Commands for ``rows``."""
         f = ctx.fleet
-        s = ctx.slots[rows]
-        dest = f.dest[s]
-        active = ~np.isnan(dest[:, 0])
-        if not self.planar:
-            everyone = np.count_nonzero(active) == s.size  # the common case: skip the mask
-            pos = f.pos[s]
-            accel = dubins_accel_3d(
-                pos, f.vel[s], dest if everyone else np.where(active[:, None], dest, pos),
-                f.r_min[s], f.turn_rate_max[s], ctx.dt, self.gain,
-            )
-            if not everyone:
-                accel[~active] = 0.0
-            return accel, active
-        psi = f.heading[s]
-        dpsi = dubins_heading_change(
-            f.pos[s], psi, np.where(active[:, None], dest, f.pos[s]),
-            f.r_min[s], f.turn_rate_max[s], ctx.dt, self.gain,
-        )
-        a = np.where(active, f.speed[s] * dpsi / ctx.dt, 0.0)
-        accel = np.zeros((s.size, 3))
-        accel[:, 0] = -np.sin(psi) * a
-        accel[:, 1] = np.cos(psi) * a
+        s = np.ascontiguousarray(ctx.slots[rows], dtype=np.int64)
+        accel = np.empty((s.size, 3))
+        active = np.empty(s.size, dtype=np.bool_)
+        if self.planar:
+            d = f.dest[s] - f.pos[s]
+            bearing = np.arctan2(d[:, 1], d[:, 0])
+            _home_planar(f.pos, f.dest, f.heading, f.speed, f.r_min, f.turn_rate_max, s,
+                         bearing, ctx.dt, self.gain, np.empty(s.size), accel, active)
+        else:
+            _home_3d(f.pos, f.vel, f.dest, f.r_min, f.turn_rate_max, s, ctx.dt, self.gain,
+                     accel, active)
         return accel, active

@@ -7,10 +7,12 @@ velocity vector rotates: ``v' = a`` with ``a . v = 0`` and
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from agents.fleet import Fleet
-from agents.geometry.vectors import norm
+from desim.jit import kernel
 
 
 class Kinematic3D:
@@ -30,21 +32,37 @@ class Kinematic3D:
 
     def step(self, fleet: Fleet, slots: np.ndarray, accel: np.ndarray, dt: float) -> None:
         """Advance ``slots`` by ``dt`` s under acceleration ``accel`` (m/s^2)."""
-        v = fleet.vel[slots]
-        V = fleet.speed[slots]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = np.where(V[:, None] > 0, v / V[:, None], 0.0)
-        a = accel - np.einsum("ij,ij->i", accel, u)[:, None] * u
-        size = norm(a)
-        safe = np.where(size > 0, size, 1.0)
-        n = a / safe[:, None]  # unit normal (zero where no command)
-        amag = np.minimum(size, V * fleet.turn_rate_max[slots])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ang = np.where(V > 0, amag * dt / V, 0.0)
-        c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
+        _step(fleet.pos, fleet.vel, fleet.heading, fleet.speed, fleet.turn_rate_max,
+              np.ascontiguousarray(slots, dtype=np.int64),
+              np.ascontiguousarray(accel, dtype=np.float64), float(dt))
+
+
+@kernel
+def _step(pos, vel, heading, speed, wmax, slots, accel, dt):  # pragma: no cover - compiled
+    """One tick of :class:`Kinematic3D` for each slot, in place (see :mod:`desim.jit`)."""
+    for k in range(slots.size):
+        s = slots[k]
+        V = speed[s]
+        if V > 0.0:
+            u0, u1, u2 = vel[s, 0] / V, vel[s, 1] / V, vel[s, 2] / V
+        else:
+            u0, u1, u2 = 0.0, 0.0, 0.0
+        a0, a1, a2 = accel[k, 0], accel[k, 1], accel[k, 2]
+        au = a0 * u0 + a1 * u1 + a2 * u2
+        a0, a1, a2 = a0 - au * u0, a1 - au * u1, a2 - au * u2  # the normal part
+        size = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        if size > 0.0:
+            n0, n1, n2 = a0 / size, a1 / size, a2 / size
+        else:
+            n0, n1, n2 = 0.0, 0.0, 0.0
+        ang = min(size, V * wmax[s]) * dt / V if V > 0.0 else 0.0
+        c, sn = math.cos(ang), math.sin(ang)
         # rotation in the plane spanned by u and n (n is normal to u)
-        u_new = c * u + s * n
-        v_new = u_new * V[:, None]
-        fleet.vel[slots] = v_new
-        fleet.heading[slots] = np.arctan2(v_new[:, 1], v_new[:, 0])
-        fleet.pos[slots] += v_new * dt
+        v0 = (c * u0 + sn * n0) * V
+        v1 = (c * u1 + sn * n1) * V
+        v2 = (c * u2 + sn * n2) * V
+        vel[s, 0], vel[s, 1], vel[s, 2] = v0, v1, v2
+        heading[s] = math.atan2(v1, v0)
+        pos[s, 0] += v0 * dt
+        pos[s, 1] += v1 * dt
+        pos[s, 2] += v2 * dt

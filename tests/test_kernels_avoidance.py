@@ -1,0 +1,252 @@
+"""Compiled kernels of the Ch. 2 tick: their Python source and the array formulas they replaced.
+
+The array formulas below are the NumPy code each kernel replaced, kept here as
+the reference. The planar kernels were written to give the same bits as that
+code (checked on whole runs: the Ch. 2 planar traces did not change); here they
+are compared to rounding, since NumPy's ``sin`` may differ from the C
+library's in the last bit on other machines.
+"""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agents.avoidance.rca2d import _turn_accel
+from agents.avoidance.rca3d import _directions, collision_plane_normal, in_plane, out_of_plane
+from agents.behaviours.homing import _home_3d, _home_planar, dubins_accel_3d, dubins_heading_change
+from agents.geometry.angles import wrap_pi
+from agents.vehicles.kinematic3d import _step
+
+seeds = st.integers(0, 2**32 - 1)
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def py(kernel):
+    """The uncompiled source of a kernel (itself when compilation is off)."""
+    return getattr(kernel, "py_func", kernel)
+
+
+def _norm(a):
+    return np.sqrt((a * a).sum(axis=1))
+
+
+def _unit(a):
+    n = _norm(a)
+    return a / np.where(n > 0, n, 1.0)[:, None], n
+
+
+def _perp(a, u):
+    return a - (a * u).sum(axis=1)[:, None] * u
+
+
+# -- the array formulas the kernels replaced ---------------------------------------
+def ref_heading_change(pos, heading, dest, r_min, wmax, dt, gain):
+    dx, dy = dest[:, 0] - pos[:, 0], dest[:, 1] - pos[:, 1]
+    c, s = np.cos(heading), np.sin(heading)
+    step = wmax * dt
+    err = wrap_pi(np.arctan2(dy, dx) - heading)
+    D = np.where((c * dy - s * dx) > 0.0, 1.0, -1.0)
+    xc, yc = pos[:, 0] - D * r_min * s, pos[:, 1] + D * r_min * c
+    inside = np.hypot(xc - dest[:, 0], yc - dest[:, 1]) <= r_min
+    return np.where(np.abs(err) <= step, np.clip(gain * err * dt, -step, step),
+                    np.where(inside, -D, D) * step)
+
+
+def ref_accel_3d(pos, vel, dest, r_min, wmax, dt, gain):
+    d = dest - pos
+    dist, V = _norm(d), _norm(vel)
+    u = vel / np.where(V > 0, V, 1.0)[:, None]
+    along = (d * u).sum(axis=1)
+    perp = d - along[:, None] * u
+    pn = _norm(perp)
+    behind = pn <= 1e-9 * np.maximum(dist, 1.0)
+    alt = np.cross(UP, u[behind])
+    alt[_norm(alt) <= 1e-12] = [1.0, 0.0, 0.0]
+    perp[behind], pn[behind] = alt, _norm(alt)
+    psi = np.arccos(np.clip(along / np.where(dist > 0, dist, 1.0), -1.0, 1.0))
+    xc, yc = r_min * np.sin(psi), -r_min * np.cos(psi)
+    rate = np.where(np.hypot(xc - dist, yc) <= r_min, -wmax, wmax)
+    near = (psi <= wmax * dt) & (along > 0)
+    rate = np.where(near, np.minimum(gain * psi, wmax), rate)
+    return perp / pn[:, None] * (V * rate)[:, None]
+
+
+def ref_normal(vj, dp, vi):
+    u, size = _unit(np.cross(vj, dp))
+    bad = size <= 1e-9 * np.maximum(_norm(vj) * _norm(dp), 1.0)
+    d, _ = _unit(dp[bad])
+    alt_u, alt_n = _unit(UP - (d @ UP)[:, None] * d)
+    vertical = alt_n <= 1e-9
+    alt_u[vertical] = _unit(np.cross(vi[bad][vertical], d[vertical]))[0]
+    u[bad] = alt_u
+    return u
+
+
+def ref_out(vi, vj, dp, split):
+    n = ref_normal(vj, dp, vi)
+    ui, _ = _unit(vi)
+    a, a_norm = _unit(_perp(n, ui))
+    flat = a_norm <= 1e-9
+    a[flat] = _unit(_perp(np.broadcast_to(UP, ui[flat].shape), ui[flat]))[0]
+    nv = (n * vi).sum(axis=1)
+    sign = np.where(nv > 0.0, 1.0, -1.0)
+    if split:
+        tie = np.abs(nv) <= 1e-9 * np.maximum(_norm(vi), 1.0)
+        side = np.where(dp[tie, 0] != 0.0, dp[tie, 0], dp[tie, 1])
+        sign[tie] = np.where(side < 0.0, 1.0, -1.0)
+    return a * sign[:, None]
+
+
+def ref_in(vi, vj, dp):
+    n = ref_normal(vj, dp, vi)
+    vic = _perp(vi, n)
+    rate = (np.cross(dp, vj - vic) * n).sum(axis=1)
+    side, side_norm = _unit(np.cross(vic, n))
+    flat = side_norm <= 1e-9
+    side[flat] = _unit(np.cross(vi[flat], dp[flat]))[0]
+    sign = np.where(rate >= -1e-12 * _norm(dp) * _norm(vj - vic), 1.0, -1.0)
+    return side * sign[:, None]
+
+
+def ref_step3d(pos, vel, speed, wmax, slots, accel, dt):
+    v, V = vel[slots], speed[slots]
+    u = np.where(V[:, None] > 0, v / np.where(V > 0, V, 1.0)[:, None], 0.0)
+    a = _perp(accel, u)
+    size = _norm(a)
+    n = a / np.where(size > 0, size, 1.0)[:, None]
+    ang = np.where(V > 0, np.minimum(size, V * wmax[slots]) * dt / np.where(V > 0, V, 1.0), 0)
+    v_new = (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * n) * V[:, None]
+    return pos[slots] + v_new * dt, v_new
+
+
+# -- engagements -------------------------------------------------------------------
+def _engagements(rng, n):
+    """Random 3-D engagements, with planar, head-on, vertical and degenerate rows mixed in."""
+    vi = rng.normal(0.0, 20.0, (n, 3))
+    vj = rng.normal(0.0, 20.0, (n, 3))
+    dp = rng.normal(0.0, 500.0, (n, 3))
+    kind = rng.integers(0, 6, n)
+    planar = kind == 1
+    vi[planar, 2] = vj[planar, 2] = dp[planar, 2] = 0.0
+    head_on = kind == 2  # v_j along the LOS: no collision plane
+    vj[head_on] = -dp[head_on] / 25.0
+    vertical = kind == 3  # vertical LOS as well
+    dp[vertical] = [0.0, 0.0, 300.0]
+    vj[vertical] = [0.0, 0.0, -12.0]
+    along = kind == 4  # v_i along the plane normal
+    vi[along] = np.cross(vj[along], dp[along]) * 1e-4
+    return vi, vj, dp
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=seeds, n=st.integers(1, 30))
+def test_collision_plane_kernels_match_their_source_and_the_array_formulas(seed, n):
+    vi, vj, dp = _engagements(np.random.default_rng(seed), n)
+    np.testing.assert_allclose(collision_plane_normal(vj, dp, vi), ref_normal(vj, dp, vi),
+                               atol=1e-12)
+    for which, want in ((0, ref_out(vi, vj, dp, False)), (1, ref_out(vi, vj, dp, True)),
+                        (2, ref_in(vi, vj, dp))):
+        for fn in (_directions, py(_directions)):
+            out = np.empty((n, 3))
+            fn(vi, vj, dp, which, out)
+            np.testing.assert_allclose(out, want, atol=1e-12)
+    np.testing.assert_allclose(out_of_plane(vi, vj, dp), ref_out(vi, vj, dp, False), atol=1e-12)
+    np.testing.assert_allclose(in_plane(vi, vj, dp), ref_in(vi, vj, dp), atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=seeds, n=st.integers(1, 30), gain=st.floats(0.1, 3.0))
+def test_homing_kernels_match_their_source_and_the_array_formulas(seed, n, gain):
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(-2000.0, 2000.0, (n, 3))
+    dest = rng.uniform(-2000.0, 2000.0, (n, 3))
+    at = rng.random(n) < 0.1  # arrived: no direction to the destination
+    dest[at] = pos[at]
+    heading = rng.uniform(-np.pi, np.pi, n)
+    speed = rng.uniform(5.0, 30.0, n)
+    vel = rng.normal(0.0, 1.0, (n, 3))
+    vel *= (speed / np.sqrt((vel * vel).sum(axis=1)))[:, None]
+    ahead = rng.random(n) < 0.2  # destination dead ahead: the proportional band
+    dest[ahead] = pos[ahead] + 50.0 * vel[ahead]
+    wmax = rng.uniform(0.02, 0.3, n)
+    r_min = speed / wmax
+    dt = 0.5
+    want = ref_heading_change(pos, heading, dest, r_min, wmax, dt, gain)
+    np.testing.assert_allclose(dubins_heading_change(pos, heading, dest, r_min, wmax, dt, gain),
+                               want, rtol=0, atol=1e-12)
+    want3 = ref_accel_3d(pos, vel, dest, r_min, wmax, dt, gain)
+    np.testing.assert_allclose(dubins_accel_3d(pos, vel, dest, r_min, wmax, dt, gain), want3,
+                               rtol=0, atol=1e-9)
+    # the fleet form: chosen slots, NaN destinations inactive
+    dest[rng.random(n) < 0.3] = np.nan
+    slots = np.sort(rng.choice(n, size=rng.integers(1, n + 1), replace=False)).astype(np.int64)
+    has = ~np.isnan(dest[slots, 0])
+    bearing = np.arctan2(dest[slots, 1] - pos[slots, 1], dest[slots, 0] - pos[slots, 0])
+    for fn in (_home_planar, py(_home_planar)):
+        dpsi, accel, active = np.empty(slots.size), np.empty((slots.size, 3)), np.empty(
+            slots.size, bool)
+        fn(pos, dest, heading, speed, r_min, wmax, slots, bearing, dt, gain, dpsi, accel, active)
+        assert active.tolist() == has.tolist()
+        assert not accel[~has].any()
+        s = slots[has]
+        d = ref_heading_change(pos[s], heading[s], dest[s], r_min[s], wmax[s], dt, gain)
+        a = speed[s] * d / dt
+        np.testing.assert_allclose(accel[has, :2], np.c_[-np.sin(heading[s]) * a,
+                                                          np.cos(heading[s]) * a], atol=1e-9)
+    for fn in (_home_3d, py(_home_3d)):
+        accel, active = np.empty((slots.size, 3)), np.empty(slots.size, bool)
+        fn(pos, vel, dest, r_min, wmax, slots, dt, gain, accel, active)
+        assert active.tolist() == has.tolist()
+        assert not accel[~has].any()
+        s = slots[has]
+        np.testing.assert_allclose(
+            accel[has], ref_accel_3d(pos[s], vel[s], dest[s], r_min[s], wmax[s], dt, gain),
+            atol=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=seeds, n=st.integers(1, 30))
+def test_rca2d_turn_kernel_matches_its_source_and_step_4(seed, n):
+    rng = np.random.default_rng(seed)
+    m = 2 * n
+    dp, vj = rng.normal(0.0, 500.0, (m, 3)), rng.normal(0.0, 20.0, (m, 3))
+    vel, heading = rng.normal(0.0, 20.0, (n, 3)), rng.uniform(-np.pi, np.pi, n)
+    speed, R = rng.uniform(5.0, 30.0, n), rng.uniform(100.0, 900.0, n)
+    rows = np.sort(rng.choice(n, size=rng.integers(1, n + 1), replace=False)).astype(np.int64)
+    pair = rng.integers(0, m, rows.size).astype(np.int64)
+    head_on = rng.random(rows.size) < 0.3  # LOS rate zero to rounding
+    vj[pair[head_on]] = vel[rows[head_on]] - dp[pair[head_on]] / 30.0
+    dv = vj[pair] - vel[rows]
+    rate = (dp[pair, 0] * dv[:, 1] - dp[pair, 1] * dv[:, 0]) / (dp[pair, 0] ** 2 + dp[pair, 1] ** 2)
+    scale = np.hypot(dv[:, 0], dv[:, 1]) / np.hypot(dp[pair, 0], dp[pair, 1])
+    a = np.where(rate >= -1e-12 * scale, -1.0, 1.0) * speed[rows] ** 2 / R[: rows.size]
+    for fn in (_turn_accel, py(_turn_accel)):
+        accel = np.zeros((n, 3))
+        fn(dp, vj, pair, vel, heading, speed, rows, R[: rows.size], accel)
+        np.testing.assert_allclose(accel[rows, 0], -np.sin(heading[rows]) * a, atol=1e-12)
+        np.testing.assert_allclose(accel[rows, 1], np.cos(heading[rows]) * a, atol=1e-12)
+        assert not np.delete(accel, rows, axis=0).any()
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=seeds, n=st.integers(1, 30))
+def test_kinematic3d_kernel_matches_its_source_and_the_array_formula(seed, n):
+    rng = np.random.default_rng(seed)
+    speed = rng.uniform(0.0, 30.0, n)
+    speed[rng.random(n) < 0.2] = 0.0
+    vel = rng.normal(0.0, 1.0, (n, 3))
+    vel *= (speed / np.sqrt((vel * vel).sum(axis=1)))[:, None]
+    pos = rng.uniform(-500.0, 500.0, (n, 3))
+    wmax = rng.uniform(0.05, 0.5, n)
+    slots = np.sort(rng.choice(n, size=rng.integers(1, n + 1), replace=False)).astype(np.int64)
+    accel = rng.normal(0.0, 5.0, (slots.size, 3))
+    want_p, want_v = ref_step3d(pos, vel, speed, wmax, slots, accel, 0.2)
+    for fn in (_step, py(_step)):
+        p, v, h = pos.copy(), vel.copy(), np.zeros(n)
+        fn(p, v, h, speed, wmax, slots, accel, 0.2)
+        np.testing.assert_allclose(p[slots], want_p, atol=1e-9)
+        np.testing.assert_allclose(v[slots], want_v, atol=1e-9)
+        np.testing.assert_allclose(h[slots], np.arctan2(want_v[:, 1], want_v[:, 0]), atol=1e-12)
+        np.testing.assert_allclose(np.sqrt((v[slots] ** 2).sum(axis=1)), speed[slots], atol=1e-9)
+        others = np.setdiff1d(np.arange(n), slots)
+        assert np.array_equal(p[others], pos[others])
