@@ -7,6 +7,13 @@ random point of an inner circle and heading straight at it. A UAV within
 removed and a new one enters at once, so the density stays ``count``. The
 metrics are collected for ``measure`` seconds from the moment the density is
 first reached (the ``count``-th spawn).
+
+Entries are drawn independently of the traffic, as in the thesis, so a UAV
+can enter next to another one: at 60 aircraft most of the near misses of
+RCA-2D are of that kind (docs/RESULTS.md). ``spawn_clearance`` redraws such
+entries, and every entry notes which UAVs were within its sensor range, so
+that near misses of pairs that met at an entry can be told apart
+(:meth:`RandomFlights.entered_close`).
 """
 
 from __future__ import annotations
@@ -16,6 +23,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from desim.metrics import pair_keys
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.world import World
@@ -88,6 +97,11 @@ class RandomFlights:
     h : float, m
         The destinations lie on a plane ``h`` above the entry plane (modified
         random flights, Fig. 2.17).
+    spawn_clearance : float, m
+        An entry point closer than this to a flying UAV is drawn again (with
+        its destination), up to ``CLEARANCE_DRAWS`` times; if none is clear, the
+        draw farthest from the traffic is taken and counted in
+        :attr:`crowded`. 0 (the thesis' test case) draws each entry once.
 
     Notes
     -----
@@ -107,14 +121,22 @@ class RandomFlights:
     uav: UAVTemplate
     altitude_band: float = 0.0
     h: float = 0.0
+    spawn_clearance: float = 0.0
     arrivals: list[Arrival] = field(default_factory=list)
     spawned: int = 0
+    crowded: int = 0
+    _close: list[np.ndarray] = field(default_factory=list, repr=False)
+
+    #: Draws of an entry before the least crowded one is taken (``spawn_clearance``).
+    CLEARANCE_DRAWS = 100
 
     def __post_init__(self) -> None:
         if not 0 < self.r_inner < self.r_outer:
             raise ValueError("need 0 < r_inner < r_outer")
         if self.count < 1:
             raise ValueError("count must be at least 1")
+        if self.spawn_clearance < 0:
+            raise ValueError("spawn_clearance must not be negative")
 
     @property
     def t_density(self) -> float:
@@ -134,7 +156,8 @@ class RandomFlights:
         world.env.process(self._entries(world))
         world.add_hook(self._arrivals)
 
-    def _spawn_one(self, world: World) -> None:
+    def _draw(self) -> tuple[np.ndarray, np.ndarray]:
+        """Entry point and destination, m."""
         a_out, a_in = self._rng.uniform(0.0, 2.0 * math.pi, size=2)
         z0 = z1 = 0.0
         if self.altitude_band > 0:
@@ -142,10 +165,29 @@ class RandomFlights:
         start = np.array([self.r_outer * math.cos(a_out), self.r_outer * math.sin(a_out), z0])
         dest = np.array([self.r_inner * math.cos(a_in), self.r_inner * math.sin(a_in),
                          z1 + self.h])
+        return start, dest
+
+    def _spawn_one(self, world: World) -> None:
+        f = world.fleet
+        live = f.live()
+        others = f.positions_at(world.now, live)
+        start, dest = self._draw()
+        gaps = np.sqrt(((others - start) ** 2).sum(axis=1))
+        if self.spawn_clearance > 0 and live.size:
+            best = (float(gaps.min()), start, dest, gaps)
+            for _ in range(self.CLEARANCE_DRAWS - 1):
+                if best[0] >= self.spawn_clearance:
+                    break
+                start, dest = self._draw()
+                gaps = np.sqrt(((others - start) ** 2).sum(axis=1))
+                if gaps.min() > best[0]:
+                    best = (float(gaps.min()), start, dest, gaps)
+            gap, start, dest, gaps = best
+            self.crowded += gap < self.spawn_clearance
         d = float(np.linalg.norm(dest - start))
         v, w = self.uav.draw(self._rng)
         steps = max(0, math.ceil((d - self.arrival_radius) / (v * world.dt) - 1e-9))
-        world.spawn(
+        slot = world.spawn(
             pos=start,
             dest=dest,
             heading=math.atan2(dest[1] - start[1], dest[0] - start[0]),
@@ -157,6 +199,10 @@ class RandomFlights:
             d_ideal=d / v,
         )
         self.spawned += 1
+        near = f.ids[live[gaps <= self.uav.sensor_range]]
+        if near.size:
+            new = np.full(near.size, f.ids[slot])
+            self._close.append(pair_keys(np.minimum(near, new), np.maximum(near, new)))
 
     def _entries(self, world: World):
         for k in range(self.count):
@@ -182,6 +228,16 @@ class RandomFlights:
             if t < self.t_end:
                 for _ in range(done.size):
                     self._spawn_one(world)
+
+    def entered_close(self) -> np.ndarray:
+        """Pairs that met at an entry, as sorted keys of :func:`desim.metrics.pair_keys`.
+
+        A pair is listed when one of its UAVs entered within its own sensor
+        range of the other (the other was already flying).
+        """
+        if not self._close:
+            return np.empty(0, np.int64)
+        return np.unique(np.concatenate(self._close))
 
     def measured(self) -> list[Arrival]:
         """Arrivals inside the measurement window."""

@@ -8,6 +8,7 @@ Usage::
     python bench/random_flights.py noise     [--seeds 20] [--workers 2]   # Tables 2.3, 2.4
     python bench/random_flights.py three_d   [--seeds 20] [--workers 2]   # Tables 2.5, 2.6
     python bench/random_flights.py split     [--seeds 20] [--workers 2]   # Table 2.5, tie split
+    python bench/random_flights.py entry     [--seeds 20] [--workers 2]   # Table 2.5, entries
     python bench/random_flights.py cost      [--seeds 3]                  # Table 2.6, 1 process
     python bench/random_flights.py perturbed [--seeds 10] [--workers 2]   # Table 2.7
     python bench/random_flights.py modified  [--seeds 10] [--workers 2]   # Table 2.8
@@ -56,7 +57,8 @@ def _one(overrides: dict[str, Any]) -> dict[str, Any]:
     s = run(sc).summary
     return {k: s[k] for k in ("near_misses", "efficiency", "efficiency_distance", "finished",
                               "wall_time_s", "decision_time_s", "uav_seconds",
-                              "decision_time_per_uav_s", "spawned")}
+                              "decision_time_per_uav_s", "spawned", "near_misses_at_entry",
+                              "crowded_entries")}
 
 
 def _many(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:
@@ -269,6 +271,40 @@ def split(seeds: int, workers: int) -> None:
               f"({d}) |")
 
 
+def entry(seeds: int, workers: int) -> None:
+    """Table 2.5 with the near misses of pairs that met at an entry apart, and without them.
+
+    With independent entries (the thesis' test case) a UAV can enter within
+    sensor range of another; ``random_flights.spawn_clearance`` of one sensor
+    range (10 mi) redraws such entries, so that every near miss left is one the
+    law let happen on the way.
+    """
+    methods = ("rca2d", "rca3d_o", "rca3d_o_split")
+    clear = (0.0, 10.0)
+    jobs = [{"random_flights.count": n, "avoidance.method": m,
+             "random_flights.spawn_clearance": c, "scenario.seed": s}
+            for n in THESIS_T25 for c in clear for m in methods for s in range(1, seeds + 1)]
+    cells = _cells(jobs, _many(jobs, workers),
+                   ("random_flights.count", "random_flights.spawn_clearance", "avoidance.method"))
+    print(f"Table 2.5 by kind of near miss: planar random flights, {seeds} seeds "
+          "(thesis in square brackets; in parentheses the near misses of pairs that met at "
+          "an entry: the younger UAV entered within 10 mi of the other)\n")
+    print("| aircraft | entries | NM RCA-2D (at entry) | NM RCA-3D-O (at entry) | "
+          "NM RCA-3D-O, tie split (at entry) | eff. RCA-2D % | eff. RCA-3D-O % | "
+          "eff. split % | crowded entries |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for n, (a, b, c, d, _e, _f) in THESIS_T25.items():
+        for cl in clear:
+            r = [cells[(n, cl, m)] for m in methods]
+            nm = [f"{_mean(x, 'near_misses'):.2f} ({_mean(x, 'near_misses_at_entry'):.2f})"
+                  for x in r]
+            eff = [f"{_mean(x, 'efficiency'):.2f}" for x in r]
+            crowded = sum(sum(y["crowded_entries"] for y in x) for x in r)
+            label = "independent" if cl == 0 else f"clear by {cl:g} mi"
+            print(f"| {n} | {label} | {nm[0]} [{a}] | {nm[1]} [{b}] | {nm[2]} | "
+                  f"{eff[0]} [{c}] | {eff[1]} [{d}] | {eff[2]} | {crowded} |")
+
+
 def cost(seeds: int) -> None:
     """Table 2.6: decision time of the 3-D laws against RCA-2D, one process, in turn."""
     methods = ("rca2d", "rca3d_o", "rca3d_i")
@@ -336,7 +372,7 @@ def density(seeds: int, workers: int) -> None:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("study", choices=("table", "arrival", "pairwise", "noise", "three_d",
-                                      "split", "cost", "perturbed", "modified", "density",
+                                      "split", "entry", "cost", "perturbed", "modified", "density",
                                       "scaling"))
     p.add_argument("--seeds", type=int, default=None)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
@@ -358,7 +394,7 @@ def main() -> None:
         pairwise()
     elif a.study == "cost":
         cost(a.seeds or 3)
-    elif a.study in ("noise", "three_d", "split", "density"):
+    elif a.study in ("noise", "three_d", "split", "entry", "density"):
         globals()[a.study](a.seeds or 20, a.workers)
     elif a.study in ("perturbed", "modified"):
         globals()[a.study](a.seeds or 10, a.workers)

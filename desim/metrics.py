@@ -10,8 +10,9 @@ if TYPE_CHECKING:  # pragma: no cover
     from desim.world import World
 
 
-def _pair_keys(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    return (lo.astype(np.int64) << 32) | hi.astype(np.int64)
+def pair_keys(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """One int64 key per UAV pair: ``lo << 32 | hi`` for ids ``lo < hi``."""
+    return (np.asarray(lo, dtype=np.int64) << 32) | np.asarray(hi, dtype=np.int64)
 
 
 class NearMissMonitor:
@@ -43,6 +44,7 @@ class NearMissMonitor:
         self.count = 0
         self.total = 0
         self._inside = np.empty(0, np.int64)
+        self._window: list[np.ndarray] = []
 
     def __call__(self, world: World, t: float) -> None:
         f = world.fleet
@@ -59,7 +61,7 @@ class NearMissMonitor:
         ids = f.ids[slots]
         a, b = ids[pairs[:, 0]], ids[pairs[:, 1]]
         lo, hi = np.minimum(a, b), np.maximum(a, b)
-        keys = _pair_keys(lo, hi)
+        keys = pair_keys(lo, hi)
         new = ~np.isin(keys, self._inside)
         self._inside = np.sort(keys)
         if not new.any():
@@ -75,6 +77,11 @@ class NearMissMonitor:
         self.total += order.size
         if self.window[0] <= t <= self.window[1]:
             self.count += order.size
+            self._window.append(keys[order])
+
+    def window_keys(self) -> np.ndarray:
+        """The pair (:func:`pair_keys`) of every entry counted in :attr:`count`, in order."""
+        return np.concatenate(self._window) if self._window else np.empty(0, np.int64)
 
 
 class MinSeparation:

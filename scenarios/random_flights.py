@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from agents.flights import RandomFlights, UAVTemplate
 from desim.metrics import NearMissMonitor, efficiency
 from desim.world import World
@@ -43,6 +45,9 @@ SCHEMA = {
             "h": Field("length", 0.0,
                        doc="height of the destination plane above the entry plane "
                            "(modified random flights, Fig. 2.17)"),
+            "spawn_clearance": Field("length", 0.0, nonnegative=True,
+                                     doc="redraw an entry closer than this to a flying UAV "
+                                         "(0: the thesis' independent entries)"),
         },
         doc="the test case of 2.5.1",
         required=True,
@@ -128,7 +133,7 @@ def build(sc: Scenario) -> Built:
         count=rf["count"], r_outer=rf["r_outer"], r_inner=rf["r_inner"],
         spawn_interval=rf["spawn_interval"], measure=rf["measure"], arrival_radius=arrival,
         uav=template,
-        altitude_band=rf["altitude_band"], h=rf["h"],
+        altitude_band=rf["altitude_band"], h=rf["h"], spawn_clearance=rf["spawn_clearance"],
     )
     add_guidance(world, si, model)
     flights.attach(world)
@@ -144,6 +149,9 @@ def build(sc: Scenario) -> Built:
         return {
             "near_misses": near.count,
             "near_misses_total": near.total,
+            "near_misses_at_entry": int(np.count_nonzero(
+                np.isin(near.window_keys(), flights.entered_close()))),
+            "crowded_entries": flights.crowded,
             "efficiency": efficiency(ideal, actual),
             "efficiency_distance": efficiency(ideal_d, actual),
             "finished": len(done),

@@ -143,3 +143,71 @@ def test_speed_and_speeds_are_exclusive():
     doc = _hetero_doc(speeds=[0.1, 0.2], turn_rates_max_deg=[5.0])
     with pytest.raises(ScenarioError, match=r"uav\.turn_rates_max_deg"):
         load_document(doc, "het.toml")
+
+
+MI = 1609.344
+
+
+def _entry_gaps(over):
+    """Run with ``over`` and record, at every entry, its distance to the nearest flying UAV."""
+    sc = load(TABLE, {"trace.sample_every": 0.0, **over})
+    gaps: list[float] = []
+    from desim.world import World
+
+    spawn = World.spawn
+
+    def recording(self, **values):
+        f = self.fleet
+        live = f.live()
+        if live.size:
+            others = f.positions_at(self.now, live)
+            gaps.append(float(np.sqrt(((others - values["pos"]) ** 2).sum(axis=1)).min()))
+        return spawn(self, **values)
+
+    World.spawn = recording
+    try:
+        res = run(sc)
+    finally:
+        World.spawn = spawn
+    return res, np.array(gaps)
+
+
+def test_spawn_clearance_keeps_entries_away_from_the_traffic():
+    dense = {"random_flights.count": 60, "random_flights.measure": 900.0}
+    res0, gaps0 = _entry_gaps(dense)
+    assert (gaps0 < 6.0 * MI).any()  # independent entries do land next to other UAVs
+    assert res0.summary["crowded_entries"] == 0
+    res, gaps = _entry_gaps({**dense, "random_flights.spawn_clearance": 12.0})
+    crowded = res.summary["crowded_entries"]
+    assert np.count_nonzero(gaps < 12.0 * MI) == crowded
+    assert crowded < 3
+    # entries clear of every UAV's sensor range: no near miss is one of a pair that met there
+    assert res.summary["near_misses_at_entry"] == 0
+    assert res0.summary["near_misses_at_entry"] <= res0.summary["near_misses"]
+
+
+def test_near_misses_at_entry_are_the_pairs_that_met_there():
+    """Recount from the trace and the states: pairs whose younger UAV entered within 10 mi."""
+    res = run(load(TABLE, {"random_flights.count": 60, "random_flights.measure": 1500.0,
+                           "trace.sample_every": 1.0}))
+    s = res.summary
+    tr = res.to_pandas()
+    spawns = decode_data(tr[tr["kind"] == "spawn"]).set_index("uav")
+    states = res.states.to_pandas().set_index(["uav", "t"])
+    nm = tr[(tr["kind"] == "near_miss") & (tr["t"] >= s["t_density_s"])]
+    met = 0
+    for a, b in zip(nm["uav"], nm["other"], strict=True):
+        young, old = (a, b) if spawns.at[a, "t"] >= spawns.at[b, "t"] else (b, a)
+        t = spawns.at[young, "t"]
+        entry = spawns.loc[young, ["data.x", "data.y", "data.z"]].to_numpy(float)
+        other = states.loc[(old, t), ["x", "y", "z"]].to_numpy(float)
+        met += np.linalg.norm(entry - other) <= 10.0 * MI
+    assert s["near_misses_at_entry"] == met
+    assert 0 < met <= s["near_misses"]
+
+
+def test_spawn_clearance_must_not_be_negative(tmp_path):
+    from scenarios.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="spawn_clearance"):
+        load(TABLE, {"random_flights.spawn_clearance": -1.0})
