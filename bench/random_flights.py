@@ -175,6 +175,8 @@ def scaling(sizes: list[int], seeds: int, constant_density: bool = False) -> Non
     print("| UAVs | measured s | spawn interval s | wall s per run | decision µs per UAV per "
           "sim s | step µs per UAV-tick | near misses | efficiency % |")
     print("|---|---|---|---|---|---|---|---|")
+    # untimed: load the compiled kernels, or the first run's decision time includes it
+    _one({"random_flights.count": 20, "random_flights.measure": 60.0})
     for n in sizes:
         measure = 3000.0 if n <= 200 else (600.0 if n <= 1000 else 200.0)
         interval = 5.0 if n <= 200 else 5.0 * 200 / n
@@ -308,11 +310,13 @@ def entry(seeds: int, workers: int) -> None:
 def cost(seeds: int) -> None:
     """Table 2.6: decision time of the 3-D laws against RCA-2D, one process, in turn."""
     methods = ("rca2d", "rca3d_o", "rca3d_i")
+    for m in methods:  # untimed: load the compiled kernels before the first timed run
+        _one({"random_flights.count": 20, "random_flights.measure": 60.0, "avoidance.method": m})
     jobs = [{"random_flights.count": n, "avoidance.method": m, "scenario.seed": s}
             for n in THESIS_T25 for s in range(1, seeds + 1) for m in methods]
     cells = _cells(jobs, _many(jobs, 1), ("random_flights.count", "avoidance.method"))
     print(f"Table 2.6: decision time per UAV and simulated second, {seeds} seeds, one "
-          "process (the laws of a seed run one after another)\n")
+          "process (the laws of a seed run one after another, after an untimed warm-up)\n")
     print("| aircraft | RCA-2D us | RCA-3D-O us | RCA-3D-I us | 3D-O / 2D | 3D-I / 2D |")
     print("|---|---|---|---|---|---|")
     for n in THESIS_T25:
