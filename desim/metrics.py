@@ -32,12 +32,16 @@ class NearMissMonitor:
         Measurement window ``[start, end]``.
     kind : str
         Trace event kind of an entry (``collision`` for a collision ball).
+    select : callable, optional
+        ``select(world, lo, hi) -> bool array``: which pairs (by UAV id) to
+        watch; the others are neither traced nor counted. Default: all.
     """
 
     def __init__(
         self, radius: float, window: tuple[float, float] = (0.0, np.inf), *,
-        kind: str = "near_miss",
+        kind: str = "near_miss", select=None,
     ) -> None:
+        self.select = select
         self.radius = float(radius)
         self.kind = str(kind)
         self.window = (float(window[0]), float(window[1]))
@@ -61,6 +65,12 @@ class NearMissMonitor:
         ids = f.ids[slots]
         a, b = ids[pairs[:, 0]], ids[pairs[:, 1]]
         lo, hi = np.minimum(a, b), np.maximum(a, b)
+        if self.select is not None:
+            watch = np.asarray(self.select(world, lo, hi), dtype=bool)
+            pairs, lo, hi = pairs[watch], lo[watch], hi[watch]
+            if pairs.size == 0:
+                self._inside = np.empty(0, np.int64)
+                return
         keys = pair_keys(lo, hi)
         new = ~np.isin(keys, self._inside)
         self._inside = np.sort(keys)

@@ -2,7 +2,8 @@
 
 ``plot_run`` draws the trajectories from ``states.parquet`` (a top view; a
 side view too when the run leaves the plane) and marks every near miss from
-``trace.parquet``.
+``trace.parquet``. A rendezvous run (``eta`` rows in the trace) also gets the
+members' ETAs and speeds against time (Figs. 6.2-6.9).
 """
 
 from __future__ import annotations
@@ -69,10 +70,24 @@ def plot_run(
     near = trace[trace["kind"] == "near_miss"]
     near = decode_data(near) if len(near) else near
     three_d = float(np.ptp(states["z"].to_numpy())) > 1e-6
-    ncols = 2 if three_d else 1
+    eta = trace[trace["kind"] == "eta"]
+    eta = decode_data(eta) if len(eta) else eta
+    ncols = (2 if three_d else 1) + (2 if len(eta) else 0)
     fig, axes = plt.subplots(1, ncols, figsize=(7 * ncols, 7), squeeze=False)
+    if len(eta):
+        for uav, rows in eta.groupby("uav", sort=True):
+            axes[0, -2].plot(rows["t"], rows["data.eta"], lw=0.9, label=f"U{uav}")
+            axes[0, -1].plot(rows["t"], rows["data.speed"], lw=0.9)
+        for ax, what in ((axes[0, -2], "ETA (s)"), (axes[0, -1], "speed (m/s)")):
+            ax.set_xlabel("time (s)")
+            ax.set_ylabel(what)
+            ax.grid(True, lw=0.3)
+        axes[0, -2].set_title("ETA to the rendezvous point")
+        axes[0, -1].set_title("speed")
+        if eta["uav"].nunique() <= 10:
+            axes[0, -2].legend(loc="upper right")
     views = [("x", "y", "top view")] + ([("x", "z", "side view")] if three_d else [])
-    for ax, (a, b, title) in zip(axes[0], views, strict=True):
+    for ax, (a, b, title) in zip(axes[0][: len(views)], views, strict=True):
         for _, track in states.groupby("uav", sort=True):
             ax.plot(track[a] / scale, track[b] / scale, lw=0.6, alpha=0.7)
         if len(near) and f"data.{a}" in near:

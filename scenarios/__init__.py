@@ -5,6 +5,7 @@ Importing this package registers every scenario kind.
 
 from scenarios import broadcast as _broadcast  # noqa: F401  (registers the kind)
 from scenarios import random_flights as _random_flights  # noqa: F401  (registers the kind)
+from scenarios import rendezvous as _rendezvous  # noqa: F401  (registers the kind)
 from scenarios import search_prosecute as _search_prosecute  # noqa: F401  (registers the kind)
 from scenarios import streams as _streams  # noqa: F401  (registers the kind)
 from scenarios.errors import ScenarioError

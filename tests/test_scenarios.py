@@ -28,6 +28,8 @@ def _short(sc_path: Path, **extra):
         over = {"random_flights.measure": 200.0, "random_flights.count": 10}
     elif sc.kind.name == "streams":  # at most 100 ticks
         over = {"scenario.duration": min(sc.si["scenario"]["duration"], 100 * sc.dt)}
+    elif sc.kind.name == "rendezvous":  # at most 300 ticks
+        over = {"scenario.duration": min(sc.si["scenario"]["duration"], 300 * sc.dt)}
     return load(sc_path, {**over, **extra})
 
 

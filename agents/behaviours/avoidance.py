@@ -11,6 +11,7 @@ from agents.avoidance.base import AvoidanceLaw, AvoidanceResult, OwnState
 from agents.behaviours.base import PRIORITY
 from agents.context import TickContext
 from agents.fleet import MODE_AVOIDING, Fleet
+from agents.sensing import Sensed
 
 
 @dataclass(frozen=True)
@@ -61,7 +62,12 @@ class Avoidance:
         fleet.add_column("avoiding", (), np.int64, -1)
 
     def command(self, ctx: TickContext, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Commands for ``rows`` (avoidance sees every UAV as a possible threat)."""
+        """Commands for ``rows``.
+
+        Every sensed UAV is a possible threat, except that UAVs of one group
+        (fleet column ``group`` >= 0, e.g. a rendezvous group, 6.2.1) do not
+        avoid one another.
+        """
         f, s = ctx.fleet, ctx.slots
         expected = f.d_ideal[s] if "d_ideal" in f.columns else np.full(s.size, np.nan)
         own = OwnState(
@@ -69,7 +75,7 @@ class Avoidance:
             r_min=f.r_min[s], cooperative=f.cooperative[s],
             dest=f.dest[s], t_spawn=f.t_spawn[s], t_expected=expected, t=ctx.t,
         )
-        res = self.law.decide(own, ctx.sensed(), ctx.dt)
+        res = self.law.decide(own, _outside_groups(f, s, ctx.sensed()), ctx.dt)
         self.last = res
         self._note_conflicts(ctx, res)
         return res.accel[rows], res.active[rows]
@@ -82,3 +88,15 @@ class Avoidance:
         f.avoiding[s] = now
         rows = np.flatnonzero(new)
         self.new_conflicts = ConflictStarts(ids[rows], now[rows], res.zem[rows], res.tgo[rows])
+
+
+def _outside_groups(f: Fleet, slots: np.ndarray, sensed: Sensed) -> Sensed:
+    """``sensed`` without the pairs of two UAVs of one group (column ``group`` >= 0)."""
+    if "group" not in f.columns or len(sensed) == 0:
+        return sensed
+    g = f.group[slots]
+    gi = g[sensed.i]
+    keep = ~((gi >= 0) & (gi == g[sensed.j]))
+    if keep.all():
+        return sensed
+    return Sensed(sensed.i[keep], sensed.j[keep], sensed.dp[keep], sensed.vj[keep])
