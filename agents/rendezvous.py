@@ -46,6 +46,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from desim.world import World
 
 PROTOCOLS = ("average", "midrange")
+#: How a member flies to the point, and so what its ETA measures.
+PATHS = ("shortest", "algorithm_2_2")
 
 
 def consensus_update(eta: np.ndarray, pairs: np.ndarray | None, protocol: str) -> np.ndarray:
@@ -153,6 +155,19 @@ class Rendezvous:
     sample_every : float, s
         Interval of the ``eta`` trace rows (data: ``eta``, ``speed``,
         ``wander``; one row per flying member); 0: none.
+    path : {"shortest", "algorithm_2_2"}
+        ``algorithm_2_2``: steer by Algorithm 2.2 (turn toward the point, away
+        when the point is strictly inside that circle) and take the ETA of
+        Eqs. 6.7-6.12 (the path on the point's side). ``shortest``: steer
+        along, and time, the shorter of the two turn-then-straight paths,
+        committed to (see :meth:`_committed`). The two differ only close to the point;
+        there Algorithm 2.2 has a sliding orbit (the point on the boundary of
+        the near circle: the choice flips every step and the UAV circles the
+        point at twice its turn radius, docs/RESULTS.md), which the committed
+        shortest path does not.
+    converged_within : float, s
+        :attr:`converged_at` is the first tick at which the ETAs of the whole
+        group (no member arrived yet) lie within this of one another.
     """
 
     members: tuple[int, ...]
@@ -167,6 +182,9 @@ class Rendezvous:
     homing_gain: float = 1.0
     group: int = 0
     sample_every: float = 1.0
+    path: str = "shortest"
+    converged_within: float = 1.0
+    converged_at: float = math.nan
     arrivals: list[RendezvousArrival] = field(default_factory=list)
     eta0: dict[int, float] = field(default_factory=dict)
     wandered: set[int] = field(default_factory=set)
@@ -180,12 +198,15 @@ class Rendezvous:
             raise ValueError(f"protocol must be one of {PROTOCOLS}")
         if not 0 < self.v_min <= self.v_max:
             raise ValueError("need 0 < v_min <= v_max")
+        if self.path not in PATHS:
+            raise ValueError(f"path must be one of {PATHS}")
         self.members = tuple(int(m) for m in self.members)
         self._ids = np.array(self.members, dtype=np.int64)
         self._wander = np.zeros(0, bool)
         self._slots = np.zeros(0, np.int64)
         self._slot_ids = np.zeros(0, np.int64)
         self._eta = np.zeros(0)
+        self._turn = np.zeros(0, np.int64)
         self._next_sample = 0.0
 
     # -- set-up ------------------------------------------------------------
@@ -193,6 +214,8 @@ class Rendezvous:
         """Register the ``group`` column (called by :meth:`desim.world.World.add_behaviour`)."""
         if "group" not in fleet.columns:
             fleet.add_column("group", (), np.int64, -1)
+        if "rv_turn" not in fleet.columns:  # sense of the last turn of the path (+1 left)
+            fleet.add_column("rv_turn", (), np.int64, 0)
 
     def install(self, world: World) -> None:
         """Add the steering behaviour and the per-tick speed update to ``world``."""
@@ -211,9 +234,45 @@ class Rendezvous:
     # -- per tick ----------------------------------------------------------
     def _etas(self, world: World, slots: np.ndarray, t: float) -> np.ndarray:
         f = world.fleet
-        length, _ = turn_straight_length(f.pos[slots], f.heading[slots], self.point.at(t),
-                                         self.r_min)
+        if self.path == "shortest":
+            length, self._turn = self._committed(f, slots, self.point.at(t))
+        else:
+            length, self._turn = turn_straight_length(f.pos[slots], f.heading[slots],
+                                                      self.point.at(t), self.r_min)
         return length / f.speed[slots]
+
+    def _committed(self, f, slots: np.ndarray, target: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """Length and turn of each member's path, keeping the turn it chose before.
+
+        The shorter of the two turn-then-straight paths, with a point less
+        than half the arrival radius inside a circle counted as on it, except
+        that a member keeps the sense of its last turn while that path exists
+        (the point less than the arrival radius inside its circle) and is at
+        most ``r_min`` longer than the other. Without that
+        commitment the discrete-time step drifts the point across the
+        boundary of the near circle and back, and the member circles the
+        point at about ``2 r_min`` (a sliding orbit) instead of closing in.
+        """
+        pos, psi = f.pos[slots], f.heading[slots]
+        n = slots.size
+        lengths = {}
+        for side in (1, -1):  # a new choice needs the point half the radius clear of
+            for tol in (0.5 * self.radius, self.radius):  # the circle; a kept one, all of it
+                lengths[side, tol] = turn_straight_length(
+                    pos, psi, target, self.r_min, side=np.full(n, side), tolerance=tol)
+        left, t_left = lengths[1, 0.5 * self.radius]
+        right, t_right = lengths[-1, 0.5 * self.radius]
+        prev = f.rv_turn[slots]
+        left = np.where(prev > 0, lengths[1, self.radius][0], left)
+        right = np.where(prev < 0, lengths[-1, self.radius][0], right)
+        keep_left = (prev > 0) & np.isfinite(left) & (left <= right + self.r_min)
+        keep_right = (prev < 0) & np.isfinite(right) & (right <= left + self.r_min)
+        take_left = keep_left | (~keep_right & (left <= right))
+        length = np.where(take_left, left, right)
+        turn = np.where(take_left, t_left, t_right)
+        f.rv_turn[slots] = np.where(turn != 0, turn, prev)
+        return length, turn
 
     def _live_slots(self, world: World) -> np.ndarray:
         f = world.fleet
@@ -247,6 +306,9 @@ class Rendezvous:
             from scipy.spatial import cKDTree
 
             pairs = cKDTree(f.pos[slots, :2]).query_pairs(self.comm_range, output_type="ndarray")
+        if (math.isnan(self.converged_at) and slots.size == len(self.members)
+                and float(eta.max() - eta.min()) <= self.converged_within):
+            self.converged_at = t
         fi = consensus_update(eta, pairs, self.protocol)
         speed = np.clip(f.speed[slots] + self.gain * fi * world.dt, self.v_min, self.v_max)
         wander = (speed <= self.v_min) & (fi < 0)  # Rule 2: held at v_min, still early
@@ -275,8 +337,18 @@ class Rendezvous:
             return accel, active
         m, k = s[active], k[active]
         target = np.broadcast_to(self.point.at(ctx.t), (m.size, 2))
-        dpsi = dubins_heading_change(f.pos[m], f.heading[m], target, np.full(m.size, self.r_min),
-                                     f.turn_rate_max[m], ctx.dt, self.homing_gain)
+        if self.path == "algorithm_2_2":
+            dpsi = dubins_heading_change(f.pos[m], f.heading[m], target,
+                                         np.full(m.size, self.r_min), f.turn_rate_max[m],
+                                         ctx.dt, self.homing_gain)
+        else:  # the turn of the shortest path; proportional within one step of the bearing
+            step = f.turn_rate_max[m] * ctx.dt
+            psi = f.heading[m]
+            bearing = np.arctan2(target[:, 1] - f.pos[m, 1], target[:, 0] - f.pos[m, 0])
+            err = np.mod(bearing - psi + np.pi, 2 * np.pi) - np.pi
+            near = (np.abs(err) <= step) | (self._turn[k] == 0)
+            dpsi = np.where(near, np.clip(self.homing_gain * err * ctx.dt, -step, step),
+                            self._turn[k] * step)
         # Rule 2: a full-rate turn opposite to the one that heads for the point (left
         # when that one flies straight on)
         step = f.turn_rate_max[m] * ctx.dt

@@ -2,7 +2,8 @@
 
 Usage::
 
-    python bench/rendezvous.py table [--seeds 30] [--workers 2]
+    python bench/rendezvous.py table     [--seeds 30] [--workers 2] [--set KEY=VALUE ...]
+    python bench/rendezvous.py protocols [--seeds 30] [--workers 2]   # Figs. 6.6-6.9
 
 Each seed runs ``scenarios/files/table-6.1.toml`` twice, with the members
 avoiding the traffic (RCA-2D) and without (``avoidance.method = "none"``); the
@@ -33,24 +34,31 @@ FILE = ROOT / "scenarios" / "files" / "table-6.1.toml"
 THESIS = {20: (0.83, 83.50), 40: (1.10, 81.53), 60: (2.63, 66.84)}
 
 
+#: Overrides applied to every run (``--set``).
+EXTRA: dict[str, Any] = {}
+
+
 def _one(overrides: dict[str, Any]) -> dict[str, Any]:
-    sc = scenarios.load(FILE, {"trace.sample_every": 0.0, **overrides})
+    sc = scenarios.load(FILE, {"trace.sample_every": 0.0, **EXTRA, **overrides})
     return run(sc).summary
 
 
-def table(seeds: int, workers: int) -> None:
+def table(seeds: int, workers: int, counts: list[int]) -> None:
     """Table 6.1: near misses and efficiency at 20, 40 and 60 crossing UAVs."""
-    jobs = [{"traffic.count": n, "avoidance.method": m, "scenario.seed": s}
-            for n in THESIS for s in range(1, seeds + 1) for m in ("rca2d", "none")]
-    with ProcessPoolExecutor(workers) as ex:
+    jobs = [{"traffic.count": n, "avoidance.method": m, "scenario.seed": s, **EXTRA}
+            for n in counts for s in range(1, seeds + 1) for m in ("rca2d", "none")]
+    with ProcessPoolExecutor(workers, initializer=EXTRA.update, initargs=(EXTRA,)) as ex:
         res = list(ex.map(_one, jobs, chunksize=1))
+    if EXTRA:
+        print("(with " + ", ".join(f"{k} = {v}" for k, v in EXTRA.items()) + ")\n")
     print(f"Table 6.1: 4 UAVs meeting through crossing traffic, {seeds} seeds "
           "(thesis in brackets)\n")
     print("| traffic | near misses with RCA-2D | near misses without | efficiency % | "
           "rendezvous s (with / without) | arrival spread s (with / without) | "
           "runs not met in 600 s |")
     print("|---|---|---|---|---|---|---|")
-    for n, (t_nm, t_eff) in THESIS.items():
+    for n in counts:
+        t_nm, t_eff = THESIS.get(n, ("", ""))
         rows = [(a, b) for j, a, b in zip(jobs[::2], res[::2], res[1::2], strict=True)
                 if j["traffic.count"] == n]
         met = [(a, b) for a, b in rows if not (math.isnan(a["rendezvous_time_s"])
@@ -67,13 +75,56 @@ def table(seeds: int, workers: int) -> None:
               f"{len(rows) - len(met)} |")
 
 
+GROUP = ROOT / "scenarios" / "files" / "fig-6.6.toml"
+
+
+def _group(overrides: dict[str, Any]) -> dict[str, Any]:
+    return run(scenarios.load(GROUP, {"trace.sample_every": 0.0, **overrides})).summary
+
+
+def protocols(seeds: int, workers: int) -> None:
+    """Figs. 6.6-6.9: 20 members, average or midrange consensus, global or 300 m radios."""
+    cases = {"average, global": {}, "midrange, global": {"rendezvous.protocol": "midrange"},
+             "average, 300 m": {"rendezvous.comm_range": 300.0},
+             "midrange, 300 m": {"rendezvous.protocol": "midrange",
+                                 "rendezvous.comm_range": 300.0},
+             "average, global, Algorithm 2.2": {"rendezvous.path": "algorithm_2_2"},
+             "average, 300 m, Algorithm 2.2": {"rendezvous.comm_range": 300.0,
+                                               "rendezvous.path": "algorithm_2_2"}}
+    jobs = [(c, {**o, "scenario.seed": s}) for c, o in cases.items() for s in range(1, seeds + 1)]
+    with ProcessPoolExecutor(workers) as ex:
+        res = list(ex.map(_group, [o for _, o in jobs], chunksize=1))
+    print(f"Figs. 6.6-6.9: 20 members from a 1.5 km square, {seeds} seeds\n")
+    print("| case | ETAs within 1 s at (s) | rendezvous s | arrival spread s | wanderers | "
+          "not met in 300 s |")
+    print("|---|---|---|---|---|---|")
+    for c in cases:
+        rows = [r for (cc, _), r in zip(jobs, res, strict=True) if cc == c]
+        met = [r for r in rows if not math.isnan(r["rendezvous_time_s"])]
+        conv = [r["eta_converged_s"] for r in rows if not math.isnan(r["eta_converged_s"])]
+
+        def mean(xs):
+            return statistics.mean(xs) if xs else math.nan
+        print(f"| {c} | {mean(conv):.1f} ({len(conv)} of {len(rows)}) | "
+              f"{mean([r['rendezvous_time_s'] for r in met]):.1f} | "
+              f"{mean([r['arrival_spread_s'] for r in met]):.2f} | "
+              f"{mean([r['wanderers'] for r in rows]):.1f} | {len(rows) - len(met)} |")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("study", choices=("table",))
+    p.add_argument("study", choices=("table", "protocols"))
     p.add_argument("--seeds", type=int, default=30)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--counts", type=int, nargs="+", default=list(THESIS))
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a key of the scenario file (as desim run --set)")
     a = p.parse_args()
-    table(a.seeds, a.workers)
+    EXTRA.update(scenarios.parse_overrides(a.set))
+    if a.study == "protocols":
+        protocols(a.seeds, a.workers)
+    else:
+        table(a.seeds, a.workers, a.counts)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ import numpy as np
 
 from agents.behaviours.avoidance import Avoidance
 from agents.behaviours.homing import Homing
-from agents.rendezvous import PROTOCOLS, MovingPoint, Rendezvous
+from agents.rendezvous import PATHS, PROTOCOLS, MovingPoint, Rendezvous
 from agents.traffic import CrossTraffic
 from desim.metrics import NearMissMonitor
 from desim.world import World
@@ -59,6 +59,9 @@ SCHEMA = {
                                   doc="one member per edge of the traffic square (Table 6.1)"),
             "homing_gain": Field("float", 1.0, positive=True,
                                  doc="proportional gain near the desired heading, 1/s"),
+            "path": Field("str", "shortest", choices=PATHS,
+                          doc="steer along and time the shortest turn-then-straight path, "
+                              "or Algorithm 2.2 with the ETA of Eqs. 6.7-6.12"),
         },
         doc="the group, its point and its protocol",
         required=True,
@@ -177,7 +180,7 @@ def build(sc: Scenario) -> Built:
         tuple(members), point, protocol=rv["protocol"], gain=rv["gain"], v_min=rv["v_min"],
         v_max=rv["v_max"], r_min=rv["r_min"], radius=rv["radius"],
         comm_range=rv["comm_range"], homing_gain=rv["homing_gain"],
-        sample_every=si["trace"]["sample_every"],
+        sample_every=si["trace"]["sample_every"], path=rv["path"],
     )
     if av["method"] != "none":
         world.add_behaviour(Avoidance(av["method"], r_des=av["r_des"], lam=av["lam"]))
@@ -216,6 +219,7 @@ def build(sc: Scenario) -> Built:
             "arrival_spread_s": group.spread if done else math.nan,
             "eta_spread_start_s": float(eta0.max() - eta0.min()),
             "eta_start_mean_s": float(eta0.mean()),
+            "eta_converged_s": group.converged_at,
             "wanderers": len(group.wandered),
             "near_misses": near.count if near is not None else 0,
             "conflicts": world.trace.count("conflict"),

@@ -180,3 +180,53 @@ def test_traffic_flies_straight_edge_to_edge():
 def test_bad_rendezvous_keys(over, key):
     with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
         load(SCENARIOS / "fig-6.4.toml", over)
+
+
+def test_forced_side_and_tolerance():
+    pos, psi = np.array([[0.0, 0.0]]), np.array([0.0])
+    inside_left = np.array([0.0, 195.0])  # 5 m inside the left circle (centre (0, 100))
+    length, _ = turn_straight_length(pos, psi, inside_left, R, side=np.array([1]))
+    assert np.isinf(length[0])
+    length, turn = turn_straight_length(pos, psi, inside_left, R, side=np.array([1]),
+                                        tolerance=10.0)
+    assert turn[0] == 1 and length[0] == pytest.approx(R * math.pi, rel=0.05)
+    right, _ = turn_straight_length(pos, psi, inside_left, R, side=np.array([-1]))
+    assert right[0] > 1.5 * math.pi * R  # round the far side
+
+
+ONE = """
+[scenario]
+kind = "rendezvous"
+dt = 0.1
+duration = 120.0
+[rendezvous]
+point = [0.0, 0.0]
+v_min = 10.0
+v_max = 20.0
+r_min = 100.0
+radius = 10.0
+path = "{path}"
+[[members]]
+pos = [200.0, 0.0]
+heading_deg = 90.0
+speed = 13.0
+"""
+
+
+def test_algorithm_2_2_circles_a_point_abeam_at_twice_the_radius(tmp_path):
+    """The point on the near circle's boundary: Algorithm 2.2 flips its choice every
+    step and circles the point at 2 r_min; the committed shortest path meets it
+    after the half circle its ETA promised."""
+    out = {}
+    for path in ("algorithm_2_2", "shortest"):
+        f = tmp_path / f"{path}.toml"
+        f.write_text(ONE.format(path=path))
+        res = run(load(f))
+        out[path] = res.summary
+        d = np.hypot(res.states.to_pandas()["x"], res.states.to_pandas()["y"])
+        if path == "algorithm_2_2":
+            assert d.min() > 100.0  # never closes in
+    assert out["algorithm_2_2"]["arrived"] == 0
+    assert out["shortest"]["arrived"] == 1
+    assert out["shortest"]["first_arrival_s"] == pytest.approx(
+        out["shortest"]["eta_start_mean_s"], abs=1.5)

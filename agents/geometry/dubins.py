@@ -35,7 +35,8 @@ AHEAD_TOL = 1e-9
 
 
 def turn_straight_length(
-    pos: np.ndarray, heading: np.ndarray, target: np.ndarray, r_min: np.ndarray
+    pos: np.ndarray, heading: np.ndarray, target: np.ndarray, r_min: np.ndarray,
+    *, side: np.ndarray | None = None, tolerance: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Length of the turn-then-straight path to ``target`` and the sense of its turn.
 
@@ -46,6 +47,15 @@ def turn_straight_length(
     target : ndarray, shape (n, 2+) or (2+,), m
     r_min : ndarray or float, m
         Turn radius.
+    side : ndarray of int, optional
+        Force the sense of the turn (+1 counter-clockwise, -1 clockwise) instead
+        of the target's side; a circle that contains the target then gives
+        ``inf``.
+    tolerance : float, m
+        A target less than this far inside a circle counts as on it: the path
+        then goes round that circle and passes the target within
+        ``tolerance`` (for a UAV that arrives within that distance). 0: the
+        exact rule.
 
     Returns
     -------
@@ -64,10 +74,11 @@ def turn_straight_length(
     lateral = c * dy - s * dx  # > 0: target on the left
     dist = np.hypot(dx, dy)
     ahead = (np.abs(lateral) <= AHEAD_TOL * dist) & (c * dx + s * dy > 0)
-    turn = np.where(lateral > 0, 1, -1)
+    turn = np.where(lateral > 0, 1, -1) if side is None else np.asarray(side)
     # circle on the target's side; the other side when the target is inside it
-    inside = np.hypot(x - turn * R * s - tx, y + turn * R * c - ty) < R
-    turn = np.where(inside, -turn, turn)
+    inside = np.hypot(x - turn * R * s - tx, y + turn * R * c - ty) < R - tolerance
+    if side is None:
+        turn = np.where(inside, -turn, turn)
     xc, yc = x - turn * R * s, y + turn * R * c
     d = np.hypot(tx - xc, ty - yc)
     theta1 = np.arctan2(ty - yc, tx - xc)
@@ -77,6 +88,8 @@ def turn_straight_length(
     arc = np.where(arc >= _TWO_PI - 1e-9, 0.0, arc)  # a full turn is rounding of none
     straight = np.sqrt(np.maximum(d * d - R * R, 0.0))
     length = np.where(ahead, dist, R * arc + straight)
+    if side is not None:
+        length = np.where(inside & ~ahead, np.inf, length)
     return length, np.where(ahead, 0, turn).astype(np.int64)
 
 
