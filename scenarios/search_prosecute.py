@@ -7,12 +7,14 @@ from typing import Any
 
 import numpy as np
 
+from agents.behaviours.avoidance import Avoidance
 from agents.coalition import ALGORITHMS
 from agents.mission.prosecution import Prosecution
 from agents.mission.protocol import Mission, Timing
 from agents.mission.search import RandomSearch
-from agents.mission.state import attach_mission_columns
+from agents.mission.state import COMMITTED, STRIKE, TRACK, attach_mission_columns
 from agents.targets import MOTIONS, Region, Targets
+from desim.metrics import NearMissMonitor
 from desim.world import World
 from network.radio import Radio
 from scenarios.common import TRACE, UNITS, scenario_section
@@ -104,6 +106,21 @@ SCHEMA = {
         },
         doc="a random instance (4.5.2, 5.5.3) drawn from the seed",
     ),
+    "avoidance": Section(
+        {
+            "method": Field("str", "none", choices=("none", "rca2d"),
+                            doc="collision avoidance among the UAVs, above prosecution "
+                                "and search (6.3)"),
+            "r_des": Field("length", None, positive=True, doc="desired separation"),
+            "lam": Field("float", 0.5, nonnegative=True, doc="gain lambda of Eq. 2.8"),
+        },
+        doc="collision avoidance among the UAVs (6.3); they sense each other within "
+            "uav.sensor_range",
+    ),
+    "metrics": Section(
+        {"near_miss": Field("length", None, positive=True,
+                            doc="near-miss radius between two UAVs (counted when set)")},
+    ),
     "trace": Section(
         {
             **TRACE.fields,
@@ -119,6 +136,10 @@ SCHEMA = {
 
 
 def _validate(c: Checked, src: str) -> None:
+    if c.given["avoidance"]["method"] != "none" and c.given["avoidance"]["r_des"] is None:
+        raise ScenarioError(src, "avoidance.r_des",
+                            f'a positive length (method "{c.given["avoidance"]["method"]}" '
+                            "needs it)")
     g = c.given
     net, uav, rnd = g["network"], g["uav"], g["random"]
     if net["mode"] == "limited" and net["comm_range"] is None:
@@ -231,6 +252,17 @@ def build(sc: Scenario) -> Built:
         mission.plan_globally(max_iter=si["coalition"]["pso_iterations"])
     world.add_behaviour(Prosecution())
     world.add_behaviour(RandomSearch(region, world.rng.get("search"), gain=u["heading_gain"]))
+    av = si["avoidance"]
+    watch = av["method"] != "none" or si["metrics"]["near_miss"] is not None
+    if watch:
+        world.fleet.add_column("group", (), np.int64, -1)
+        world.add_hook(_strike_groups)
+    if av["method"] != "none":
+        world.add_behaviour(Avoidance(av["method"], r_des=av["r_des"], lam=av["lam"]))
+    near = None
+    if si["metrics"]["near_miss"] is not None:
+        near = NearMissMonitor(si["metrics"]["near_miss"], select=_other_groups)
+        world.add_hook(near)
     world.mission = mission  # type: ignore[attr-defined]
     duration = si["scenario"]["duration"]
 
@@ -243,10 +275,29 @@ def build(sc: Scenario) -> Built:
         for reason in ("duplicate", "ttl", "not_invariant", "out_of_range", "lost", "failed"):
             out[f"dropped_{reason}"] = int(drops.get(reason, 0))
         out["uavs"] = len(uavs)
+        out["near_misses"] = near.count if near is not None else 0
+        out["conflicts"] = world.trace.count("conflict")
         return out
 
     return Built(world=world, until=duration, summary=summary)
 
+
+
+def _strike_groups(world: World, t: float) -> None:
+    """Members of one coalition, committed to or striking one target, do not avoid one
+    another (they converge on it together, as a rendezvous group does, 6.1)."""
+    f = world.fleet
+    s = f.live()
+    busy = np.isin(f.phase[s], (COMMITTED, STRIKE, TRACK)) & (f.task[s] >= 0)
+    f.group[s] = np.where(busy, f.task[s], -1)
+
+
+def _other_groups(world: World, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Near-miss pairs that count: not two members striking the same target together."""
+    f = world.fleet
+    g_lo = f.group[[f.slot(u) for u in lo.tolist()]]
+    g_hi = f.group[[f.slot(u) for u in hi.tolist()]]
+    return (g_lo < 0) | (g_lo != g_hi)
 
 
 KIND = register(Kind("search_prosecute", SCHEMA, build, _validate,

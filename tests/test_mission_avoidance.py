@@ -1,0 +1,68 @@
+"""Search and prosecute with collision avoidance among the UAVs (thesis 6.3)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from agents.mission.state import COMMITTED, SEARCH, STRIKE
+from desim.run import run
+from scenarios import ScenarioError, load
+from tests.conftest import SCENARIOS
+
+AVOID = SCENARIOS / "search-prosecute-avoid.toml"
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {m: run(load(AVOID, {"avoidance.method": m})) for m in ("none", "rca2d")}
+
+
+def test_the_mission_completes_with_avoidance_above_prosecution(runs):
+    with_ca, without = runs["rca2d"].summary, runs["none"].summary
+    assert with_ca["percent_completed"] == 100.0
+    assert with_ca["conflicts"] > 0 and without["conflicts"] == 0
+    assert with_ca["near_misses"] < without["near_misses"]
+    # the same instance: the avoidance only changes the paths
+    assert with_ca["targets_total"] == without["targets_total"]
+
+
+def test_coalition_members_do_not_avoid_one_another(runs):
+    res = runs["rca2d"]
+    tr = res.to_pandas()
+    decisions = tr[tr["kind"] == "coalition_decision"]
+    conflicts = tr[tr["kind"] == "conflict"]
+    for _, d in decisions.iterrows():
+        data = json.loads(d["data"])
+        members = set(data["members"])
+        if len(members) < 2:
+            continue
+        # from the decision until the strike, no member starts avoiding another member
+        # (the first to strike leaves the coalition; its partners, one tick from their
+        # own strike, may then see it as traffic)
+        window = conflicts[(conflicts["t"] >= d["t"])
+                           & (conflicts["t"] < data["strike_t"] - 0.2)]
+        pair = window["uav"].isin(members) & window["other"].isin(members)
+        assert not pair.any()
+
+
+def test_strike_groups_follow_the_phase():
+    from scenarios.search_prosecute import _strike_groups
+
+    sc = load(AVOID)
+    built = sc.kind.build(sc)
+    w = built.world
+    f = w.fleet
+    s = f.live()
+    f.phase[s[:3]] = [COMMITTED, STRIKE, SEARCH]
+    f.task[s[:3]] = [7, 7, 7]
+    _strike_groups(w, 0.0)
+    assert f.group[s[:3]].tolist() == [7, 7, -1]
+    assert np.all(f.group[s[3:]] == -1)
+
+
+def test_avoidance_needs_r_des():
+    with pytest.raises(ScenarioError, match=r"avoidance\.r_des"):
+        load(SCENARIOS / "search-prosecute-10x10.toml", {"avoidance.method": "rca2d"})
