@@ -12,7 +12,7 @@ from agents.coalition import ALGORITHMS
 from agents.mission.prosecution import Prosecution
 from agents.mission.protocol import Mission, Timing
 from agents.mission.search import RandomSearch
-from agents.mission.state import COMMITTED, STRIKE, TRACK, attach_mission_columns
+from agents.mission.state import COMMITTED, SEARCH, STRIKE, TRACK, attach_mission_columns
 from agents.targets import MOTIONS, Region, Targets
 from desim.metrics import NearMissMonitor
 from desim.world import World
@@ -113,6 +113,10 @@ SCHEMA = {
                                 "and search (6.3)"),
             "r_des": Field("length", None, positive=True, doc="desired separation"),
             "lam": Field("float", 0.5, nonnegative=True, doc="gain lambda of Eq. 2.8"),
+            "busy_stand_on": Field("bool", False,
+                                   doc="UAVs holding, committed or striking for a coalition "
+                                       "keep their course and the others avoid them "
+                                       "(false: everyone avoids, the thesis' priority)"),
         },
         doc="collision avoidance among the UAVs (6.3); they sense each other within "
             "uav.sensor_range",
@@ -256,7 +260,7 @@ def build(sc: Scenario) -> Built:
     watch = av["method"] != "none" or si["metrics"]["near_miss"] is not None
     if watch:
         world.fleet.add_column("group", (), np.int64, -1)
-        world.add_hook(_strike_groups)
+        world.add_hook(_stand_on_groups if av["busy_stand_on"] else _strike_groups)
     if av["method"] != "none":
         world.add_behaviour(Avoidance(av["method"], r_des=av["r_des"], lam=av["lam"]))
     near = None
@@ -290,6 +294,14 @@ def _strike_groups(world: World, t: float) -> None:
     s = f.live()
     busy = np.isin(f.phase[s], (COMMITTED, STRIKE, TRACK)) & (f.task[s] >= 0)
     f.group[s] = np.where(busy, f.task[s], -1)
+
+
+def _stand_on_groups(world: World, t: float) -> None:
+    """:func:`_strike_groups`, and UAVs busy for a coalition do not deviate (stand on)."""
+    _strike_groups(world, t)
+    f = world.fleet
+    s = f.live()
+    f.cooperative[s] = f.phase[s] == SEARCH
 
 
 def _other_groups(world: World, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

@@ -66,3 +66,21 @@ def test_strike_groups_follow_the_phase():
 def test_avoidance_needs_r_des():
     with pytest.raises(ScenarioError, match=r"avoidance\.r_des"):
         load(SCENARIOS / "search-prosecute-10x10.toml", {"avoidance.method": "rca2d"})
+
+
+def test_busy_uavs_stand_on():
+    res = run(load(AVOID, {"avoidance.busy_stand_on": True}))
+    tr = res.to_pandas()
+    conflicts = tr[tr["kind"] == "conflict"]
+    assert len(conflicts) > 0  # the searchers still avoid
+    # a UAV that answered a request (hold) keeps its course until its go-ahead or release:
+    # none of its conflicts start between its proposal and its go-ahead
+    proposals = tr[tr["kind"] == "proposal"]
+    go = tr[tr["kind"] == "go_ahead"]
+    for uav, g in go.groupby("uav"):
+        for t_go in g["t"]:
+            t_prop = proposals[(proposals["uav"] == uav) & (proposals["t"] <= t_go)]["t"].max()
+            mine = conflicts[(conflicts["uav"] == uav) & (conflicts["t"] > t_prop + 0.2)
+                             & (conflicts["t"] < t_go)]
+            assert mine.empty
+    assert res.summary["percent_completed"] == 100.0
