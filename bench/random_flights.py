@@ -329,14 +329,16 @@ def _two_laws(files: dict[str, tuple], seeds: int, workers: int, title: str) -> 
     jobs = [{"file": path, "avoidance.method": m, "scenario.seed": s}
             for path in files for m in ("rca3d_i", "rca3d_o") for s in range(1, seeds + 1)]
     cells = _cells(jobs, _many(jobs, workers), ("file", "avoidance.method"))
-    print(f"{title}, {seeds} seeds (thesis in brackets)\n")
+    print(f"{title}, {seeds} seeds (thesis in square brackets; in parentheses, the near "
+          "misses of pairs that met at an entry)\n")
     print("| case | NM RCA-3D-I | NM RCA-3D-O | eff. RCA-3D-I % | eff. RCA-3D-O % |")
     print("|---|---|---|---|---|")
     for path, (case, a, b, c, d) in files.items():
         ri, ro = cells[(path, "rca3d_i")], cells[(path, "rca3d_o")]
-        print(f"| {case} | {_mean(ri, 'near_misses'):.2f} ({a}) | "
-              f"{_mean(ro, 'near_misses'):.2f} ({b}) | {_mean(ri, 'efficiency'):.2f} ({c}) | "
-              f"{_mean(ro, 'efficiency'):.2f} ({d}) |")
+        print(f"| {case} | {_mean(ri, 'near_misses'):.2f} "
+              f"({_mean(ri, 'near_misses_at_entry'):.2f}) [{a}] | "
+              f"{_mean(ro, 'near_misses'):.2f} ({_mean(ro, 'near_misses_at_entry'):.2f}) [{b}] | "
+              f"{_mean(ri, 'efficiency'):.2f} [{c}] | {_mean(ro, 'efficiency'):.2f} [{d}] |")
 
 
 FILES = ROOT / "scenarios" / "files"
