@@ -279,7 +279,8 @@ def build(sc: Scenario) -> Built:
         for reason in ("duplicate", "ttl", "not_invariant", "out_of_range", "lost", "failed"):
             out[f"dropped_{reason}"] = int(drops.get(reason, 0))
         out["uavs"] = len(uavs)
-        out["near_misses"] = near.count if near is not None else 0
+        if near is not None:  # only when metrics.near_miss is set
+            out["near_misses"] = near.count
         out["conflicts"] = world.trace.count("conflict")
         return out
 
