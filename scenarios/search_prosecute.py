@@ -12,7 +12,7 @@ from agents.coalition import ALGORITHMS
 from agents.mission.prosecution import Prosecution
 from agents.mission.protocol import Mission, Timing
 from agents.mission.search import RandomSearch
-from agents.mission.state import COMMITTED, SEARCH, STRIKE, TRACK, attach_mission_columns
+from agents.mission.state import COMMITTED, HOLD, STRIKE, TRACK, attach_mission_columns
 from agents.targets import MOTIONS, Region, Targets
 from desim.metrics import NearMissMonitor
 from desim.world import World
@@ -22,6 +22,9 @@ from scenarios.errors import ScenarioError
 from scenarios.kinds import Built, Kind, register
 from scenarios.loader import Scenario
 from scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
+
+#: ``avoidance.stand_on``: the mission phases whose UAVs keep their course.
+STAND_ON = {"none": (), "striking": (STRIKE, TRACK), "busy": (HOLD, COMMITTED, STRIKE, TRACK)}
 
 SCHEMA = {
     "scenario": scenario_section(dt=0.1, duration=True),
@@ -113,10 +116,11 @@ SCHEMA = {
                                 "and search (6.3)"),
             "r_des": Field("length", None, positive=True, doc="desired separation"),
             "lam": Field("float", 0.5, nonnegative=True, doc="gain lambda of Eq. 2.8"),
-            "busy_stand_on": Field("bool", False,
-                                   doc="UAVs holding, committed or striking for a coalition "
-                                       "keep their course and the others avoid them "
-                                       "(false: everyone avoids, the thesis' priority)"),
+            "stand_on": Field("str", "none", choices=tuple(STAND_ON),
+                              doc="who keeps its course while the others avoid it: none "
+                                  "(everyone avoids, the thesis' priority), striking "
+                                  "(UAVs on their strike path) or busy (also those "
+                                  "holding or committed for a coalition)"),
         },
         doc="collision avoidance among the UAVs (6.3); they sense each other within "
             "uav.sensor_range",
@@ -260,7 +264,8 @@ def build(sc: Scenario) -> Built:
     watch = av["method"] != "none" or si["metrics"]["near_miss"] is not None
     if watch:
         world.fleet.add_column("group", (), np.int64, -1)
-        world.add_hook(_stand_on_groups if av["busy_stand_on"] else _strike_groups)
+        world.add_hook(_strike_groups if av["stand_on"] == "none" else
+                       lambda wd, t, keep=STAND_ON[av["stand_on"]]: _stand_on_groups(wd, t, keep))
     if av["method"] != "none":
         world.add_behaviour(Avoidance(av["method"], r_des=av["r_des"], lam=av["lam"]))
     near = None
@@ -297,12 +302,12 @@ def _strike_groups(world: World, t: float) -> None:
     f.group[s] = np.where(busy, f.task[s], -1)
 
 
-def _stand_on_groups(world: World, t: float) -> None:
-    """:func:`_strike_groups`, and UAVs busy for a coalition do not deviate (stand on)."""
+def _stand_on_groups(world: World, t: float, phases: tuple[int, ...]) -> None:
+    """:func:`_strike_groups`, and UAVs in ``phases`` do not deviate (they stand on)."""
     _strike_groups(world, t)
     f = world.fleet
     s = f.live()
-    f.cooperative[s] = f.phase[s] == SEARCH
+    f.cooperative[s] = ~np.isin(f.phase[s], phases)
 
 
 def _other_groups(world: World, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

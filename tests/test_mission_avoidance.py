@@ -69,7 +69,7 @@ def test_avoidance_needs_r_des():
 
 
 def test_busy_uavs_stand_on():
-    res = run(load(AVOID, {"avoidance.busy_stand_on": True}))
+    res = run(load(AVOID, {"avoidance.stand_on": "busy"}))
     tr = res.to_pandas()
     conflicts = tr[tr["kind"] == "conflict"]
     assert len(conflicts) > 0  # the searchers still avoid
@@ -84,3 +84,17 @@ def test_busy_uavs_stand_on():
                              & (conflicts["t"] < t_go)]
             assert mine.empty
     assert res.summary["percent_completed"] == 100.0
+
+
+def test_striking_uavs_stand_on():
+    res = run(load(AVOID, {"avoidance.stand_on": "striking"}))
+    tr = res.to_pandas()
+    conflicts = tr[tr["kind"] == "conflict"]
+    go = tr[tr["kind"] == "go_ahead"]
+    strikes = tr[tr["kind"].isin(["strike", "abort"])]
+    assert len(conflicts) > 0
+    for _, g in go.iterrows():  # from its go-ahead to its strike (or abort) a UAV never avoids
+        end = strikes[(strikes["uav"] == g["uav"]) & (strikes["t"] >= g["t"])]["t"].min()
+        mine = conflicts[(conflicts["uav"] == g["uav"]) & (conflicts["t"] > g["t"] + 0.2)
+                         & (conflicts["t"] < end)]
+        assert mine.empty
