@@ -235,7 +235,7 @@ def test_algorithm_2_2_circles_a_point_abeam_at_twice_the_radius(tmp_path):
 def test_traffic_and_avoidance_runs_are_deterministic(tmp_path):
     over = {"scenario.duration": 40.0, "traffic.count": 40}
     a = run(load(SCENARIOS / "table-6.1.toml", over), tmp_path / "a")
-    b = run(load(SCENARIOS / "table-6.1.toml", over), tmp_path / "b")
+    run(load(SCENARIOS / "table-6.1.toml", over), tmp_path / "b")
     assert a.summary["conflicts"] > 0
     for name in ("trace.parquet", "states.parquet"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
