@@ -4,6 +4,7 @@ Usage::
 
     python bench/rendezvous.py table     [--seeds 30] [--workers 2] [--set KEY=VALUE ...]
     python bench/rendezvous.py protocols [--seeds 30] [--workers 2]   # Figs. 6.6-6.9
+    python bench/rendezvous.py figure    [--seed 1] [--out PNG]          # Fig. 6.13
 
 Each seed runs ``scenarios/files/table-6.1.toml`` twice, with the members
 avoiding the traffic (RCA-2D) and without (``avoidance.method = "none"``); the
@@ -111,9 +112,49 @@ def protocols(seeds: int, workers: int) -> None:
               f"{mean([r['wanderers'] for r in rows]):.1f} | {len(rows) - len(met)} |")
 
 
+def figure(seed: int, out: Path, count: int = 40) -> None:
+    """Fig. 6.13: the members' paths through the traffic with and without avoidance."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from desim.atomic import atomic_path
+
+    fig, ax = plt.subplots(figsize=(7, 7))
+    for method, style in (("none", "-"), ("rca2d", "--")):
+        res = run(scenarios.load(FILE, {"traffic.count": count, "avoidance.method": method,
+                                        "scenario.seed": seed, "trace.sample_every": 0.5}))
+        st = res.states.to_pandas()
+        for k, (uav, track) in enumerate(st[st["uav"] <= 4].groupby("uav")):
+            ax.plot(track["x"], track["y"], style, color=f"C{k}", lw=1.2,
+                    label=f"U{uav} {'with' if method == 'rca2d' else 'without'} avoidance")
+        s = res.summary
+        print(f"{method}: rendezvous at {s['rendezvous_time_s']:.1f} s, spread "
+              f"{s['arrival_spread_s']:.1f} s, near misses {s['near_misses']}, "
+              f"conflicts {s['conflicts']}")
+    ax.plot(0, 0, "k+", ms=12)
+    ax.set_aspect("equal")
+    ax.set_xlim(-1000, 1000)
+    ax.set_ylim(-1000, 1000)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"4 UAVs meeting through {count} crossing UAVs (seed {seed}); "
+                 "solid: without avoidance, dashed: RCA-2D", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
+    ax.grid(True, lw=0.3)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, format="png", dpi=120)
+    plt.close(fig)
+    print(out)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("study", choices=("table", "protocols"))
+    p.add_argument("study", choices=("table", "protocols", "figure"))
+    p.add_argument("--seed", type=int, default=1, help="figure: the seed")
+    p.add_argument("--out", type=Path, default=ROOT / "docs" / "figures" / "fig-6.13.png",
+                   help="figure: the PNG to write")
     p.add_argument("--seeds", type=int, default=30)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--counts", type=int, nargs="+", default=list(THESIS))
@@ -123,6 +164,8 @@ def main() -> None:
     EXTRA.update(scenarios.parse_overrides(a.set))
     if a.study == "protocols":
         protocols(a.seeds, a.workers)
+    elif a.study == "figure":
+        figure(a.seed, a.out)
     else:
         table(a.seeds, a.workers, a.counts)
 
