@@ -41,7 +41,8 @@ SCHEMA = {
             "protocol": Field("str", "average", choices=PROTOCOLS,
                               doc="consensus: average (Eq. 6.5) or midrange (Eq. 6.13)"),
             "gain": Field("float", 1.0, positive=True,
-                          doc="speed change per second per s of ETA difference, (m/s^2)/s"),
+                          doc="speed change per second per s of ETA difference, (m/s^2)/s "
+                              "(SI whatever units.length says)"),
             "v_min": Field("speed", REQUIRED, positive=True, doc="lower speed bound (Eq. 6.6)"),
             "v_max": Field("speed", REQUIRED, positive=True, doc="upper speed bound (Eq. 6.6)"),
             "speed": Field("speed", None, positive=True,
