@@ -123,6 +123,11 @@ def _validate(c: Checked, src: str) -> None:
     if rv["random_members"] and rv["box"] is None:
         raise ScenarioError(src, "rendezvous.box",
                             "a positive length (rendezvous.random_members is set)")
+    if rv["random_members"] and rv["box"] <= 2 * FAR * rv["r_min"]:
+        raise ScenarioError(src, "rendezvous.box",
+                            f"more than {2 * FAR:g} x rendezvous.r_min "
+                            f"({2 * FAR * rv['r_min']:g}): random starts lie at least "
+                            f"{FAR:g} turn radii from the point", rv["box"])
     if (tr["count"] or rv["edge_members"]) and tr["side"] is None:
         raise ScenarioError(src, "traffic.side", "a positive length (traffic or edge members)")
     if tr["count"] and tr["speed"] is None:

@@ -176,6 +176,7 @@ def test_traffic_flies_straight_edge_to_edge():
     ({"rendezvous.v_min": 25.0}, "rendezvous.v_min"),
     ({"rendezvous.random_members": 0}, "members"),
     ({"rendezvous.protocol": "median"}, "rendezvous.protocol"),
+    ({"rendezvous.box": 500.0}, "rendezvous.box"),
 ])
 def test_bad_rendezvous_keys(over, key):
     with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
