@@ -121,11 +121,10 @@ class MovingPoint:
 
 @dataclass
 class RendezvousArrival:
-    """A member's arrival: time (s), id, and ETA at the start (s)."""
+    """A member's arrival: time (s) and id."""
 
     t: float
     uav: int
-    eta0: float
 
 
 @dataclass
@@ -256,16 +255,14 @@ class Rendezvous:
         """
         pos, psi = f.pos[slots], f.heading[slots]
         n = slots.size
-        lengths = {}
-        for side in (1, -1):  # a new choice needs the point half the radius clear of
-            for tol in (0.5 * self.radius, self.radius):  # the circle; a kept one, all of it
-                lengths[side, tol] = turn_straight_length(
-                    pos, psi, target, self.r_min, side=np.full(n, side), tolerance=tol)
-        left, t_left = lengths[1, 0.5 * self.radius]
-        right, t_right = lengths[-1, 0.5 * self.radius]
         prev = f.rv_turn[slots]
-        left = np.where(prev > 0, lengths[1, self.radius][0], left)
-        right = np.where(prev < 0, lengths[-1, self.radius][0], right)
+        # a new choice needs the point half the radius clear of the circle; a kept one, all of it
+        half, full = 0.5 * self.radius, self.radius
+        left, t_left = turn_straight_length(pos, psi, target, self.r_min, side=np.ones(n, np.int64),
+                                            tolerance=np.where(prev > 0, full, half))
+        right, t_right = turn_straight_length(pos, psi, target, self.r_min,
+                                              side=-np.ones(n, np.int64),
+                                              tolerance=np.where(prev < 0, full, half))
         keep_left = (prev > 0) & np.isfinite(left) & (left <= right + self.r_min)
         keep_right = (prev < 0) & np.isfinite(right) & (right <= left + self.r_min)
         take_left = keep_left | (~keep_right & (left <= right))
@@ -288,7 +285,7 @@ class Rendezvous:
             done = slots[gap <= self.radius]
             for s in done.tolist():
                 uid = int(f.ids[s])
-                self.arrivals.append(RendezvousArrival(t, uid, self.eta0.get(uid, math.nan)))
+                self.arrivals.append(RendezvousArrival(t, uid))
                 world.trace.event(t, "rendezvous_arrive", uav=uid,
                                   data={"speed": float(f.speed[s])})
             if done.size:
@@ -312,8 +309,7 @@ class Rendezvous:
         fi = consensus_update(eta, pairs, self.protocol)
         speed = np.clip(f.speed[slots] + self.gain * fi * world.dt, self.v_min, self.v_max)
         wander = (speed <= self.v_min) & (fi < 0)  # Rule 2: held at v_min, still early
-        for uid in f.ids[slots[wander]].tolist():
-            self.wandered.add(int(uid))
+        self.wandered.update(f.ids[slots[wander]].tolist())
         f.speed[slots] = speed
         f.turn_rate_max[slots] = speed / self.r_min
         f.vel[slots, 0] = speed * np.cos(f.heading[slots])
@@ -360,10 +356,6 @@ class Rendezvous:
         return accel, active
 
     # -- results -----------------------------------------------------------
-    def current(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """This tick's flying members: ids, ETAs (s) and whether each wanders."""
-        return self._slot_ids, self._eta, self._wander
-
     @property
     def spread(self) -> float:
         """Spread of the arrival times (last minus first), s; NaN before two arrivals."""

@@ -88,7 +88,3 @@ class CrossTraffic:
         world.remove(done)
         for _ in range(done.size):
             self._spawn(world)
-
-    def is_traffic(self, ids: np.ndarray) -> np.ndarray:
-        """Which of ``ids`` are traffic UAVs."""
-        return np.isin(np.asarray(ids), np.fromiter(self._ids, np.int64, len(self._ids)))

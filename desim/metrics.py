@@ -33,8 +33,8 @@ class NearMissMonitor:
     kind : str
         Trace event kind of an entry (``collision`` for a collision ball).
     select : callable, optional
-        ``select(world, lo, hi) -> bool array``: which pairs (by UAV id) to
-        watch; the others are neither traced nor counted. Default: all.
+        ``select(world, slot_a, slot_b) -> bool array``: which pairs (by fleet
+        slot) to watch; the others are neither traced nor counted. Default: all.
     """
 
     def __init__(
@@ -66,7 +66,8 @@ class NearMissMonitor:
         a, b = ids[pairs[:, 0]], ids[pairs[:, 1]]
         lo, hi = np.minimum(a, b), np.maximum(a, b)
         if self.select is not None:
-            watch = np.asarray(self.select(world, lo, hi), dtype=bool)
+            watch = np.asarray(self.select(world, slots[pairs[:, 0]], slots[pairs[:, 1]]),
+                               dtype=bool)
             pairs, lo, hi = pairs[watch], lo[watch], hi[watch]
             if pairs.size == 0:
                 self._inside = np.empty(0, np.int64)

@@ -201,8 +201,9 @@ def build(sc: Scenario) -> Built:
     member_ids = np.array(members, dtype=np.int64)
     near = None
     if si["metrics"]["near_miss"] is not None:
-        def member_and_traffic(world: World, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-            return np.isin(lo, member_ids) != np.isin(hi, member_ids)
+        def member_and_traffic(world: World, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            ids = world.fleet.ids
+            return np.isin(ids[a], member_ids) != np.isin(ids[b], member_ids)
 
         near = NearMissMonitor(si["metrics"]["near_miss"], select=member_and_traffic)
         world.add_hook(near)

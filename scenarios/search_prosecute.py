@@ -310,12 +310,10 @@ def _stand_on_groups(world: World, t: float, phases: tuple[int, ...]) -> None:
     f.cooperative[s] = ~np.isin(f.phase[s], phases)
 
 
-def _other_groups(world: World, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Near-miss pairs that count: not two members striking the same target together."""
-    f = world.fleet
-    g_lo = f.group[[f.slot(u) for u in lo.tolist()]]
-    g_hi = f.group[[f.slot(u) for u in hi.tolist()]]
-    return (g_lo < 0) | (g_lo != g_hi)
+def _other_groups(world: World, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Near-miss pairs (fleet slots) that count: not two members striking one target together."""
+    g_a, g_b = world.fleet.group[a], world.fleet.group[b]
+    return (g_a < 0) | (g_a != g_b)
 
 
 KIND = register(Kind("search_prosecute", SCHEMA, build, _validate,

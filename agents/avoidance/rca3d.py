@@ -25,7 +25,7 @@ _OUT, _OUT_SPLIT, _IN = 0, 1, 2
 
 
 def _rows(a: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(np.broadcast_to(a, np.shape(a)), dtype=np.float64)
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 def collision_plane_normal(vj: np.ndarray, dp: np.ndarray, vi: np.ndarray) -> np.ndarray:

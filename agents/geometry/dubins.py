@@ -36,7 +36,7 @@ AHEAD_TOL = 1e-9
 
 def turn_straight_length(
     pos: np.ndarray, heading: np.ndarray, target: np.ndarray, r_min: np.ndarray,
-    *, side: np.ndarray | None = None, tolerance: float = 0.0,
+    *, side: np.ndarray | None = None, tolerance: np.ndarray | float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Length of the turn-then-straight path to ``target`` and the sense of its turn.
 
@@ -51,8 +51,9 @@ def turn_straight_length(
         Force the sense of the turn (+1 counter-clockwise, -1 clockwise) instead
         of the target's side; a circle that contains the target then gives
         ``inf``.
-    tolerance : float, m
-        A target less than this far inside a circle counts as on it: the path
+    tolerance : float or ndarray, m
+        (One per row, or one for all.) A target less than this far inside a
+        circle counts as on it: the path
         then goes round that circle and passes the target within
         ``tolerance`` (for a UAV that arrives within that distance). 0: the
         exact rule.
