@@ -54,8 +54,12 @@ UAV_FIELDS = {
     "sensor_range": Field("length", REQUIRED, positive=True, doc="sensor range"),
     "homing_gain": Field("float", 1.0, positive=True,
                          doc="proportional homing gain near the desired heading, 1/s"),
-    "model": Field("str", "auto", choices=("auto", "kinematic2d", "kinematic3d"),
-                   doc="vehicle model; auto: 3-D when the law or the geometry is"),
+    "model": Field("str", "auto",
+                   choices=("auto", "kinematic2d", "kinematic3d", "flying_wing", "flying_wing2d",
+                            "flying_wing3d"),
+                   doc="vehicle model; auto: kinematic, 3-D when the law or the geometry is; "
+                       "flying_wing: the 6-DoF UAV of Ch. 3, spatial autopilot when the law "
+                       "or the geometry is 3-D"),
 }
 
 AVOIDANCE = Section(
@@ -85,14 +89,18 @@ NO_R_DES = ("none", "sgt")
 #: Laws that command accelerations out of the horizontal plane.
 THREE_D_METHODS = ("rca3d_o", "rca3d_i", "rca3d_o_split")
 
+#: Vehicle models that keep a UAV at the altitude it entered at.
+PLANAR_MODELS = ("kinematic2d", "flying_wing2d")
+
+#: What to set instead of a planar model when the law or the geometry is 3-D.
+SPATIAL_CHOICES = '"kinematic3d", "flying_wing3d", "flying_wing" or "auto"'
+
 
 def check_planar_law(c: Checked, src: str) -> None:
-    """Refuse ``uav.model = "kinematic2d"`` with a 3-D avoidance law."""
-    if c.given["uav"]["model"] == "kinematic2d" and c.given["avoidance"]["method"] in (
-        THREE_D_METHODS
-    ):
-        raise ScenarioError(src, "uav.model", '"kinematic3d" or "auto" for a 3-D law',
-                            "kinematic2d")
+    """Refuse a planar ``uav.model`` with a 3-D avoidance law."""
+    model = c.given["uav"]["model"]
+    if model in PLANAR_MODELS and c.given["avoidance"]["method"] in THREE_D_METHODS:
+        raise ScenarioError(src, "uav.model", f"{SPATIAL_CHOICES} for a 3-D law", model)
 
 
 def check_r_des(c: Checked, src: str) -> None:
@@ -104,12 +112,14 @@ def check_r_des(c: Checked, src: str) -> None:
 
 
 def vehicle_model(given: dict[str, Any], three_d_geometry: bool) -> str:
-    """``uav.model`` as set, or, for "auto", 3-D when the law or the geometry needs it."""
+    """``uav.model`` as set; for "auto" (kinematic) and "flying_wing" (6-DoF), the
+    3-D variant when the law or the geometry needs it."""
     choice = given["uav"]["model"]
-    if choice != "auto":
+    if choice not in ("auto", "flying_wing"):
         return choice
     three_d = given["avoidance"]["method"] in THREE_D_METHODS or three_d_geometry
-    return "kinematic3d" if three_d else "kinematic2d"
+    base = "kinematic" if choice == "auto" else "flying_wing"
+    return f"{base}3d" if three_d else f"{base}2d"
 
 
 def add_guidance(world: World, si: dict[str, Any], model: str) -> None:
@@ -123,4 +133,4 @@ def add_guidance(world: World, si: dict[str, Any], model: str) -> None:
         Avoidance(av["method"], r_des=av["r_des"] or 1.0, lam=av["lam"], r_nm=r_nm,
                   delay_resolution=av["delay_resolution"])
     )
-    world.add_behaviour(Homing(gain=uav["homing_gain"], planar=model == "kinematic2d"))
+    world.add_behaviour(Homing(gain=uav["homing_gain"], planar=model in PLANAR_MODELS))

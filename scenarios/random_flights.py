@@ -11,7 +11,9 @@ from desim.metrics import NearMissMonitor, efficiency
 from desim.world import World
 from scenarios.common import (
     AVOIDANCE,
+    PLANAR_MODELS,
     SENSING,
+    SPATIAL_CHOICES,
     TRACE,
     UAV_FIELDS,
     UNITS,
@@ -100,10 +102,10 @@ def _validate(c: Checked, src: str) -> None:
         n = "uav.speeds" if u["speeds"] is not None else "a uav.speeds list"
         raise ScenarioError(src, "uav.turn_rates_max_deg", f"one rate for each of {n}",
                             u["turn_rates_max_deg"])
-    if c.given["uav"]["model"] == "kinematic2d" and (rf["altitude_band"] > 0 or rf["h"] != 0):
+    model = c.given["uav"]["model"]
+    if model in PLANAR_MODELS and (rf["altitude_band"] > 0 or rf["h"] != 0):
         key = "random_flights.h" if rf["h"] != 0 else "random_flights.altitude_band"
-        raise ScenarioError(src, "uav.model", f'"kinematic3d" or "auto" ({key} is not zero)',
-                            "kinematic2d")
+        raise ScenarioError(src, "uav.model", f"{SPATIAL_CHOICES} ({key} is not zero)", model)
     check_planar_law(c, src)
     check_r_des(c, src)
 

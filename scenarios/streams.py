@@ -12,7 +12,9 @@ from desim.metrics import MinSeparation, NearMissMonitor, efficiency
 from desim.world import World
 from scenarios.common import (
     AVOIDANCE,
+    PLANAR_MODELS,
     SENSING,
+    SPATIAL_CHOICES,
     TRACE,
     UAV_FIELDS,
     UNITS,
@@ -96,11 +98,12 @@ def _validate(c: Checked, src: str) -> None:
                                 f"a positive time in s (streams[{k}].count is {st['count']})",
                                 st["interval"])
     z = _altitudes(c.given)
-    if c.given["uav"]["model"] == "kinematic2d" and len(set(z)) > 1:
+    model = c.given["uav"]["model"]
+    if model in PLANAR_MODELS and len(set(z)) > 1:
         k = next(i for i, v in enumerate(z) if v != z[0])
         raise ScenarioError(src, "uav.model",
-                            f'"kinematic3d" or "auto" (streams[{k}].origin is at another '
-                            "altitude)", "kinematic2d")
+                            f"{SPATIAL_CHOICES} (streams[{k}].origin is at another altitude)",
+                            model)
     check_planar_law(c, src)
     check_r_des(c, src)
 

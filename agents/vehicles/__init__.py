@@ -11,12 +11,16 @@ inside one tick), so callers never change.
 from __future__ import annotations
 
 from agents.vehicles.base import VehicleModel
+from agents.vehicles.flying_wing import FlyingWing, FlyingWing2D, FlyingWing3D
 from agents.vehicles.kinematic2d import Kinematic2D
 from agents.vehicles.kinematic3d import Kinematic3D
 
 MODELS: dict[str, type[VehicleModel]] = {
     "kinematic2d": Kinematic2D,
     "kinematic3d": Kinematic3D,
+    "flying_wing2d": FlyingWing2D,
+    "flying_wing3d": FlyingWing3D,
 }
 
-__all__ = ["MODELS", "Kinematic2D", "Kinematic3D", "VehicleModel"]
+__all__ = ["MODELS", "FlyingWing", "FlyingWing2D", "FlyingWing3D", "Kinematic2D", "Kinematic3D",
+           "VehicleModel"]
