@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from agents.fleet import Fleet
 from agents.vehicles import MODELS
-from agents.vehicles.airframe import G, Airframe, trim
+from agents.vehicles.airframe import Airframe, G, trim
 from agents.vehicles.autopilot import Gains
 from agents.vehicles.flying_wing import (
     N_REF,
@@ -90,7 +90,7 @@ def _state(draw_or_rng):
     x[3:6] = rng.uniform(-1, 1, 3)
     x[6:9] = rng.uniform(-1, 1, 3)
     x[9:12] = rng.uniform(-100, 100, 3)
-    x[12:15] = rng.uniform(-0.3, 0.3, 3) + (0, 0, 1.0)
+    x[12:15] = rng.uniform(-0.3, 0.3, 3) + np.array([0.0, 0.0, 1.0])
     x[15:24] = rng.uniform(-1, 1, 9)
     return x
 

@@ -42,7 +42,7 @@ from dataclasses import fields
 import numpy as np
 
 from agents.fleet import Fleet
-from agents.vehicles.airframe import G, Airframe, Trim, trim
+from agents.vehicles.airframe import Airframe, G, Trim, trim
 from agents.vehicles.autopilot import Gains
 from desim.jit import kernel
 
