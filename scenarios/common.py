@@ -54,6 +54,10 @@ UAV_FIELDS = {
     "sensor_range": Field("length", REQUIRED, positive=True, doc="sensor range"),
     "homing_gain": Field("float", 1.0, positive=True,
                          doc="proportional homing gain near the desired heading, 1/s"),
+    "homing_tolerance": Field("length", 0.0, nonnegative=True,
+                              doc="a destination less than this inside the near turning "
+                                  "circle counts as on it (0: Algorithm 2.2 as printed; "
+                                  "the arrival radius removes its sliding orbit)"),
     "model": Field("str", "auto",
                    choices=("auto", "kinematic2d", "kinematic3d", "flying_wing", "flying_wing2d",
                             "flying_wing3d"),
@@ -133,4 +137,5 @@ def add_guidance(world: World, si: dict[str, Any], model: str) -> None:
         Avoidance(av["method"], r_des=av["r_des"] or 1.0, lam=av["lam"], r_nm=r_nm,
                   delay_resolution=av["delay_resolution"])
     )
-    world.add_behaviour(Homing(gain=uav["homing_gain"], planar=model in PLANAR_MODELS))
+    world.add_behaviour(Homing(gain=uav["homing_gain"], planar=model in PLANAR_MODELS,
+                               tolerance=uav["homing_tolerance"]))

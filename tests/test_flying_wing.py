@@ -210,14 +210,22 @@ def test_spatial_autopilot_follows_pitch_and_turn_rate_demands():
     assert np.abs(turn["V"] - 12.0).max() < 0.3
 
 
-def test_altitude_gain_read_as_radians_does_not_settle():
-    # why autopilot.Gains reads kp_h, ki_h as degrees per metre
-    rad = dataclasses.replace(Gains(), kp_h=5.0, ki_h=0.5)
-    r = fly("planar", lambda t: (d(10.0), 0.0), 20.0, gains=rad)
-    late = r["t"] > 10.0
-    assert np.ptp(r["h"][late]) > 1.0
-    ok = fly("planar", lambda t: (d(10.0), 0.0), 20.0)
-    assert np.ptp(ok["h"][ok["t"] > 10.0]) < 0.05
+def test_altitude_gains_per_degree_settle_and_per_radian_limit_cycle():
+    # why autopilot.Gains reads kp_h, ki_h of 3.3.1 as degrees per metre: per radian
+    # the loop limit-cycles, and the turn rate at a held bank swings (against the
+    # smooth transient of Fig. 3.6(b))
+    def bank(t):
+        return d(10.0), 0.0
+
+    calm = fly("planar", bank, 20.0)
+    late = calm["t"] > 10.0
+    assert np.ptp(calm["h"][late]) < 0.05
+    assert np.ptp(np.degrees(calm["turn_rate"][late])) < 0.2
+    per_radian = dataclasses.replace(Gains(), kp_h=5.0, ki_h=0.5)
+    cycling = fly("planar", bank, 20.0, gains=per_radian)
+    assert np.ptp(cycling["h"][late]) > 1.0
+    assert np.ptp(np.degrees(cycling["turn_rate"][late])) > 10.0
+    assert np.abs(cycling["elevator"]).max() == pytest.approx(d(40.0))
 
 
 # -- as a fleet vehicle model ----------------------------------------------------------

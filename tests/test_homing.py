@@ -92,3 +92,46 @@ def _ctx(w):
     w.start()
     w.env.run(until=1e-9)
     return w.ctx
+
+
+def _first_arrival(tol, planar, pos, vel_dir, dest, V=12.0, w=math.radians(10.0), dt=0.1,
+                   seconds=150.0, radius=5.0):
+    """First time within ``radius`` of ``dest`` under homing alone (None: never)."""
+    w_ = World(dt=dt, model="kinematic2d" if planar else "kinematic3d")
+    u = np.asarray(vel_dir, float) / np.linalg.norm(vel_dir)
+    w_.spawn(id=1, pos=pos, vel=V * u, heading=math.atan2(u[1], u[0]), speed=V,
+             turn_rate_max=w, sensor_range=1.0, dest=dest)
+    w_.add_behaviour(Homing(planar=planar, tolerance=tol))
+    hit = []
+
+    def hook(world, t):
+        if not hit and np.linalg.norm(world.fleet.pos[0] - np.asarray(dest)) <= radius:
+            hit.append(t)
+
+    w_.add_hook(hook)
+    w_.run(seconds)
+    return hit[0] if hit else None
+
+
+def test_tolerance_removes_the_sliding_orbit_abeam():
+    """A destination abeam at 2 Rmin lies on the boundary of C+: as printed, the law
+    flips between C+ and C- every step and slides round the point; with the arrival
+    radius as tolerance it follows C+ and arrives after the half circle."""
+    r_min = 12.0 / math.radians(10.0)
+    args = (True, [2 * r_min, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0])
+    half_circle = math.pi * r_min / 12.0
+    assert _first_arrival(5.0, *args) == pytest.approx(half_circle, abs=1.0)
+    assert _first_arrival(0.0, *args) > 2.5 * half_circle
+
+
+def test_tolerance_removes_the_sliding_orbit_in_space():
+    """A state met in a Table 3.6 run: 12.6 m from the destination, climbing away. As
+    printed, the 3-D law loops round the destination at about 2 Rmin for over 150 s."""
+    args = (False, [-2.566, -396.288, 11.593], [7.3524, 7.5988, 5.6746], [-5.781, -399.958, 0.0])
+    assert _first_arrival(0.0, *args) is None
+    assert _first_arrival(5.0, *args) < 60.0
+
+
+def test_homing_refuses_a_negative_tolerance():
+    with pytest.raises(ValueError, match="tolerance"):
+        Homing(tolerance=-1.0)

@@ -185,7 +185,8 @@ def test_homing_kernels_match_their_source_and_the_array_formulas(seed, n, gain)
     for fn in (_home_planar, py(_home_planar)):
         dpsi, accel, active = np.empty(slots.size), np.empty((slots.size, 3)), np.empty(
             slots.size, bool)
-        fn(pos, dest, heading, speed, r_min, wmax, slots, bearing, dt, gain, dpsi, accel, active)
+        fn(pos, dest, heading, speed, r_min, wmax, slots, bearing, dt, gain, dpsi, accel, active,
+           0.0)
         assert active.tolist() == has.tolist()
         assert not accel[~has].any()
         s = slots[has]
@@ -195,7 +196,7 @@ def test_homing_kernels_match_their_source_and_the_array_formulas(seed, n, gain)
                                                           np.cos(heading[s]) * a], atol=1e-9)
     for fn in (_home_3d, py(_home_3d)):
         accel, active = np.empty((slots.size, 3)), np.empty(slots.size, bool)
-        fn(pos, vel, dest, r_min, wmax, slots, dt, gain, accel, active)
+        fn(pos, vel, dest, r_min, wmax, slots, dt, gain, accel, active, 0.0)
         assert active.tolist() == has.tolist()
         assert not accel[~has].any()
         s = slots[has]

@@ -33,6 +33,7 @@ def dubins_heading_change(
     turn_rate_max: np.ndarray,
     dt: float,
     gain: float = 1.0,
+    tolerance: float = 0.0,
 ) -> np.ndarray:
     """Heading change over one step that follows the free-terminal Dubins path.
 
@@ -54,6 +55,9 @@ def dubins_heading_change(
     dt : float, s
     gain : float, 1/s
         Gain of the proportional law near the desired heading.
+    tolerance : float, m
+        A destination less than this inside ``C+`` counts as on it
+        (:class:`Homing`).
 
     Returns
     -------
@@ -70,7 +74,7 @@ def dubins_heading_change(
     accel = np.zeros((n, 3))
     active = np.ones(n, dtype=np.bool_)
     _home_planar(pos, dest, heading, np.zeros(n), r_min, wmax, np.arange(n), bearing,
-                 float(dt), float(gain), dpsi, accel, active)
+                 float(dt), float(gain), dpsi, accel, active, float(tolerance))
     return dpsi
 
 
@@ -82,6 +86,7 @@ def dubins_accel_3d(
     turn_rate_max: np.ndarray,
     dt: float,
     gain: float = 1.0,
+    tolerance: float = 0.0,
 ) -> np.ndarray:
     """Acceleration that follows the Dubins path in the plane of velocity and destination.
 
@@ -105,6 +110,8 @@ def dubins_accel_3d(
     turn_rate_max : ndarray, rad/s
     dt : float, s
     gain : float, 1/s
+    tolerance : float, m
+        A destination less than this inside C+ counts as on it (:class:`Homing`).
 
     Returns
     -------
@@ -116,7 +123,7 @@ def dubins_accel_3d(
     active = np.ones(n, dtype=np.bool_)
     _home_3d(pos, vel, dest, _f64(np.broadcast_to(r_min, (n,))),
              _f64(np.broadcast_to(turn_rate_max, (n,))), np.arange(n), float(dt),
-             float(gain), accel, active)
+             float(gain), accel, active, float(tolerance))
     return accel
 
 
@@ -126,7 +133,7 @@ def _f64(a: np.ndarray) -> np.ndarray:
 
 @kernel
 def _home_planar(pos, dest, heading, speed, r_min, wmax, slots, bearing, dt, gain,
-                 dpsi, accel, active):  # pragma: no cover - compiled
+                 dpsi, accel, active, tol):  # pragma: no cover - compiled
     """Step 5 of 2.4.1 for ``slots`` of the arrays; ``bearing[k]`` is ``atan2(dy, dx)``.
 
     Writes, per row ``k``: the heading change ``dpsi[k]``, the lateral
@@ -158,7 +165,7 @@ def _home_planar(pos, dest, heading, speed, r_min, wmax, slots, bearing, dt, gai
         D = 1.0 if (c * dy - sn * dx) > 0.0 else -1.0  # C+ on the left
         xc = x - D * r_min[s] * sn
         yc = y + D * r_min[s] * c
-        inside = math.hypot(xc - tx, yc - ty) <= r_min[s]
+        inside = math.hypot(xc - tx, yc - ty) <= r_min[s] - tol
         if abs(err) <= step:
             d = min(max(gain * err * dt, -step), step)
         else:
@@ -171,7 +178,8 @@ def _home_planar(pos, dest, heading, speed, r_min, wmax, slots, bearing, dt, gai
 
 
 @kernel
-def _home_3d(pos, vel, dest, r_min, wmax, slots, dt, gain, accel, active):  # pragma: no cover
+def _home_3d(pos, vel, dest, r_min, wmax, slots, dt, gain, accel, active,
+             tol):  # pragma: no cover - compiled
     """Step 7 of 2.4.2 for ``slots`` of the arrays, into ``accel`` and ``active``."""
     for k in range(slots.size):
         s = slots[k]
@@ -223,7 +231,7 @@ def _home_3d(pos, vel, dest, r_min, wmax, slots, dt, gain, accel, active):  # pr
         # axis) is centred on the right of the velocity; the destination is at (dist, 0)
         if psi <= w * dt and along > 0.0:
             rate = min(gain * psi, w)
-        elif math.hypot(xc - dist, yc) <= rm:
+        elif math.hypot(xc - dist, yc) <= rm - tol:
             rate = -w
         else:
             rate = w
@@ -246,15 +254,28 @@ class Homing:
     planar : bool
         True: the heading law of Step 5 of 2.4.1 (horizontal plane). False: the
         3-D law of Step 7 of 2.4.2, in the plane of velocity and destination.
+    tolerance : float, m
+        A destination less than this inside the near turning circle C+ counts
+        as on it, so the UAV keeps turning toward it. With 0 (the thesis'
+        "strictly inside") a destination on the boundary of C+ is drifted
+        across it and back by the discrete step, the choice of circle flips
+        every tick, and the UAV circles the destination at about ``2 Rmin``
+        (a sliding orbit) until the geometry happens to let it out. Following
+        C+ with the destination up to the arrival radius inside passes within
+        the arrival radius of it, so the arrival radius is the natural value.
     """
 
     name = "homing"
     priority = PRIORITY["homing"]
     mode = MODE_HOMING
 
-    def __init__(self, gain: float = 1.0, *, planar: bool = True) -> None:
+    def __init__(self, gain: float = 1.0, *, planar: bool = True,
+                 tolerance: float = 0.0) -> None:
+        if not tolerance >= 0:
+            raise ValueError("tolerance must be non-negative")
         self.gain = float(gain)
         self.planar = bool(planar)
+        self.tolerance = float(tolerance)
 
     def command(self, ctx: TickContext, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Commands for ``rows``."""
@@ -266,8 +287,9 @@ class Homing:
             d = f.dest[s] - f.pos[s]
             bearing = np.arctan2(d[:, 1], d[:, 0])
             _home_planar(f.pos, f.dest, f.heading, f.speed, f.r_min, f.turn_rate_max, s,
-                         bearing, ctx.dt, self.gain, np.empty(s.size), accel, active)
+                         bearing, ctx.dt, self.gain, np.empty(s.size), accel, active,
+                         self.tolerance)
         else:
             _home_3d(f.pos, f.vel, f.dest, f.r_min, f.turn_rate_max, s, ctx.dt, self.gain,
-                     accel, active)
+                     accel, active, self.tolerance)
         return accel, active

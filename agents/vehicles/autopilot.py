@@ -16,7 +16,8 @@ variables command the inner, faster ones):
     and first-order actuators (Eq. 3.15).
 
 The gains are the thesis'. Where the thesis is silent (reference limits,
-integrator anti-windup, the unit of the altitude gains) the choices are ours
+integrator anti-windup, the units of the altitude gains and of the actuator
+constant) the choices are ours
 and are written down in docs/MODEL.md, "The flying wing".
 """
 
@@ -34,10 +35,13 @@ class Gains:
 
     Angle-to-angle gains are dimensionless (the same in degrees or radians).
     ``kp_h`` and ``ki_h`` turn metres of altitude error into pitch: the thesis
-    gives 5 and 0.5, read here as degrees per metre (rad/m below). Read as
-    radians per metre, the altitude loop would be about 60 times faster than
-    the pitch loop inside it and does not settle (docs/MODEL.md).
-    ``kp_v``, ``ki_v`` are throttle per m/s.
+    gives 5 and 0.5, read here as degrees per metre (rad/m below). Taken as
+    radians per metre, the altitude loop is faster than the pitch loop inside
+    it and limit-cycles by about 1.4 m after any bank command, with the
+    elevator slamming between its limits and the turn rate swinging from -3
+    to 16 deg/s at a 10 deg bank; the smooth turn-rate transient of Fig.
+    3.6(b), settled in about 2 s, rules that reading out (docs/MODEL.md, "The
+    flying wing"). ``kp_v``, ``ki_v`` are throttle per m/s.
 
     Attributes
     ----------

@@ -1,0 +1,273 @@
+"""The 6-DoF flying wing (thesis Ch. 3): autopilot responses, the random-flight tables, cost.
+
+Usage::
+
+    python bench/flying_wing.py responses [--out docs/figures]     # Figs. 3.5, 3.6, 3.13, 3.14
+    python bench/flying_wing.py tables    [--seeds 10] [--workers 2] [--only 3.5 ...]
+                                                                   # Tables 3.4-3.7, 3.9
+    python bench/flying_wing.py cost      [--sizes 20 60 200]      # integration cost
+
+``tables`` runs every cell with the flying wing (``uav.model = "flying_wing"``,
+as the scenario files set it) and again with the kinematic model of Ch. 2
+(``uav.model = "auto"``) on the same seeds, so the effect of the vehicle can be
+told from that of the geometry. Each study prints Markdown (the form of
+docs/RESULTS.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from random_flights import _ci, _many  # noqa: E402
+
+import scenarios  # noqa: E402
+from agents.vehicles.flying_wing import fly  # noqa: E402
+from desim.atomic import atomic_path  # noqa: E402
+from desim.run import run  # noqa: E402
+
+FILES = ROOT / "scenarios" / "files"
+d = math.radians
+
+#: The thesis' tables: {table: (file, counts, methods, {(count, method): (NM, eff %)})}.
+THESIS: dict[str, tuple[str, tuple, tuple, dict]] = {
+    "3.4": ("table-3.4.toml", (20, 40, 60, 80), ("none", "rca2d"),
+            {(20, "none"): (2.3, 100), (40, "none"): (8.1, 100), (60, "none"): (22.4, 100),
+             (80, "none"): (36.9, 100), (20, "rca2d"): (0, 99.999), (40, "rca2d"): (0, 99.994),
+             (60, "rca2d"): (0, 99.979), (80, "rca2d"): (0, 99.981)}),
+    "3.5": ("table-3.5.toml", (20, 40, 60), ("none", "rca2d"),
+            {(20, "none"): (218.1, 100), (40, "none"): (899.1, 100), (60, "none"): (2027.9, 100),
+             (20, "rca2d"): (0.1, 96.15), (40, "rca2d"): (1.6, 89.17),
+             (60, "rca2d"): (1.4, 89.11)}),
+    "3.6": ("table-3.6.toml", (20, 40, 60), ("rca3d_o",),
+            {(20, "rca3d_o"): (0.4, 99.92), (40, "rca3d_o"): (1.2, 99.86),
+             (60, "rca3d_o"): (2.7, 99.79)}),
+    "3.7 case 1": ("table-3.7-case1.toml", (40,), ("rca3d_o",), {(40, "rca3d_o"): (0.7, 99.75)}),
+    "3.7 case 2": ("table-3.7-case2.toml", (40,), ("rca3d_o",), {(40, "rca3d_o"): (0.7, 99.64)}),
+    "3.9": ("table-3.9.toml", (20, 40, 60), ("rca3d_o",),
+            {(20, "rca3d_o"): (0.6, 99.90), (40, "rca3d_o"): (1.5, 99.82),
+             (60, "rca3d_o"): (2.3, 99.75)}),
+}
+
+
+# -- responses (3.3.4, 3.5.4) --------------------------------------------------------
+def _pulses(t: float, levels: list[tuple[float, float]]) -> float:
+    """Piecewise-constant signal: ``levels`` of (end time, value), 0 after the last."""
+    for end, value in levels:
+        if t < end:
+            return value
+    return 0.0
+
+
+def responses(out: Path) -> None:
+    """Figs. 3.5, 3.6, 3.13, 3.14: the autopilots under bank, pitch-rate and turn-rate demands."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    deg = np.degrees
+
+    # Fig. 3.5: 3-2-1-1 bank command of +-15 deg
+    b3211 = [(3, d(15)), (5, -d(15)), (6, d(15)), (7, -d(15))]
+    r = fly("planar", lambda t: (_pulses(t, b3211), 0.0), 12.0, altitude=1725.0)
+    cmd = np.array([_pulses(t, b3211) for t in r["t"]])
+    panels = [("phi (deg)", deg(r["phi"]), deg(cmd)), ("h (m)", r["h"], None),
+              ("V (m/s)", r["V"], None), ("delta_T", r["throttle"], None),
+              ("delta_e (deg)", deg(r["elevator"]), None),
+              ("delta_a (deg)", deg(r["aileron"]), None)]
+    _panels(plt, r["t"], panels, out / "fig-3.5.png", "Fig. 3.5: 3-2-1-1 bank command, planar "
+            "autopilot (dashed: command)")
+    print("Fig. 3.5 (3-2-1-1 bank command, +-15 deg):")
+    print(f"- altitude within {np.abs(r['h'] - 1725).max():.2f} m, airspeed within "
+          f"{np.abs(r['V'] - 12).max():.3f} m/s; elevator {deg(r['elevator']).min():.1f} to "
+          f"{deg(r['elevator']).max():.1f} deg, aileron {deg(r['aileron']).min():.1f} to "
+          f"{deg(r['aileron']).max():.1f} deg, throttle {r['throttle'].min():.3f} to "
+          f"{r['throttle'].max():.3f}")
+    held = (r["t"] > 1.5) & (r["t"] < 3.0)
+    print(f"- bank over 1.5-3 s: {deg(r['phi'][held]).min():.2f} to "
+          f"{deg(r['phi'][held]).max():.2f} deg")
+
+    # Fig. 3.6: steady turn rate per bank, and the transient at 10 deg
+    banks = np.arange(0.0, 20.5, 2.5)
+    rates = [math.degrees(fly("planar", lambda t, b=b: (d(b), 0.0), 30.0)["turn_rate"][-1])
+             for b in banks]
+    slope = float(np.polyfit(banks, rates, 1)[0])
+    tr = fly("planar", lambda t: (d(10.0), 0.0), 5.0)
+    rate = deg(tr["turn_rate"])
+    final = rates[int(np.flatnonzero(banks == 10.0)[0])]  # the steady rate at 30 s
+    outside = np.flatnonzero(np.abs(rate - final) > 0.05 * abs(final))
+    settle = tr["t"][outside[-1] + 1] if outside.size else 0.0
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    ax[0].plot(banks, rates, "o-")
+    ax[0].plot(banks, 0.75 * banks, "k--", lw=0.8, label="Eq. 3.14: 0.75 phi")
+    ax[0].set_xlabel("phi (deg)")
+    ax[0].set_ylabel("d/dt psi (deg/s)")
+    ax[0].legend(fontsize=8)
+    ax[1].plot(tr["t"], rate)
+    ax[1].set_xlabel("t (s)")
+    ax[1].set_ylabel("d/dt psi (deg/s)")
+    for a in ax:
+        a.grid(True, lw=0.3)
+    fig.suptitle("Fig. 3.6: steady turn rate per bank angle (a), transient at 10 deg (b)",
+                 fontsize=10)
+    _save(plt, fig, out / "fig-3.6.png")
+    print("\nFig. 3.6: steady turn rate per bank angle (deg/s at 0, 2.5, ... 20 deg):")
+    print(f"- {', '.join(f'{x:.2f}' for x in rates)}; least-squares slope {slope:.3f} "
+          "(thesis 0.75)")
+    print(f"- at 10 deg: {final:.2f} deg/s steady, within 5 % of it from {settle:.2f} s on "
+          "(thesis: settling "
+          f"about 2 s); first peak {rate.max():.2f} deg/s")
+
+    # Figs. 3.13, 3.14: pitch-rate and turn-rate doublets of +-10 deg/s for 5 s each
+    doublet = [(1, 0.0), (6, d(10)), (11, -d(10))]
+    for name, idx in (("fig-3.13", 0), ("fig-3.14", 1)):
+        def cmd2(t, idx=idx):
+            c = _pulses(t, doublet)
+            return (c, 0.0) if idx == 0 else (0.0, c)
+        r = fly("spatial", cmd2, 16.0, altitude=1725.0)
+        demand = deg(np.array([_pulses(t, doublet) for t in r["t"]]))
+        achieved = deg(np.gradient(r["gamma"] if idx == 0 else np.unwrap(r["chi"]), r["t"]))
+        panels = [("d/dt gamma (deg/s)" if idx == 0 else "d/dt chi (deg/s)", achieved, demand),
+                  ("delta_e (deg)", deg(r["elevator"]), None),
+                  ("chi (deg)" if idx == 0 else "gamma (deg)",
+                   deg(r["chi"] if idx == 0 else r["gamma"]), None),
+                  ("delta_a (deg)", deg(r["aileron"]), None), ("V (m/s)", r["V"], None),
+                  ("delta_T", r["throttle"], None)]
+        what = "pitch-rate" if idx == 0 else "turn-rate"
+        _panels(plt, r["t"], panels, out / f"{name}.png",
+                f"Fig. {name[4:]}: {what} doublet, spatial autopilot (dashed: demand)")
+        on = (r["t"] > 2.5) & (r["t"] < 6.0)
+        angle = deg(r["gamma"] if idx == 0 else r["chi"])
+        print(f"\nFig. {name[4:]} ({what} doublet, +-10 deg/s for 5 s each):")
+        print(f"- achieved rate over 2.5-6 s: {achieved[on].mean():.2f} deg/s "
+              f"(min {achieved[on].min():.2f}, max {achieved[on].max():.2f}); angle at 6 s "
+              f"{angle[np.searchsorted(r['t'], 6.0)]:.1f} deg, at 16 s {angle[-1]:.2f} deg")
+        print(f"- airspeed {r['V'].min():.2f} to {r['V'].max():.2f} m/s, throttle "
+              f"{r['throttle'].min():.2f} to {r['throttle'].max():.2f}, elevator "
+              f"{deg(r['elevator']).min():.1f} to {deg(r['elevator']).max():.1f} deg")
+    print(f"\nFigures in {out}")
+
+
+def _panels(plt, t, panels, path: Path, title: str) -> None:
+    fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
+    for ax, (label, y, ref) in zip(axes.T.ravel(), panels, strict=True):
+        ax.plot(t, y)
+        if ref is not None:
+            ax.plot(t, ref, "k--", lw=0.8)
+        ax.set_ylabel(label)
+        ax.grid(True, lw=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    fig.suptitle(title, fontsize=10)
+    _save(plt, fig, path)
+
+
+def _save(plt, fig, path: Path) -> None:
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+
+
+# -- the random-flight tables (3.4.2, 3.6) ---------------------------------------------
+def tables(seeds: int, workers: int, only: list[str] | None) -> None:
+    """Tables 3.4-3.7 and 3.9 with the flying wing, and the kinematic model on the same seeds."""
+    chosen = {k: v for k, v in THESIS.items() if not only or k.split()[0] in only or k in only}
+    jobs = []
+    for name, (file, counts, methods, _) in chosen.items():
+        for n in counts:
+            for m in methods:
+                for model in ("flying_wing", "auto"):
+                    if m == "none" and model == "auto":
+                        continue  # without avoidance both models fly the same straight lines
+                    jobs += [{"file": str(FILES / file), "random_flights.count": n,
+                              "avoidance.method": m, "uav.model": model, "scenario.seed": s,
+                              "_table": name} for s in range(1, seeds + 1)]
+    t0 = time.perf_counter()
+    res = _many([{k: v for k, v in j.items() if k != "_table"} for j in jobs], workers)
+    print(f"Tables 3.4-3.7, 3.9: {seeds} seeds per cell, {len(jobs)} runs, "
+          f"{time.perf_counter() - t0:.0f} s wall, {workers} workers. Near misses ± 95% CI, "
+          "in parentheses those of pairs that met at an entry; thesis in square brackets.\n")
+    print("| table | UAVs | method | near misses, flying wing | efficiency %, flying wing | "
+          "near misses, kinematic | efficiency %, kinematic | arrivals per run |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, (_, counts, methods, thesis) in chosen.items():
+        for n in counts:
+            for m in methods:
+                def cell(model, n=n, m=m, name=name):
+                    return [r for j, r in zip(jobs, res, strict=True)
+                            if j["_table"] == name and j["random_flights.count"] == n
+                            and j["avoidance.method"] == m and j["uav.model"] == model]
+                fw, km = cell("flying_wing"), cell("auto")
+                tn, te = thesis[(n, m)]
+                nm = [r["near_misses"] for r in fw]
+                ef = [r["efficiency"] for r in fw]
+                entry = statistics.mean(r["near_misses_at_entry"] for r in fw)
+                k_nm = (f"{statistics.mean(r['near_misses'] for r in km):.2f} "
+                        f"({statistics.mean(r['near_misses_at_entry'] for r in km):.2f})"
+                        if km else "")
+                k_ef = f"{statistics.mean(r['efficiency'] for r in km):.2f}" if km else ""
+                print(f"| {name} | {n} | {m} | {statistics.mean(nm):.2f} ± {_ci(nm):.2f} "
+                      f"({entry:.2f}) [{tn}] | {statistics.mean(ef):.2f} ± {_ci(ef):.2f} "
+                      f"[{te}] | {k_nm} | {k_ef} | "
+                      f"{statistics.mean(r['finished'] for r in fw):.0f} |")
+
+
+# -- cost ------------------------------------------------------------------------------
+def cost(sizes: list[int]) -> None:
+    """Wall time of the integration per UAV and simulated second, flying wing and kinematic."""
+    base = {"trace.sample_every": 0.0, "random_flights.measure": 300.0}
+    for model in ("flying_wing", "auto"):  # untimed: load the compiled kernels
+        run(scenarios.load(FILES / "table-3.5.toml", {**base, "uav.model": model,
+                                                      "random_flights.measure": 20.0}))
+    print("Integration cost, Table 3.5 geometry scaled to constant density, RCA-2D, dt = 0.1 s "
+          "(RK4 at 0.01 s inside each tick), one process, 300 s measured\n")
+    print("| UAVs | model | integrate µs per UAV per sim s | decision µs per UAV per sim s | "
+          "wall s |")
+    print("|---|---|---|---|---|")
+    for n in sizes:
+        grow = math.sqrt(n / 20)
+        for model in ("flying_wing", "auto"):
+            sc = scenarios.load(FILES / "table-3.5.toml", {
+                **base, "uav.model": model, "random_flights.count": n,
+                "random_flights.spawn_interval": 5.0 * 20 / n,
+                "random_flights.r_outer": 500.0 * grow, "random_flights.r_inner": 400.0 * grow})
+            s = run(sc).summary
+            integ = s["timers_s"]["integrate"] / s["uav_seconds"] * 1e6
+            print(f"| {n} | {'flying wing' if model == 'flying_wing' else 'kinematic'} | "
+                  f"{integ:.1f} | {s['decision_time_per_uav_s'] * 1e6:.1f} | "
+                  f"{s['wall_time_s']:.1f} |")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("study", choices=("responses", "tables", "cost"))
+    p.add_argument("--seeds", type=int, default=10)
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--only", nargs="+", default=None,
+                   help="tables: which (3.4 3.5 3.6 3.7 3.9)")
+    p.add_argument("--sizes", type=int, nargs="+", default=[20, 60, 200])
+    p.add_argument("--out", type=Path, default=ROOT / "docs" / "figures")
+    a = p.parse_args()
+    if a.study == "responses":
+        responses(a.out)
+    elif a.study == "tables":
+        tables(a.seeds, a.workers, a.only)
+    else:
+        cost(a.sizes)
+
+
+if __name__ == "__main__":
+    main()
