@@ -94,7 +94,10 @@ def _ctx(w):
     return w.ctx
 
 
-def _first_arrival(tol, planar, pos, vel_dir, dest, V=12.0, w=math.radians(10.0), dt=0.1,
+TEN_DEG = math.radians(10.0)
+
+
+def _first_arrival(tol, planar, pos, vel_dir, dest, V=12.0, w=TEN_DEG, dt=0.1,
                    seconds=150.0, radius=5.0):
     """First time within ``radius`` of ``dest`` under homing alone (None: never)."""
     w_ = World(dt=dt, model="kinematic2d" if planar else "kinematic3d")
