@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +24,9 @@ from agents.vehicles.flying_wing import (
     fly,
     level_state,
 )
+from desim.run import run
+from scenarios import ScenarioError, load
+from scenarios.common import vehicle_model
 
 d = math.radians
 A = Airframe().vector()
@@ -282,3 +286,28 @@ def test_spatial_model_climbs_under_an_upward_command():
 def test_flying_wing_rejects_unknown_autopilot():
     with pytest.raises(ValueError, match="autopilot"):
         FlyingWing("sideways")
+
+
+# -- in scenarios -------------------------------------------------------------------
+FILES = Path(__file__).resolve().parent.parent / "scenarios" / "files"
+SHORT = {"random_flights.count": 8, "random_flights.measure": 20.0,
+         "random_flights.spawn_interval": 1.0, "trace.sample_every": 1.0}
+
+
+@pytest.mark.parametrize(("file", "model"), [("table-3.5.toml", "flying_wing2d"),
+                                             ("table-3.6.toml", "flying_wing3d")])
+def test_flying_wing_runs_are_byte_identical_for_a_seed(tmp_path, file, model):
+    sc = load(FILES / file, SHORT)
+    assert vehicle_model(sc.given, False) == model
+    a = run(sc, tmp_path / "a")
+    run(load(FILES / file, SHORT), tmp_path / "b")
+    assert a.summary["conflicts"] > 0 and a.summary["finished"] > 0
+    for name in ("trace.parquet", "states.parquet"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+
+
+def test_a_planar_flying_wing_with_a_3d_geometry_is_refused():
+    with pytest.raises(ScenarioError, match=r"uav\.model.*flying_wing3d.*random_flights\.h"):
+        load(FILES / "table-3.7-case1.toml", {"uav.model": "flying_wing2d"})
+    with pytest.raises(ScenarioError, match=r"uav\.model.*for a 3-D law"):
+        load(FILES / "table-3.6.toml", {"uav.model": "flying_wing2d"})
