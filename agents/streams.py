@@ -50,6 +50,9 @@ class Stream:
         Entry time of the first row.
     cooperative : bool
         False: the stream's UAVs never deviate to avoid others.
+    arrival_radius : float, m, optional
+        Distance to the destination that counts as arrival for this stream's
+        UAVs (default: that of :class:`StreamFlights`).
     """
 
     origin: np.ndarray
@@ -64,6 +67,7 @@ class Stream:
     interval: float = 0.0
     start: float = 0.0
     cooperative: bool = True
+    arrival_radius: float | None = None
 
     def __post_init__(self) -> None:
         if self.count < 1 or self.abreast < 1:
@@ -179,7 +183,7 @@ class StreamFlights:
     def _entries(self, world: World, k: int, st: Stream):
         points = st.entry_points()
         u = st.direction
-        radius = self.arrival_radius or st.speed * world.dt
+        radius = st.arrival_radius or self.arrival_radius or st.speed * world.dt
         for row, t_row in enumerate(st.row_times().tolist()):
             if t_row > world.now:
                 yield world.env.timeout(t_row - world.now)

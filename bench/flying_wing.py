@@ -4,7 +4,7 @@ Usage::
 
     python bench/flying_wing.py responses [--out docs/figures]     # Figs. 3.5, 3.6, 3.13, 3.14
     python bench/flying_wing.py tables    [--seeds 10] [--workers 2] [--only 3.5 ...]
-                                                                   # Tables 3.4-3.7, 3.9
+                                          [--clearance 200]        # Tables 3.4-3.7, 3.9
     python bench/flying_wing.py cost      [--sizes 20 60 200]      # integration cost
 
 ``tables`` runs every cell with the flying wing (``uav.model = "flying_wing"``,
@@ -182,8 +182,11 @@ def _save(plt, fig, path: Path) -> None:
 
 
 # -- the random-flight tables (3.4.2, 3.6) ---------------------------------------------
-def tables(seeds: int, workers: int, only: list[str] | None) -> None:
-    """Tables 3.4-3.7 and 3.9 with the flying wing, and the kinematic model on the same seeds."""
+def tables(seeds: int, workers: int, only: list[str] | None, clearance: float = 0.0) -> None:
+    """Tables 3.4-3.7 and 3.9 with the flying wing, and the kinematic model on the same seeds.
+
+    ``clearance`` > 0 redraws entries closer than that (m) to the traffic.
+    """
     chosen = {k: v for k, v in THESIS.items() if not only or k.split()[0] in only or k in only}
     jobs = []
     for name, (file, counts, methods, _) in chosen.items():
@@ -194,10 +197,14 @@ def tables(seeds: int, workers: int, only: list[str] | None) -> None:
                         continue  # without avoidance both models fly the same straight lines
                     jobs += [{"file": str(FILES / file), "random_flights.count": n,
                               "avoidance.method": m, "uav.model": model, "scenario.seed": s,
+                              "random_flights.spawn_clearance": clearance,
                               "_table": name} for s in range(1, seeds + 1)]
     t0 = time.perf_counter()
     res = _many([{k: v for k, v in j.items() if k != "_table"} for j in jobs], workers)
-    print(f"Tables 3.4-3.7, 3.9: {seeds} seeds per cell, {len(jobs)} runs, "
+    entries = (f"entries clear of the traffic by {clearance:g} m"
+               f" ({sum(r['crowded_entries'] for r in res)} could not be placed)"
+               if clearance > 0 else "entries independent of the traffic")
+    print(f"Tables 3.4-3.7, 3.9: {seeds} seeds per cell, {entries}, {len(jobs)} runs, "
           f"{time.perf_counter() - t0:.0f} s wall, {workers} workers. Near misses ± 95% CI, "
           "in parentheses those of pairs that met at an entry; thesis in square brackets.\n")
     print("| table | UAVs | method | near misses, flying wing | efficiency %, flying wing | "
@@ -258,13 +265,15 @@ def main() -> None:
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--only", nargs="+", default=None,
                    help="tables: which (3.4 3.5 3.6 3.7 3.9)")
+    p.add_argument("--clearance", type=float, default=0.0,
+                   help="tables: redraw entries closer than this (m) to the traffic")
     p.add_argument("--sizes", type=int, nargs="+", default=[20, 60, 200])
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "figures")
     a = p.parse_args()
     if a.study == "responses":
         responses(a.out)
     elif a.study == "tables":
-        tables(a.seeds, a.workers, a.only)
+        tables(a.seeds, a.workers, a.only, a.clearance)
     else:
         cost(a.sizes)
 

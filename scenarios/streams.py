@@ -71,6 +71,8 @@ SCHEMA = {
             "start": Field("time", 0.0, nonnegative=True, doc="entry time of the first row, s"),
             "speed": Field("speed", None, positive=True, doc="airspeed (default uav.speed)"),
             "cooperative": Field("bool", True, doc="false: the UAVs never deviate"),
+            "arrival_radius": Field("length", None, positive=True,
+                                    doc="distance that counts as arrival (default one step)"),
         },
         doc="one table per stream",
         required=True,
@@ -124,6 +126,7 @@ def _streams(sc: Scenario) -> list[Stream]:
             speed=st["speed"] or uav["speed"], turn_rate_max=uav["turn_rate_max"],
             sensor_range=uav["sensor_range"], abreast=st["abreast"], spacing=st["spacing"],
             interval=st["interval"], start=st["start"], cooperative=st["cooperative"],
+            arrival_radius=st["arrival_radius"],
         ))
     return out
 

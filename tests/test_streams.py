@@ -59,6 +59,33 @@ def test_perpendicular_flow_ends_with_the_streams_apart_then_home_to_their_altit
         assert abs(perpendicular.summary[f"stream{k}_altitude_final_m"]) <= step
 
 
+def test_flying_wing_perpendicular_flow_puts_one_stream_above_the_other():
+    # Fig. 3.15: the 6-DoF flying wing under the spatial autopilot
+    sc = load(SCENARIOS / "fig-3.15.toml", {"trace.sample_every": 0})
+    s = run(sc).summary
+    assert s["near_misses"] == 0 and s["collisions"] == 0
+    up, down = s["stream0_climb_peak_m"], s["stream1_climb_peak_m"]
+    assert up * down < 0 and abs(up - down) >= sc.si["avoidance"]["r_des"] / 2
+    assert s["finished"] == s["spawned"] == 20
+    assert s["efficiency"] > 95.0
+
+
+def test_stream_arrival_radius_sets_the_ideal_time_and_the_removal():
+    doc = _doc(PERPENDICULAR)
+    for st in doc["streams"]:
+        st["arrival_radius"] = 2.0
+    res = run(load_document(doc, "p.toml", overrides={"avoidance.method": "none",
+                                                       "trace.sample_every": 0}))
+    tr = res.to_pandas()
+    arrive = decode_data(tr[tr["kind"] == "arrive"])
+    spawn = _spawns(res)
+    flown = arrive["t"].to_numpy() - spawn.loc[arrive["uav"], "t"].to_numpy()
+    speed = 0.1388889
+    # 100 mi each; removed at the first tick within 2 mi: 98 mi of flight
+    assert flown == pytest.approx(np.ceil(98.0 / speed), abs=1.0)
+    assert res.summary["efficiency"] == pytest.approx(100.0)
+
+
 def test_collision_radius_defaults_to_300_ft(perpendicular):
     assert perpendicular.summary["collision_radius_m"] == pytest.approx(91.44)
     assert load(PERPENDICULAR).given["metrics"]["collision"] is None
@@ -200,8 +227,13 @@ def test_planar_model_refuses_streams_at_several_altitudes_and_3d_laws():
 def test_auto_model_follows_law_and_altitudes():
     from scenarios.streams import _model
 
-    assert _model(load(ARRAY["one"])) == "kinematic2d"
+    assert _model(load(ARRAY["one"], {"uav.model": "auto"})) == "kinematic2d"
     assert _model(load(PERPENDICULAR)) == "kinematic3d"
     d = _doc()
+    d["uav"]["model"] = "auto"
     d["streams"][0]["origin"] = [-500.0, 0.0, 30.0]
     assert _model(load_document(d, "x.toml")) == "kinematic3d"
+    # the flying wing picks its autopilot the same way
+    assert _model(load(ARRAY["one"])) == "flying_wing2d"
+    d["uav"]["model"] = "flying_wing"
+    assert _model(load_document(d, "x.toml")) == "flying_wing3d"
