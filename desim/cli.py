@@ -47,12 +47,15 @@ def _parser() -> argparse.ArgumentParser:
     pr = sub.add_parser("plot-run", help="draw a run's trajectories and near misses as PNG")
     pr.add_argument("run_dir", type=Path, help="a run folder")
     pr.add_argument("--out", type=Path, help="file to write (default RUN_DIR/trajectories.png, "
-                    "timeline.png or run.gif)")
+                    "timeline.png, run.gif or uav-ID.png)")
     what = pr.add_mutually_exclusive_group()
     what.add_argument("--timeline", action="store_true",
                       help="draw the per-coalition timeline instead of the trajectories")
     what.add_argument("--animate", action="store_true",
                       help="write a GIF of the run (UAVs, radio links, scenario targets)")
+    what.add_argument("--uav", type=int, metavar="ID",
+                      help="draw that UAV's state against time (the flying wing: bank, "
+                           "altitude, airspeed and surfaces, as Fig. 3.8)")
     tr = sub.add_parser("trace", help="print a run's coalitions, messages and relay depths")
     tr.add_argument("run_dir", type=Path, help="a run folder")
     _sweep_parsers(sub)
@@ -150,6 +153,14 @@ def _cmd_plot_run(args: argparse.Namespace) -> int:
             from desim.timeline import animate_run
 
             out = animate_run(args.run_dir, args.out)
+        elif args.uav is not None:
+            from desim.plots import plot_uav
+
+            try:
+                out = plot_uav(args.run_dir, args.uav, args.out)
+            except KeyError as exc:
+                raise ScenarioError(str(args.run_dir), "--uav",
+                                    f"a UAV the run sampled ({exc.args[0]})", args.uav) from None
         else:
             out = plot_run(args.run_dir, args.out)
     except FileNotFoundError as exc:

@@ -3,7 +3,9 @@
 ``plot_run`` draws the trajectories from ``states.parquet`` (a top view; a
 side view too when the run leaves the plane) and marks every near miss from
 ``trace.parquet``. A rendezvous run (``eta`` rows in the trace) also gets the
-members' ETAs and speeds against time (Figs. 6.2-6.9).
+members' ETAs and speeds against time (Figs. 6.2-6.9). ``plot_uav`` draws one
+UAV's sampled state against time: for the flying wing its bank, altitude,
+airspeed and control surfaces (Fig. 3.8).
 """
 
 from __future__ import annotations
@@ -106,6 +108,81 @@ def plot_run(
                  f"{states['t'].max():.0f} s")
     fig.tight_layout()
     dest = Path(out) if out is not None else run_dir / "trajectories.png"
+    with atomic_path(dest) as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi)
+    plt.close(fig)
+    return dest
+
+
+#: Panels of :func:`plot_uav`, column by column: (column, label, factor; None: length
+#: unit), for the flying wing (True) and for point masses.
+_UAV_PANELS = {
+    True: (("bank", "bank (deg)", 180 / np.pi), ("z", "altitude ({unit})", None),
+           ("airspeed", "airspeed (m/s)", 1.0), ("aileron", "aileron (deg)", 180 / np.pi),
+           ("elevator", "elevator (deg)", 180 / np.pi), ("throttle", "throttle", 1.0)),
+    False: (("heading", "heading (deg)", 180 / np.pi), ("z", "altitude ({unit})", None),
+            ("speed", "speed (m/s)", 1.0)),
+}
+
+
+def plot_uav(
+    run_dir: str | os.PathLike[str], uav: int, out: str | os.PathLike[str] | None = None, *,
+    dpi: int = 120,
+) -> Path:
+    """Draw one UAV's sampled state against time, shaded where it was avoiding.
+
+    A flying-wing run (its samples have ``bank``, ``elevator``, ...) gets the
+    six panels of Fig. 3.8: bank, altitude and airspeed, and aileron, elevator
+    and throttle; a point-mass run gets heading, altitude and speed.
+
+    Parameters
+    ----------
+    run_dir : path-like
+        A run folder.
+    uav : int
+        The UAV's id.
+    out : path-like, optional
+        PNG to write (default ``RUN_DIR/uav-<id>.png``); written atomically.
+
+    Raises
+    ------
+    KeyError
+        When the run has no samples of that UAV.
+    """
+    run_dir = Path(run_dir)
+    states = pd.read_parquet(run_dir / "states.parquet")
+    track = states[states["uav"] == uav].sort_values("t")
+    if track.empty:
+        have = sorted(states["uav"].unique().tolist())
+        shown = ", ".join(map(str, have[:10])) + (", ..." if len(have) > 10 else "")
+        raise KeyError(f"no samples of UAV {uav} (sampled: {shown or 'none'})")
+    unit, scale = _unit(run_dir)
+    panels = _UAV_PANELS["bank" in track]
+    cols = 2 if len(panels) > 3 else 1
+    rows = -(-len(panels) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(11, 2.4 * rows + 1), sharex=True,
+                             squeeze=False)
+    order = axes.T.ravel()
+    t = track["t"].to_numpy()
+    avoiding = (track["mode"].astype(str) == "avoiding").to_numpy()
+    for ax, (col, label, factor) in zip(order, panels, strict=False):
+        y = track[col].to_numpy() * (1.0 / scale if factor is None else factor)
+        ax.plot(t, y, lw=1.0)
+        if avoiding.any():
+            lo, hi = np.nanmin(y), np.nanmax(y)
+            ax.fill_between(t, lo, hi, where=avoiding, color="orange", alpha=0.2, lw=0,
+                            step="mid", label="avoiding")
+        ax.set_ylabel(label.format(unit=unit))
+        ax.grid(True, lw=0.3)
+    for ax in order[len(panels):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    if avoiding.any():
+        order[0].legend(loc="upper right", fontsize=8)
+    fig.suptitle(f"{run_dir.name}: UAV {uav}")
+    fig.tight_layout()
+    dest = Path(out) if out is not None else run_dir / f"uav-{uav}.png"
     with atomic_path(dest) as tmp:
         fig.savefig(tmp, format="png", dpi=dpi)
     plt.close(fig)

@@ -30,7 +30,10 @@ class StateSampler:
     """A tick hook that records every live UAV every ``every`` seconds.
 
     Columns: ``t`` (s), ``uav``, ``x, y, z`` (m), ``heading`` (rad), ``speed``
-    (m/s), ``mode`` (the behaviour in control: ``homing``, ``avoiding``, ...).
+    (m/s), ``mode`` (the behaviour in control: ``homing``, ``avoiding``, ...),
+    then any columns the vehicle model adds: a model with a ``sample(fleet,
+    slots)`` method returning a dict of float arrays (the flying wing's
+    attitude, airspeed and surfaces) gets them appended, in its order.
 
     Parameters
     ----------
@@ -45,6 +48,7 @@ class StateSampler:
         self.every = float(every)
         self._next = 0.0
         self._chunks: list[dict[str, np.ndarray]] = []
+        self._extra: tuple[str, ...] = ()
 
     def __call__(self, world: World, t: float) -> None:
         if t + 1e-9 < self._next:
@@ -52,8 +56,12 @@ class StateSampler:
         self._next = (np.floor(t / self.every + 1e-9) + 1.0) * self.every
         f = world.fleet
         s = f.live()
+        sample = getattr(world.model, "sample", None)
+        extra = sample(f, s) if sample is not None else {}
+        self._extra = tuple(extra)
         self._chunks.append(
             {
+                **extra,
                 "t": np.full(s.size, t),
                 "uav": f.ids[s].copy(),
                 "x": f.pos[s, 0].copy(),
@@ -66,10 +74,13 @@ class StateSampler:
         )
 
     def to_arrow(self) -> pa.Table:
-        """The samples as a table with :data:`STATE_SCHEMA`."""
+        """The samples as a table with :data:`STATE_SCHEMA` and the model's columns."""
         names = [MODE_NAMES[k] for k in sorted(MODE_NAMES)]
+        schema = STATE_SCHEMA
+        for name in self._extra:
+            schema = schema.append(pa.field(name, pa.float64()))
         cols: dict[str, pa.Array] = {}
-        for name in STATE_SCHEMA.names:
+        for name in schema.names:
             if name == "mode":
                 codes = (np.concatenate([c["mode"] for c in self._chunks])
                          if self._chunks else np.empty(0, np.int8))
@@ -77,8 +88,8 @@ class StateSampler:
                     pa.array(codes.astype(np.int8)), pa.array(names)
                 )
             else:
-                typ = STATE_SCHEMA.field(name).type
+                typ = schema.field(name).type
                 vals = (np.concatenate([c[name] for c in self._chunks])
                         if self._chunks else np.empty(0))
                 cols[name] = pa.array(vals, type=typ)
-        return pa.table(cols, schema=STATE_SCHEMA)
+        return pa.table(cols, schema=schema)

@@ -311,3 +311,21 @@ def test_a_planar_flying_wing_with_a_3d_geometry_is_refused():
         load(FILES / "table-3.7-case1.toml", {"uav.model": "flying_wing2d"})
     with pytest.raises(ScenarioError, match=r"uav\.model.*for a 3-D law"):
         load(FILES / "table-3.6.toml", {"uav.model": "flying_wing2d"})
+
+
+def test_state_samples_add_attitude_and_surfaces_without_changing_the_run():
+    over = {**SHORT, "trace.sample_every": 0.0}
+    quiet = run(load(FILES / "table-3.5.toml", over))
+    sampled = run(load(FILES / "table-3.5.toml", {**over, "trace.sample_every": 0.3}))
+    assert quiet.to_pandas().equals(sampled.to_pandas())
+    st = sampled.states.to_pandas()
+    extra = ["airspeed", "bank", "pitch", "alpha", "elevator", "aileron", "throttle"]
+    assert st.columns.tolist()[-len(extra):] == extra
+    assert st["airspeed"].between(11.0, 13.0).all()
+    assert st["bank"].abs().max() > d(5.0)  # someone turned
+    assert st["aileron"].abs().max() <= d(40.0) + 1e-12
+    assert st["throttle"].between(0.5, 2.0).all()
+    # the point-mass models add nothing
+    kin = run(load(FILES / "table-3.5.toml", {**over, "trace.sample_every": 1.0,
+                                              "uav.model": "auto"}))
+    assert kin.states.column_names[-1] == "mode"

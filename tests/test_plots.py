@@ -40,3 +40,15 @@ def test_plot_run_cli(tmp_path, capsys):
 def test_plot_run_of_a_non_run_folder_exits_2(tmp_path, capsys):
     assert main(["plot-run", str(tmp_path)]) == 2
     assert "states.parquet" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("model", "height"), [("flying_wing", 984), ("auto", 984)])
+def test_plot_uav_draws_one_uavs_state(tmp_path, capsys, model, height):
+    # flying wing: 3 x 2 panels (Fig. 3.8); point masses: heading, altitude, speed
+    run(load(SCENARIOS / "fig-3.10.toml", {"uav.model": model}), tmp_path / "r")
+    out = tmp_path / "u.png"
+    assert main(["plot-run", str(tmp_path / "r"), "--uav", "1", "--out", str(out)]) == 0
+    assert _png_size(out) == (1320, height)  # 11 in x (2.4 in per row + 1) at 120 dpi
+    assert main(["plot-run", str(tmp_path / "r"), "--uav", "9"]) == 2
+    err = capsys.readouterr().err
+    assert "--uav = 9" in err and "sampled: 1, 2, 3, 4, 5" in err

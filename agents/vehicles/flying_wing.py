@@ -480,6 +480,24 @@ class FlyingWing:
                                0.0)
             fleet.fw_ready[s] = True
 
+    def sample(self, fleet: Fleet, slots: np.ndarray) -> dict[str, np.ndarray]:
+        """Columns the state samples add for this model (``states.parquet``).
+
+        ``airspeed`` (m/s, the actual one; ``speed`` is the one held),
+        ``bank``, ``pitch``, ``alpha`` (rad; bank positive right wing down, as
+        in the thesis), ``elevator``, ``aileron`` (rad) and ``throttle``
+        acting on the airframe.
+        """
+        slots = np.ascontiguousarray(slots, dtype=np.int64)
+        new = slots[~fleet.fw_ready[slots]]
+        if new.size:  # entered since the last tick: the state its first step starts from
+            self._enter(fleet, new)
+        x = fleet.fw_state[slots]
+        return {"airspeed": np.sqrt((x[:, :3] ** 2).sum(axis=1)), "bank": x[:, 6].copy(),
+                "pitch": x[:, 7].copy(), "alpha": np.arctan2(x[:, 2], x[:, 0]),
+                "elevator": x[:, 12].copy(), "aileron": x[:, 13].copy(),
+                "throttle": x[:, 14].copy()}
+
     def step(self, fleet: Fleet, slots: np.ndarray, accel: np.ndarray, dt: float) -> None:
         """Integrate ``slots`` over ``dt`` s under the commanded ``accel`` (m/s^2)."""
         slots = np.ascontiguousarray(slots, dtype=np.int64)
