@@ -255,6 +255,22 @@ def test_uncommanded_uav_flies_straight_and_level(name):
     assert f.fw_state.shape == (f.capacity, N_STATE) and f.fw_ref.shape[1] == N_REF
 
 
+@pytest.mark.parametrize("speed", [10.0, 15.0, 18.0])
+def test_planar_autopilot_turns_at_the_commanded_rate_at_other_speeds(speed):
+    # Eq. 3.14 was found at 12 m/s; scaled as 12 / V it holds at the speeds of Table 3.8
+    model = MODELS["flying_wing2d"]()
+    f, slots = _fleet(model, pos=(0.0, 0.0, 0.0), heading=0.0, speed=speed,
+                      turn_rate_max=d(10.0))
+    want = d(6.0)
+    seen = []
+    for _ in range(200):
+        left = np.array([[-math.sin(f.heading[0]), math.cos(f.heading[0]), 0.0]]) * speed * want
+        model.step(f, slots, left, 0.1)
+        seen.append(f.heading[0])
+    rate = (np.unwrap(seen)[-1] - np.unwrap(seen)[99]) / 10.0
+    assert rate == pytest.approx(want, rel=0.05)
+
+
 @pytest.mark.parametrize("name", ["flying_wing2d", "flying_wing3d"])
 def test_a_lateral_command_turns_the_uav_at_its_limit(name):
     model = MODELS[name]()

@@ -65,7 +65,14 @@ class Gains:
         Bank and roll-rate loops of the spatial autopilot (3.5.3: 2.5, 0.1,
         2.5, 0.1).
     turn_per_bank : float
-        ``k`` of Eq. 3.14, steady turn rate per bank angle (0.75).
+        ``k`` of Eq. 3.14, steady turn rate per bank angle (0.75), found at
+        ``turn_per_bank_speed``.
+    turn_per_bank_speed : float, m/s
+        The airspeed Eq. 3.14 was found at (12 m/s, 3.3.4). At another held
+        airspeed ``V`` the planar autopilot uses ``k * 12 / V``, the scaling of
+        a coordinated turn (``psi' = g tan(phi) / V``); the airframe's own
+        steady slopes at 10, 15 and 18 m/s are 0.88, 0.60 and 0.50 against
+        0.90, 0.60 and 0.50 so scaled.
     actuator_tau : float, s
         Time constant of the first-order actuators of Eq. 3.15 in the spatial
         autopilot. The thesis writes ``k = 0.1``; read as a rate of 0.1/s the
@@ -113,6 +120,7 @@ class Gains:
     bank_max: float = math.radians(45.0)
     gamma_max: float = math.radians(60.0)
     chi_lead_max: float = math.radians(45.0)
+    turn_per_bank_speed: float = 12.0
 
     def vector(self) -> np.ndarray:
         """All fields in declaration order (for the compiled model)."""

@@ -67,7 +67,7 @@ _GAINS_ORDER = (
     "kp_h", "ki_h", "kp_theta", "ki_theta", "kp_q", "ki_q", "kp_v", "ki_v", "kp_phi",
     "ki_phi", "kp_p", "ki_p", "kp_gamma", "ki_gamma", "kp_chi", "ki_chi", "kp_phi3",
     "ki_phi3", "kp_p3", "ki_p3", "turn_per_bank", "actuator_tau", "pitch_max", "rate_max",
-    "bank_max", "gamma_max", "chi_lead_max",
+    "bank_max", "gamma_max", "chi_lead_max", "turn_per_bank_speed",
 )
 if tuple(f.name for f in fields(Airframe)) != _AIRFRAME_ORDER:  # pragma: no cover
     raise ImportError("agents.vehicles.flying_wing: Airframe fields changed order")
@@ -298,7 +298,9 @@ def _advance(state, ref, pos, vel, heading, wmax, slots, accel, mode, A, K, dt,
             a_lat = -math.sin(chi) * a0 + math.cos(chi) * a1
             rate = a_lat / V if V > 0.0 else 0.0
             rate = min(max(rate, -wmax[s]), wmax[s])
-            bank = -rate / K[20]  # fleet turn rate is counter-clockwise, bank is NED
+            # Eq. 3.14 at the held airspeed; the fleet's turn rate is counter-clockwise,
+            # the bank is NED
+            bank = -rate / (K[20] * K[27] / rf[0])
             rf[5] = min(max(bank, -K[24]), K[24])
             rf[6] = 0.0
         else:
