@@ -5,6 +5,7 @@ Usage::
     python bench/flying_wing.py responses [--out docs/figures]     # Figs. 3.5, 3.6, 3.13, 3.14
     python bench/flying_wing.py tables    [--seeds 10] [--workers 2] [--only 3.5 ...]
                                           [--clearance 200]        # Tables 3.4-3.7, 3.9
+    python bench/flying_wing.py arrival   [--seeds 10] [--workers 2]  # arrival-radius sensitivity
     python bench/flying_wing.py cost      [--sizes 20 60 200]      # integration cost
 
 ``tables`` runs every cell with the flying wing (``uav.model = "flying_wing"``,
@@ -232,6 +233,33 @@ def tables(seeds: int, workers: int, only: list[str] | None, clearance: float = 
                       f"{statistics.mean(r['finished'] for r in fw):.0f} |")
 
 
+def arrival(seeds: int, workers: int) -> None:
+    """Tables 3.5 and 3.6 at 40 UAVs against the arrival radius (the homing tolerance with it)."""
+    radii = (5.0, 10.0, 20.0)
+    cases = (("3.5", "table-3.5.toml"), ("3.6", "table-3.6.toml"))
+    jobs = [{"file": str(FILES / file), "random_flights.count": 40,
+             "random_flights.arrival_radius": r, "uav.homing_tolerance": r, "scenario.seed": s}
+            for _, file in cases for r in radii for s in range(1, seeds + 1)]
+    t0 = time.perf_counter()
+    res = _many(jobs, workers)
+    print(f"Arrival-radius sensitivity, 40 UAVs, flying wing, {seeds} seeds, "
+          f"{time.perf_counter() - t0:.0f} s wall (thesis in square brackets)\n")
+    print("| table | law | arrival radius m | near misses (at entry) | efficiency % (±95% CI) |")
+    print("|---|---|---|---|---|")
+    for name, file in cases:
+        _, _, methods, thesis = THESIS[name]
+        law = methods[-1]  # the file's law
+        for r in radii:
+            rows = [x for j, x in zip(jobs, res, strict=True)
+                    if j["file"].endswith(file) and j["random_flights.arrival_radius"] == r]
+            ef = [x["efficiency"] for x in rows]
+            tn, te = thesis[(40, law)]
+            print(f"| {name} | {law} | {r:g} | "
+                  f"{statistics.mean(x['near_misses'] for x in rows):.2f} "
+                  f"({statistics.mean(x['near_misses_at_entry'] for x in rows):.2f}) [{tn}] | "
+                  f"{statistics.mean(ef):.2f} ± {_ci(ef):.2f} [{te}] |")
+
+
 # -- cost ------------------------------------------------------------------------------
 def cost(sizes: list[int]) -> None:
     """Wall time of the integration per UAV and simulated second, flying wing and kinematic."""
@@ -260,7 +288,7 @@ def cost(sizes: list[int]) -> None:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("study", choices=("responses", "tables", "cost"))
+    p.add_argument("study", choices=("responses", "tables", "arrival", "cost"))
     p.add_argument("--seeds", type=int, default=10)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--only", nargs="+", default=None,
@@ -274,6 +302,8 @@ def main() -> None:
         responses(a.out)
     elif a.study == "tables":
         tables(a.seeds, a.workers, a.only, a.clearance)
+    elif a.study == "arrival":
+        arrival(a.seeds, a.workers)
     else:
         cost(a.sizes)
 
