@@ -35,7 +35,7 @@ K = Gains().vector()
 
 def _ref(speed=12.0, altitude=0.0, c1=0.0, c2=0.0):
     t = trim(speed)
-    return np.array([speed, altitude, t.alpha, t.elevator, t.throttle, c1, c2, 0.0])
+    return np.array([speed, altitude, t.alpha, t.elevator, t.throttle, c1, c2])
 
 
 def _deriv(x, ref, mode, airframe=A, fn=derivatives):

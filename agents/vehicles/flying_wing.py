@@ -49,7 +49,7 @@ from desim.jit import kernel
 #: Length of a UAV's closed-loop state.
 N_STATE = 24
 #: Length of a UAV's reference row.
-N_REF = 8
+N_REF = 7
 #: Autopilot codes of the kernel.
 PLANAR, SPATIAL = 0, 1
 #: RK4 step of 3.4, s.
@@ -362,7 +362,7 @@ def fly(autopilot: str, command, duration: float, *, speed: float = 12.0,
     model = FlyingWing(autopilot, airframe=airframe, gains=gains, substep=substep)
     tr = model.trim(speed)
     x = level_state(speed, np.array([0.0, 0.0, altitude]), 0.0, tr)
-    ref = np.array([speed, altitude, tr.alpha, tr.elevator, tr.throttle, 0.0, 0.0, 0.0])
+    ref = np.array([speed, altitude, tr.alpha, tr.elevator, tr.throttle, 0.0, 0.0])
     n = max(1, math.ceil(duration / substep - 1e-9))
     h = duration / n
     k1, k2, k3, k4, tmp = (np.empty(N_STATE) for _ in range(5))
@@ -478,8 +478,7 @@ class FlyingWing:
             vel = fleet.vel[s]
             gamma = math.atan2(vel[2], math.hypot(vel[0], vel[1]))
             fleet.fw_state[s] = level_state(V, fleet.pos[s], float(fleet.heading[s]), t, gamma)
-            fleet.fw_ref[s] = (V, fleet.pos[s, 2], t.alpha, t.elevator, t.throttle, 0.0, 0.0,
-                               0.0)
+            fleet.fw_ref[s] = (V, fleet.pos[s, 2], t.alpha, t.elevator, t.throttle, 0.0, 0.0)
             fleet.fw_ready[s] = True
 
     def sample(self, fleet: Fleet, slots: np.ndarray) -> dict[str, np.ndarray]:
