@@ -84,6 +84,7 @@ def run(scenario: Scenario, out: str | os.PathLike[str] | None = None) -> RunRes
         "kind": scenario.kind.name,
         "seed": scenario.seed,
         "version": desim.__version__,
+        "vehicle_model": world.model.name,
         **metrics,
         "sim_time_s": t_end,
         "ticks": world.ticks,

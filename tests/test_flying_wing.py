@@ -316,6 +316,7 @@ def test_flying_wing_runs_are_byte_identical_for_a_seed(tmp_path, file, model):
     sc = load(FILES / file, SHORT)
     assert vehicle_model(sc.given, False) == model
     a = run(sc, tmp_path / "a")
+    assert a.summary["vehicle_model"] == model
     run(load(FILES / file, SHORT), tmp_path / "b")
     assert a.summary["conflicts"] > 0 and a.summary["finished"] > 0
     for name in ("trace.parquet", "states.parquet"):
