@@ -82,7 +82,7 @@ def ref_normal(vj, dp, vi):
     return u
 
 
-def ref_out(vi, vj, dp, split):
+def ref_out(vi, vj, dp, split, miss=False):
     n = ref_normal(vj, dp, vi)
     ui, _ = _unit(vi)
     a, a_norm = _unit(_perp(n, ui))
@@ -93,7 +93,16 @@ def ref_out(vi, vj, dp, split):
     if split:
         tie = np.abs(nv) <= 1e-9 * np.maximum(_norm(vi), 1.0)
         side = np.where(dp[tie, 0] != 0.0, dp[tie, 0], dp[tie, 1])
-        sign[tie] = np.where(side < 0.0, 1.0, -1.0)
+        climb = np.where(side < 0.0, 1.0, -1.0)  # the final command's vertical sign
+        sign[tie] = climb * np.where(a[tie, 2] >= 0.0, 1.0, -1.0)
+    if miss:
+        w = vi - vj
+        ww = (w * w).sum(axis=1)
+        tgo = np.where(ww > 0.0, (dp * w).sum(axis=1) / np.where(ww > 0.0, ww, 1.0), 0.0)
+        m = w * tgo[:, None] - dp
+        am = (a * m).sum(axis=1)
+        decided = np.abs(am) > 1e-9 * _norm(m)
+        sign[decided] = np.where(am[decided] > 0.0, 1.0, -1.0)
     return a * sign[:, None]
 
 
@@ -145,7 +154,7 @@ def test_collision_plane_kernels_match_their_source_and_the_array_formulas(seed,
     np.testing.assert_allclose(collision_plane_normal(vj, dp, vi), ref_normal(vj, dp, vi),
                                atol=1e-12)
     for which, want in ((0, ref_out(vi, vj, dp, False)), (1, ref_out(vi, vj, dp, True)),
-                        (2, ref_in(vi, vj, dp))):
+                        (2, ref_in(vi, vj, dp)), (3, ref_out(vi, vj, dp, False, miss=True))):
         for fn in (_directions, py(_directions)):
             out = np.empty((n, 3))
             fn(vi, vj, dp, which, out)

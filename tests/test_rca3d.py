@@ -11,7 +11,13 @@ from hypothesis import strategies as st
 
 from agents.avoidance.base import OwnState
 from agents.avoidance.rca2d import RCA2D
-from agents.avoidance.rca3d import RCA3DI, RCA3DO, RCA3DOSplit, collision_plane_normal
+from agents.avoidance.rca3d import (
+    RCA3DI,
+    RCA3DO,
+    RCA3DOMiss,
+    RCA3DOSplit,
+    collision_plane_normal,
+)
 from agents.behaviours.avoidance import Avoidance
 from agents.behaviours.homing import Homing, dubins_accel_3d, dubins_heading_change
 from agents.sensing import sense
@@ -151,6 +157,22 @@ def test_3d_homing_reaches_destinations(dest):
     assert best[0] < 20.0 * 0.5
 
 
+@pytest.mark.parametrize("crossing_deg", [60.0, 90.0, 120.0])
+def test_split_variant_keeps_the_split_the_printed_rule_makes_for_a_crossing_pair(
+        crossing_deg):
+    # on a collision course at an angle the printed rule already sends the pair
+    # opposite ways (n_i . n_j < 0); the tie split must not undo that
+    c = math.radians(crossing_deg)
+    own = _own([[-4 * MILE, 0.0, 0.0], [-4 * MILE * math.cos(c), -4 * MILE * math.sin(c), 0.0]],
+               [0.0, c])
+    sensed = sense(own.pos, own.vel, np.full(2, 10 * MILE))
+    printed = RCA3DO(r_des=6 * MILE).decide(own, sensed, 1.0)
+    split = RCA3DOSplit(r_des=6 * MILE).decide(own, sensed, 1.0)
+    assert printed.active.all() and split.active.all()
+    assert np.sign(printed.accel[0, 2]) == -np.sign(printed.accel[1, 2]) != 0
+    assert np.sign(split.accel[0, 2]) == -np.sign(split.accel[1, 2]) != 0
+
+
 @pytest.mark.parametrize("offset_mi", [0.0, 0.5, 2.0])
 def test_split_variant_sends_a_planar_pair_opposite_ways_where_the_printed_rule_does_not(
         offset_mi):
@@ -170,4 +192,42 @@ def test_split_variant_is_rca3d_o_off_the_tie():
     sensed = sense(own.pos, own.vel, np.full(2, 10 * MILE))
     a = RCA3DO(r_des=6 * MILE).decide(own, sensed, 1.0)
     b = RCA3DOSplit(r_des=6 * MILE).decide(own, sensed, 1.0)
+    np.testing.assert_array_equal(a.accel, b.accel)
+
+
+def _zem3(pos, vel):
+    dp, dv = pos[1] - pos[0], vel[1] - vel[0]
+    tgo = -float(dp @ dv) / float(dv @ dv)
+    return float(np.linalg.norm(dp + dv * tgo))
+
+
+def test_printed_sign_can_shrink_the_miss_and_the_miss_sign_variant_opens_it():
+    # i climbs at 60 deg eastward; j, level on a 45 deg track, is 4 mi behind and
+    # 1 mi above and closes on it (miss 3.84 mi in 9.4 s): the printed test
+    # (n . v_i) asks for the pull that closes the miss
+    g, h = math.radians(60.0), math.radians(45.0)
+    vi = V500 * np.array([math.cos(g), 0.0, math.sin(g)])
+    vj = V500 * np.array([math.cos(h), math.sin(h), 0.0])
+    own = OwnState(pos=np.array([[0.0, 0.0, 0.0], [-4 * MILE, 0.0, 1 * MILE]]),
+                   vel=np.array([vi, vj]), heading=np.array([0.0, h]), speed=np.full(2, V500),
+                   r_min=np.full(2, V500 / W5), cooperative=np.ones(2, bool))
+    sensed = sense(own.pos, own.vel, np.full(2, 10 * MILE))
+    zem = _zem3(own.pos, own.vel)
+    assert 3.8 * MILE < zem < 3.9 * MILE
+
+    def after(law):
+        res = law(r_des=6 * MILE).decide(own, sensed, 1.0)
+        assert res.active[0] and res.partner[0] == 1
+        return _zem3(own.pos, own.vel + np.array([res.accel[0], np.zeros(3)]) * 1.0)
+
+    assert after(RCA3DO) < zem - 50.0
+    assert after(RCA3DOMiss) > zem + 50.0
+
+
+def test_miss_sign_variant_is_rca3d_o_at_the_planar_tie():
+    own = _own([[0.0, 0.0, 0.0], [8 * MILE, 1 * MILE, 0.0]], [0.0, math.pi])
+    sensed = sense(own.pos, own.vel, np.full(2, 10 * MILE))
+    a = RCA3DO(r_des=6 * MILE).decide(own, sensed, 1.0)
+    b = RCA3DOMiss(r_des=6 * MILE).decide(own, sensed, 1.0)
+    assert a.active.all()
     np.testing.assert_array_equal(a.accel, b.accel)

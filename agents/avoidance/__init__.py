@@ -11,7 +11,7 @@ from __future__ import annotations
 from agents.avoidance.base import AvoidanceLaw, AvoidanceResult
 from agents.avoidance.none import NoAvoidance
 from agents.avoidance.rca2d import RCA2D
-from agents.avoidance.rca3d import RCA3DI, RCA3DO, RCA3DOSplit
+from agents.avoidance.rca3d import RCA3DI, RCA3DO, RCA3DOMiss, RCA3DOSplit
 from agents.avoidance.sgt import SGT
 
 METHODS: dict[str, type[AvoidanceLaw]] = {
@@ -20,6 +20,7 @@ METHODS: dict[str, type[AvoidanceLaw]] = {
     "rca3d_o": RCA3DO,
     "rca3d_i": RCA3DI,
     "rca3d_o_split": RCA3DOSplit,
+    "rca3d_o_miss": RCA3DOMiss,
     "sgt": SGT,
 }
 
@@ -32,5 +33,6 @@ __all__ = [
     "AvoidanceLaw",
     "AvoidanceResult",
     "NoAvoidance",
+    "RCA3DOMiss",
     "RCA3DOSplit",
 ]

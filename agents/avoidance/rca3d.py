@@ -21,7 +21,7 @@ from desim.jit import kernel
 _TINY = 1e-9
 
 #: Which command :func:`_directions` computes.
-_OUT, _OUT_SPLIT, _IN = 0, 1, 2
+_OUT, _OUT_SPLIT, _IN, _OUT_MISS = 0, 1, 2, 3
 
 
 def _rows(a: np.ndarray) -> np.ndarray:
@@ -56,7 +56,7 @@ def collision_plane_normal(vj: np.ndarray, dp: np.ndarray, vi: np.ndarray) -> np
 
 
 def out_of_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray, *,
-                 split_ties: bool = False) -> np.ndarray:
+                 split_ties: bool = False, miss_sign: bool = False) -> np.ndarray:
     """Unit command direction of RCA-3D-O, Steps 4-6 of 2.4.2.
 
     With ``n = v_j x (p_j - p_i)`` and ``a`` the part of ``n`` normal to ``v_i``:
@@ -74,8 +74,15 @@ def out_of_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray, *,
         every planar engagement: ``n`` is vertical and ``v_i`` level), send the
         two UAVs of the pair opposite ways instead of both along ``-a``: the one
         with its threat to the west (``dp_x < 0``; north-south pairs: to the
-        south) takes ``+a``. ``dp`` is antisymmetric in the pair, so the partner
-        takes ``-a``. Not in the thesis (see :class:`RCA3DOSplit`).
+        south) climbs, the other dives. ``dp`` is antisymmetric in the pair, so
+        the partner takes the other way. Not in the thesis (see
+        :class:`RCA3DOSplit`).
+    miss_sign : bool
+        Take the sign of ``a`` that makes the predicted miss grow: ``+a`` when
+        ``a . m_i > 0``, with ``m_i = (p_i - p_j) + (v_i - v_j) t_go`` the
+        position of i relative to j at closest approach; the printed test where
+        ``a . m_i`` is zero to rounding (the planar tie). Not in the thesis (see
+        :class:`RCA3DOMiss`).
 
     Returns
     -------
@@ -84,7 +91,8 @@ def out_of_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray, *,
     """
     vi, vj, dp = _rows(vi), _rows(vj), _rows(dp)
     out = np.empty(vi.shape)
-    _directions(vi, vj, dp, _OUT_SPLIT if split_ties else _OUT, out)
+    which = _OUT_MISS if miss_sign else _OUT_SPLIT if split_ties else _OUT
+    _directions(vi, vj, dp, which, out)
     return out
 
 
@@ -148,7 +156,8 @@ def _normals(vi, vj, dp, out):  # pragma: no cover - compiled
 
 @kernel
 def _directions(vi, vj, dp, which, out):  # pragma: no cover - compiled
-    """Unit commands of RCA-3D-O (``which`` 0; 1: ties split) or RCA-3D-I (2), into ``out``."""
+    """Unit commands of RCA-3D-O (``which`` 0; 1: ties split; 3: sign by the miss) or
+    RCA-3D-I (2), into ``out``."""
     for k in range(vi.shape[0]):
         vi0, vi1, vi2 = vi[k, 0], vi[k, 1], vi[k, 2]
         vj0, vj1, vj2 = vj[k, 0], vj[k, 1], vj[k, 2]
@@ -178,8 +187,18 @@ def _directions(vi, vj, dp, which, out):  # pragma: no cover - compiled
         nv = n0 * vi0 + n1 * vi1 + n2 * vi2
         sign = 1.0 if nv > 0.0 else -1.0
         if which == _OUT_SPLIT and abs(nv) <= _TINY * max(V, 1.0):
+            # climb (a_z > 0 after the sign) when the threat is to the west
             side = d0 if d0 != 0.0 else d1
-            sign = 1.0 if side < 0.0 else -1.0
+            sign = (1.0 if side < 0.0 else -1.0) * (1.0 if a2 >= 0.0 else -1.0)
+        elif which == _OUT_MISS:
+            # m_i: i relative to j at the closest approach of the straight tracks
+            w0, w1, w2 = vi0 - vj0, vi1 - vj1, vi2 - vj2
+            ww = w0 * w0 + w1 * w1 + w2 * w2
+            tgo = (d0 * w0 + d1 * w1 + d2 * w2) / ww if ww > 0.0 else 0.0
+            m0, m1, m2 = w0 * tgo - d0, w1 * tgo - d1, w2 * tgo - d2
+            am = a0 * m0 + a1 * m1 + a2 * m2
+            if abs(am) > _TINY * math.sqrt(m0 * m0 + m1 * m1 + m2 * m2):
+                sign = 1.0 if am > 0.0 else -1.0
         out[k, 0], out[k, 1], out[k, 2] = sign * a0, sign * a1, sign * a2
 
 
@@ -245,3 +264,26 @@ class RCA3DOSplit(CollisionPlaneLaw):
 
     name = "rca3d_o_split"
     direction = staticmethod(_out_of_plane_split)
+
+
+def _out_of_plane_miss(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
+    return out_of_plane(vi, vj, dp, miss_sign=True)
+
+
+class RCA3DOMiss(CollisionPlaneLaw):
+    """RCA-3D-O with the sign taken from the predicted miss (an experiment, not the thesis' rule).
+
+    Step 6 of 2.4.2 takes ``+a`` when ``n . v_i > 0``: it pushes i along the
+    out-of-plane part of its predicted miss, ``m_i . n = t_go (v_i . n)``. The
+    command ``a`` is normal to ``v_i``, not to the collision plane, so it also
+    turns the in-plane part of ``v_i``; the first-order change of the miss is
+    ``t_go (a . m_i)``, and ``a . m_i = n . m_i - (n . u_i)(u_i . m_i)`` can have
+    the other sign once ``v_i`` is well out of the plane (``n . u_i`` large).
+    The printed rule then shrinks the miss it means to open. This variant takes
+    the sign of ``a . m_i`` (the printed test where it ties, as in every planar
+    engagement); direction and magnitude are RCA-3D-O's. See
+    :func:`out_of_plane`, ``miss_sign``, and docs/RESULTS.md (Table 2.5).
+    """
+
+    name = "rca3d_o_miss"
+    direction = staticmethod(_out_of_plane_miss)
