@@ -7,8 +7,8 @@ Usage::
     python bench/random_flights.py pairwise                                # Fig. 2.2
     python bench/random_flights.py noise     [--seeds 20] [--workers 2]   # Tables 2.3, 2.4
     python bench/random_flights.py three_d   [--seeds 20] [--workers 2]   # Tables 2.5, 2.6
-    python bench/random_flights.py split     [--seeds 20] [--workers 2]   # Table 2.5, tie split
-    python bench/random_flights.py entry     [--seeds 20] [--workers 2]   # Table 2.5, entries
+    python bench/random_flights.py entry     [--seeds 20] [--workers 2]   # Table 2.5, laws, entries
+    python bench/random_flights.py sign      [--seeds 5]                  # Table 2.5, the sign test
     python bench/random_flights.py cost      [--seeds 3]                  # Table 2.6, 1 process
     python bench/random_flights.py perturbed [--seeds 10] [--workers 2]   # Table 2.7
     python bench/random_flights.py modified  [--seeds 10] [--workers 2]   # Table 2.8
@@ -255,56 +255,123 @@ def three_d(seeds: int, workers: int) -> None:
               f"({d}) | {t2:.3f} ({e}) | {t3:.3f} ({f}) | {t3 / t2:.2f} |")
 
 
-def split(seeds: int, workers: int) -> None:
-    """Table 2.5 with RCA-3D-O as printed and with the planar tie of its sign test split."""
-    methods = ("rca2d", "rca3d_o", "rca3d_o_split")
-    jobs = [{"random_flights.count": n, "avoidance.method": m, "scenario.seed": s}
-            for n in THESIS_T25 for m in methods for s in range(1, seeds + 1)]
-    cells = _cells(jobs, _many(jobs, workers), ("random_flights.count", "avoidance.method"))
-    print(f"Table 2.5: planar random flights, {seeds} seeds (thesis in brackets)\n")
-    print("| aircraft | NM RCA-2D | NM RCA-3D-O | NM RCA-3D-O, tie split | eff. RCA-2D % | "
-          "eff. RCA-3D-O % | eff. RCA-3D-O, tie split % |")
-    print("|---|---|---|---|---|---|---|")
-    for n, (a, b, c, d, _e, _f) in THESIS_T25.items():
-        r2, r3, rs = (cells[(n, m)] for m in methods)
-        print(f"| {n} | {_mean(r2, 'near_misses'):.2f} ({a}) | {_mean(r3, 'near_misses'):.2f} "
-              f"({b}) | {_mean(rs, 'near_misses'):.2f} ({b}) | {_mean(r2, 'efficiency'):.2f} "
-              f"({c}) | {_mean(r3, 'efficiency'):.2f} ({d}) | {_mean(rs, 'efficiency'):.2f} "
-              f"({d}) |")
+#: The laws of the Table 2.5 studies: RCA-2D, RCA-3D-O as printed, and two experiments on
+#: RCA-3D-O's sign test (not the thesis' rule; agents/avoidance/rca3d.py).
+LAWS_T25 = (("rca2d", "RCA-2D"), ("rca3d_o", "RCA-3D-O"), ("rca3d_o_split", "tie split"),
+            ("rca3d_o_miss", "miss sign"))
 
 
 def entry(seeds: int, workers: int) -> None:
-    """Table 2.5 with the near misses of pairs that met at an entry apart, and without them.
+    """Table 2.5 for every law of ``LAWS_T25``, with entries independent and kept clear.
 
     With independent entries (the thesis' test case) a UAV can enter within
     sensor range of another; ``random_flights.spawn_clearance`` of one sensor
     range (10 mi) redraws such entries, so that every near miss left is one the
-    law let happen on the way.
+    law let happen on the way. Near misses are given with their 95 % CI and, in
+    parentheses, the part of pairs that met at an entry.
     """
-    methods = ("rca2d", "rca3d_o", "rca3d_o_split")
     clear = (0.0, 10.0)
     jobs = [{"random_flights.count": n, "avoidance.method": m,
              "random_flights.spawn_clearance": c, "scenario.seed": s}
-            for n in THESIS_T25 for c in clear for m in methods for s in range(1, seeds + 1)]
+            for n in THESIS_T25 for c in clear for m, _ in LAWS_T25
+            for s in range(1, seeds + 1)]
     cells = _cells(jobs, _many(jobs, workers),
                    ("random_flights.count", "random_flights.spawn_clearance", "avoidance.method"))
-    print(f"Table 2.5 by kind of near miss: planar random flights, {seeds} seeds "
-          "(thesis in square brackets; in parentheses the near misses of pairs that met at "
-          "an entry: the younger UAV entered within 10 mi of the other)\n")
-    print("| aircraft | entries | NM RCA-2D (at entry) | NM RCA-3D-O (at entry) | "
-          "NM RCA-3D-O, tie split (at entry) | eff. RCA-2D % | eff. RCA-3D-O % | "
-          "eff. split % | crowded entries |")
-    print("|---|---|---|---|---|---|---|---|---|")
-    for n, (a, b, c, d, _e, _f) in THESIS_T25.items():
+    print(f"Table 2.5: planar random flights, {seeds} seeds; near misses ± 95 % CI (in "
+          "parentheses those of pairs that met at an entry: the younger UAV entered within "
+          "10 mi of the other), efficiency %; thesis in square brackets\n")
+    names = [label for _, label in LAWS_T25]
+    print("| aircraft | entries | " + " | ".join(f"NM {x}" for x in names) + " | "
+          + " | ".join(f"eff. {x}" for x in names) + " | crowded entries |")
+    print("|---|---|" + "---|" * (2 * len(names) + 1))
+    for n, (t2, t3, e2, e3, _e, _f) in THESIS_T25.items():
+        thesis_nm = {"rca2d": t2, "rca3d_o": t3}
+        thesis_eff = {"rca2d": e2, "rca3d_o": e3}
         for cl in clear:
-            r = [cells[(n, cl, m)] for m in methods]
-            nm = [f"{_mean(x, 'near_misses'):.2f} ({_mean(x, 'near_misses_at_entry'):.2f})"
-                  for x in r]
-            eff = [f"{_mean(x, 'efficiency'):.2f}" for x in r]
-            crowded = sum(sum(y["crowded_entries"] for y in x) for x in r)
+            nm, eff, crowded = [], [], 0
+            for m, _ in LAWS_T25:
+                r = cells[(n, cl, m)]
+                crowded += sum(y["crowded_entries"] for y in r)
+                tn = f" [{thesis_nm[m]}]" if m in thesis_nm else ""
+                te = f" [{thesis_eff[m]}]" if m in thesis_eff else ""
+                nm.append(f"{_mean(r, 'near_misses'):.2f} ± "
+                          f"{_ci([y['near_misses'] for y in r]):.2f} "
+                          f"({_mean(r, 'near_misses_at_entry'):.2f}){tn}")
+                eff.append(f"{_mean(r, 'efficiency'):.2f}{te}")
             label = "independent" if cl == 0 else f"clear by {cl:g} mi"
-            print(f"| {n} | {label} | {nm[0]} [{a}] | {nm[1]} [{b}] | {nm[2]} | "
-                  f"{eff[0]} [{c}] | {eff[1]} [{d}] | {eff[2]} | {crowded} |")
+            print(f"| {n} | {label} | " + " | ".join(nm) + " | " + " | ".join(eff)
+                  + f" | {crowded} |")
+
+
+class _Audit:
+    """A law that records, for each command it gives, whether one step of it opens the miss.
+
+    For every active UAV the 3-D zero-effort miss against its chosen threat is
+    computed before and after turning its velocity through one step of the
+    command (as the point-mass models do: the part normal to ``v``, capped at
+    ``V^2 / R_min``), the threat flying straight.
+    """
+
+    def __init__(self, law: Any) -> None:
+        self.law, self.name = law, law.name
+        self.commands = self.shrink = 0
+        self.opened = 0.0  # m, the change of the miss summed over the commands
+
+    def decide(self, own: Any, sensed: Any, dt: float) -> Any:
+        from agents.geometry.conflict import zem_tgo
+
+        res = self.law.decide(own, sensed, dt)
+        rows = np.flatnonzero(res.active)
+        if rows.size == 0:
+            return res
+        j = res.partner[rows]
+        v, V = own.vel[rows], own.speed[rows]
+        u = v / V[:, None]
+        a = res.accel[rows] - (res.accel[rows] * u).sum(axis=1)[:, None] * u
+        size = np.linalg.norm(a, axis=1)
+        ang = np.minimum(size, V * V / own.r_min[rows]) * dt / V
+        n = a / np.where(size > 0, size, 1.0)[:, None]
+        v_new = (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * n) * V[:, None]
+        dp = own.pos[rows] - own.pos[j]
+        before, _ = zem_tgo(dp, v - own.vel[j])
+        after, _ = zem_tgo(dp, v_new - own.vel[j])
+        self.commands += rows.size
+        self.shrink += int(np.count_nonzero(after < before - 1e-6))
+        self.opened += float((after - before).sum())
+        return res
+
+
+def sign(seeds: int, n: int = 60) -> None:
+    """How often one step of a law's command shrinks the predicted miss it is avoiding.
+
+    Runs in this process (the laws are wrapped by :class:`_Audit`): planar random
+    flights of ``n`` aircraft, independent entries, ``seeds`` seeds per law.
+    """
+    from agents.avoidance import METHODS
+
+    laws = [m for m, _ in LAWS_T25 if m != "rca3d_o_split"]
+    print(f"Commands that shrink the predicted miss: {n} aircraft, {seeds} seeds\n")
+    print("| law | avoiding UAV-steps | of them shrinking the miss | share % | "
+          "mean change of the miss per step, m | near misses |")
+    print("|---|---|---|---|---|---|")
+    for m in laws:
+        cls = METHODS[m]
+        audits: list[_Audit] = []
+
+        def audited(cls: Any = cls, audits: list[_Audit] = audits, **params: Any) -> _Audit:
+            audits.append(_Audit(cls(**params)))
+            return audits[-1]
+
+        METHODS[m] = audited  # type: ignore[assignment]
+        try:
+            nm = [_one({"random_flights.count": n, "avoidance.method": m, "scenario.seed": s})
+                  ["near_misses"] for s in range(1, seeds + 1)]
+        finally:
+            METHODS[m] = cls
+        c, k = sum(x.commands for x in audits), sum(x.shrink for x in audits)
+        opened = sum(x.opened for x in audits) / c
+        print(f"| {dict(LAWS_T25)[m]} | {c} | {k} | {100 * k / c:.2f} | {opened:+.1f} | "
+              f"{statistics.mean(nm):.2f} |")
 
 
 def cost(seeds: int) -> None:
@@ -326,19 +393,24 @@ def cost(seeds: int) -> None:
 
 
 def _two_laws(files: dict[str, tuple], seeds: int, workers: int, title: str) -> None:
+    """RCA-3D-I against RCA-3D-O (and RCA-3D-O with the sign by the miss) on ``files``."""
+    laws = ("rca3d_i", "rca3d_o", "rca3d_o_miss")
     jobs = [{"file": path, "avoidance.method": m, "scenario.seed": s}
-            for path in files for m in ("rca3d_i", "rca3d_o") for s in range(1, seeds + 1)]
+            for path in files for m in laws for s in range(1, seeds + 1)]
     cells = _cells(jobs, _many(jobs, workers), ("file", "avoidance.method"))
     print(f"{title}, {seeds} seeds (thesis in square brackets; in parentheses, the near "
           "misses of pairs that met at an entry)\n")
-    print("| case | NM RCA-3D-I | NM RCA-3D-O | eff. RCA-3D-I % | eff. RCA-3D-O % |")
-    print("|---|---|---|---|---|")
-    for path, (case, a, b, c, d) in files.items():
-        ri, ro = cells[(path, "rca3d_i")], cells[(path, "rca3d_o")]
-        print(f"| {case} | {_mean(ri, 'near_misses'):.2f} "
-              f"({_mean(ri, 'near_misses_at_entry'):.2f}) [{a}] | "
-              f"{_mean(ro, 'near_misses'):.2f} ({_mean(ro, 'near_misses_at_entry'):.2f}) [{b}] | "
-              f"{_mean(ri, 'efficiency'):.2f} [{c}] | {_mean(ro, 'efficiency'):.2f} [{d}] |")
+    print("| case | NM RCA-3D-I | NM RCA-3D-O | NM miss sign | eff. RCA-3D-I % | "
+          "eff. RCA-3D-O % | eff. miss sign % |")
+    print("|---|---|---|---|---|---|---|")
+    for path, (case, *thesis) in files.items():
+        r = [cells[(path, m)] for m in laws]
+        tn, te = [*thesis[:2], None], [*thesis[2:], None]
+        nm = [f"{_mean(x, 'near_misses'):.2f} ({_mean(x, 'near_misses_at_entry'):.2f})"
+              + (f" [{t}]" if t is not None else "") for x, t in zip(r, tn, strict=True)]
+        eff = [f"{_mean(x, 'efficiency'):.2f}" + (f" [{t}]" if t is not None else "")
+               for x, t in zip(r, te, strict=True)]
+        print(f"| {case} | " + " | ".join(nm) + " | " + " | ".join(eff) + " |")
 
 
 FILES = ROOT / "scenarios" / "files"
@@ -378,7 +450,7 @@ def density(seeds: int, workers: int) -> None:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("study", choices=("table", "arrival", "pairwise", "noise", "three_d",
-                                      "split", "entry", "cost", "perturbed", "modified", "density",
+                                      "entry", "sign", "cost", "perturbed", "modified", "density",
                                       "scaling"))
     p.add_argument("--seeds", type=int, default=None)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
@@ -400,7 +472,9 @@ def main() -> None:
         pairwise()
     elif a.study == "cost":
         cost(a.seeds or 3)
-    elif a.study in ("noise", "three_d", "split", "entry", "density"):
+    elif a.study == "sign":
+        sign(a.seeds or 5)
+    elif a.study in ("noise", "three_d", "entry", "density"):
         globals()[a.study](a.seeds or 20, a.workers)
     elif a.study in ("perturbed", "modified"):
         globals()[a.study](a.seeds or 10, a.workers)
