@@ -36,8 +36,10 @@ def perpendicular():
     return run(load(PERPENDICULAR))
 
 
-def test_perpendicular_flow_rca3d_o_puts_one_stream_above_the_other(perpendicular):
-    s = perpendicular.summary
+@pytest.mark.parametrize("method", ["rca3d_o", "rca3d_o_miss"])
+def test_perpendicular_flow_rca3d_o_puts_one_stream_above_the_other(perpendicular, method):
+    s = (perpendicular if method == "rca3d_o"
+         else run(load(PERPENDICULAR, {"avoidance.method": method}))).summary
     r_des = load(PERPENDICULAR).si["avoidance"]["r_des"]
     assert s["near_misses"] == 0 and s["collisions"] == 0
     assert s["min_separation_m"] > load(PERPENDICULAR).si["metrics"]["near_miss"]
