@@ -8,7 +8,7 @@ Usage::
     python bench/random_flights.py noise     [--seeds 20] [--workers 2]   # Tables 2.3, 2.4
     python bench/random_flights.py three_d   [--seeds 20] [--workers 2]   # Tables 2.5, 2.6
     python bench/random_flights.py entry     [--seeds 20] [--workers 2]   # Table 2.5, laws, entries
-    python bench/random_flights.py sign      [--seeds 5]                  # Table 2.5, the sign test
+    python bench/random_flights.py sign      [--seeds 5] [--file F]       # Table 2.5, the sign test
     python bench/random_flights.py cost      [--seeds 3]                  # Table 2.6, 1 process
     python bench/random_flights.py perturbed [--seeds 10] [--workers 2]   # Table 2.7
     python bench/random_flights.py modified  [--seeds 10] [--workers 2]   # Table 2.8
@@ -341,16 +341,18 @@ class _Audit:
         return res
 
 
-def sign(seeds: int, n: int = 60) -> None:
+def sign(seeds: int, n: int = 60, path: Path = TABLE) -> None:
     """How often one step of a law's command shrinks the predicted miss it is avoiding.
 
-    Runs in this process (the laws are wrapped by :class:`_Audit`): planar random
-    flights of ``n`` aircraft, independent entries, ``seeds`` seeds per law.
+    Runs in this process (the laws are wrapped by :class:`_Audit`): the random
+    flights of ``path`` (default Table 2.1's) with ``n`` aircraft, independent
+    entries, ``seeds`` seeds per law.
     """
     from agents.avoidance import METHODS
 
     laws = [m for m, _ in LAWS_T25 if m != "rca3d_o_split"]
-    print(f"Commands that shrink the predicted miss: {n} aircraft, {seeds} seeds\n")
+    print(f"Commands that shrink the predicted miss: {path.name}, {n} aircraft, "
+          f"{seeds} seeds\n")
     print("| law | avoiding UAV-steps | of them shrinking the miss | share % | "
           "mean change of the miss per step, m | near misses |")
     print("|---|---|---|---|---|---|")
@@ -364,8 +366,8 @@ def sign(seeds: int, n: int = 60) -> None:
 
         METHODS[m] = audited  # type: ignore[assignment]
         try:
-            nm = [_one({"random_flights.count": n, "avoidance.method": m, "scenario.seed": s})
-                  ["near_misses"] for s in range(1, seeds + 1)]
+            nm = [_one({"file": path, "random_flights.count": n, "avoidance.method": m,
+                        "scenario.seed": s})["near_misses"] for s in range(1, seeds + 1)]
         finally:
             METHODS[m] = cls
         c, k = sum(x.commands for x in audits), sum(x.shrink for x in audits)
@@ -457,6 +459,8 @@ def main() -> None:
     p.add_argument("--sizes", type=int, nargs="+", default=[20, 60, 200, 1000, 5000])
     p.add_argument("--constant-density", action="store_true",
                    help="scaling: grow the circles with the fleet (constant density)")
+    p.add_argument("--file", type=Path, default=None,
+                   help="sign: the random-flights scenario (default table-2.1.toml)")
     p.add_argument("--arrival-radius", type=float, default=None,
                    help="arrival radius in miles for every run (default: one step of travel)")
     a = p.parse_args()
@@ -473,7 +477,7 @@ def main() -> None:
     elif a.study == "cost":
         cost(a.seeds or 3)
     elif a.study == "sign":
-        sign(a.seeds or 5)
+        sign(a.seeds or 5, path=a.file or TABLE)
     elif a.study in ("noise", "three_d", "entry", "density"):
         globals()[a.study](a.seeds or 20, a.workers)
     elif a.study in ("perturbed", "modified"):
