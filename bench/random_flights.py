@@ -36,6 +36,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import scenarios  # noqa: E402
+from agents.avoidance import METHODS  # noqa: E402
+from agents.geometry.conflict import zem_tgo  # noqa: E402
 from desim.run import run  # noqa: E402
 
 TABLE = ROOT / "scenarios" / "files" / "table-2.1.toml"
@@ -318,8 +320,6 @@ class _Audit:
         self.opened = 0.0  # m, the change of the miss summed over the commands
 
     def decide(self, own: Any, sensed: Any, dt: float) -> Any:
-        from agents.geometry.conflict import zem_tgo
-
         res = self.law.decide(own, sensed, dt)
         rows = np.flatnonzero(res.active)
         if rows.size == 0:
@@ -348,8 +348,6 @@ def sign(seeds: int, n: int = 60, path: Path = TABLE) -> None:
     flights of ``path`` (default Table 2.1's) with ``n`` aircraft, independent
     entries, ``seeds`` seeds per law.
     """
-    from agents.avoidance import METHODS
-
     laws = [m for m, _ in LAWS_T25 if m != "rca3d_o_split"]
     print(f"Commands that shrink the predicted miss: {path.name}, {n} aircraft, "
           f"{seeds} seeds\n")
