@@ -8,7 +8,7 @@ Usage::
     python bench/random_flights.py noise     [--seeds 20] [--workers 2]   # Tables 2.3, 2.4
     python bench/random_flights.py three_d   [--seeds 20] [--workers 2]   # Tables 2.5, 2.6
     python bench/random_flights.py entry     [--seeds 20] [--workers 2]   # Table 2.5, laws, entries
-    python bench/random_flights.py sign      [--seeds 5] [--file F]       # Table 2.5, the sign test
+    python bench/random_flights.py sign      [--seeds 5] [--file F] [--count N] [--laws M ...]
     python bench/random_flights.py cost      [--seeds 3]                  # Table 2.6, 1 process
     python bench/random_flights.py perturbed [--seeds 10] [--workers 2]   # Table 2.7
     python bench/random_flights.py modified  [--seeds 10] [--workers 2]   # Table 2.8
@@ -341,14 +341,14 @@ class _Audit:
         return res
 
 
-def sign(seeds: int, n: int = 60, path: Path = TABLE) -> None:
+def sign(seeds: int, n: int = 60, path: Path = TABLE,
+         laws: tuple[str, ...] = ("rca2d", "rca3d_o", "rca3d_o_miss")) -> None:
     """How often one step of a law's command shrinks the predicted miss it is avoiding.
 
     Runs in this process (the laws are wrapped by :class:`_Audit`): the random
     flights of ``path`` (default Table 2.1's) with ``n`` aircraft, independent
-    entries, ``seeds`` seeds per law.
+    entries, ``seeds`` seeds per law of ``laws``.
     """
-    laws = [m for m, _ in LAWS_T25 if m != "rca3d_o_split"]
     print(f"Commands that shrink the predicted miss: {path.name}, {n} aircraft, "
           f"{seeds} seeds\n")
     print("| law | avoiding UAV-steps | of them shrinking the miss | share % | "
@@ -370,7 +370,7 @@ def sign(seeds: int, n: int = 60, path: Path = TABLE) -> None:
             METHODS[m] = cls
         c, k = sum(x.commands for x in audits), sum(x.shrink for x in audits)
         opened = sum(x.opened for x in audits) / c
-        print(f"| {dict(LAWS_T25)[m]} | {c} | {k} | {100 * k / c:.2f} | {opened:+.1f} | "
+        print(f"| {m} | {c} | {k} | {100 * k / c:.2f} | {opened:+.1f} | "
               f"{statistics.mean(nm):.2f} |")
 
 
@@ -393,19 +393,20 @@ def cost(seeds: int) -> None:
 
 
 def _two_laws(files: dict[str, tuple], seeds: int, workers: int, title: str) -> None:
-    """RCA-3D-I against RCA-3D-O (and RCA-3D-O with the sign by the miss) on ``files``."""
-    laws = ("rca3d_i", "rca3d_o", "rca3d_o_miss")
+    """RCA-3D-I against RCA-3D-O, and both with the sign by the miss, on ``files``."""
+    laws = ("rca3d_i", "rca3d_o", "rca3d_i_miss", "rca3d_o_miss")
     jobs = [{"file": path, "avoidance.method": m, "scenario.seed": s}
             for path in files for m in laws for s in range(1, seeds + 1)]
     cells = _cells(jobs, _many(jobs, workers), ("file", "avoidance.method"))
     print(f"{title}, {seeds} seeds (thesis in square brackets; in parentheses, the near "
           "misses of pairs that met at an entry)\n")
-    print("| case | NM RCA-3D-I | NM RCA-3D-O | NM miss sign | eff. RCA-3D-I % | "
-          "eff. RCA-3D-O % | eff. miss sign % |")
-    print("|---|---|---|---|---|---|---|")
+    print("| case | NM RCA-3D-I | NM RCA-3D-O | NM RCA-3D-I, miss sign | NM RCA-3D-O, miss sign "
+          "| eff. RCA-3D-I % | eff. RCA-3D-O % | eff. RCA-3D-I, miss sign % | "
+          "eff. RCA-3D-O, miss sign % |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for path, (case, *thesis) in files.items():
         r = [cells[(path, m)] for m in laws]
-        tn, te = [*thesis[:2], None], [*thesis[2:], None]
+        tn, te = [*thesis[:2], None, None], [*thesis[2:], None, None]
         nm = [f"{_mean(x, 'near_misses'):.2f} ({_mean(x, 'near_misses_at_entry'):.2f})"
               + (f" [{t}]" if t is not None else "") for x, t in zip(r, tn, strict=True)]
         eff = [f"{_mean(x, 'efficiency'):.2f}" + (f" [{t}]" if t is not None else "")
@@ -459,6 +460,9 @@ def main() -> None:
                    help="scaling: grow the circles with the fleet (constant density)")
     p.add_argument("--file", type=Path, default=None,
                    help="sign: the random-flights scenario (default table-2.1.toml)")
+    p.add_argument("--count", type=int, default=60, help="sign: aircraft (default 60)")
+    p.add_argument("--laws", nargs="+", default=["rca2d", "rca3d_o", "rca3d_o_miss"],
+                   help="sign: the avoidance methods to audit")
     p.add_argument("--arrival-radius", type=float, default=None,
                    help="arrival radius in miles for every run (default: one step of travel)")
     a = p.parse_args()
@@ -475,7 +479,7 @@ def main() -> None:
     elif a.study == "cost":
         cost(a.seeds or 3)
     elif a.study == "sign":
-        sign(a.seeds or 5, path=a.file or TABLE)
+        sign(a.seeds or 5, n=a.count, path=a.file or TABLE, laws=tuple(a.laws))
     elif a.study in ("noise", "three_d", "entry", "density"):
         globals()[a.study](a.seeds or 20, a.workers)
     elif a.study in ("perturbed", "modified"):

@@ -91,7 +91,7 @@ SENSING = Section(
 NO_R_DES = ("none", "sgt")
 
 #: Laws that command accelerations out of the horizontal plane.
-THREE_D_METHODS = ("rca3d_o", "rca3d_i", "rca3d_o_split", "rca3d_o_miss")
+THREE_D_METHODS = ("rca3d_o", "rca3d_i", "rca3d_o_split", "rca3d_o_miss", "rca3d_i_miss")
 
 #: Vehicle models that keep a UAV at the altitude it entered at.
 PLANAR_MODELS = ("kinematic2d", "flying_wing2d")

@@ -95,18 +95,22 @@ def ref_out(vi, vj, dp, split, miss=False):
         side = np.where(dp[tie, 0] != 0.0, dp[tie, 0], dp[tie, 1])
         climb = np.where(side < 0.0, 1.0, -1.0)  # the final command's vertical sign
         sign[tie] = climb * np.where(a[tie, 2] >= 0.0, 1.0, -1.0)
-    if miss:
-        w = vi - vj
-        ww = (w * w).sum(axis=1)
-        tgo = np.where(ww > 0.0, (dp * w).sum(axis=1) / np.where(ww > 0.0, ww, 1.0), 0.0)
-        m = w * tgo[:, None] - dp
-        am = (a * m).sum(axis=1)
-        decided = np.abs(am) > 1e-9 * _norm(m)
-        sign[decided] = np.where(am[decided] > 0.0, 1.0, -1.0)
-    return a * sign[:, None]
+    out = a * sign[:, None]
+    return ref_miss_sign(vi, vj, dp, out) if miss else out
 
 
-def ref_in(vi, vj, dp):
+def ref_miss_sign(vi, vj, dp, d):
+    """``d`` with each row's sign set so that ``d . m_i > 0`` (kept where that ties)."""
+    w = vi - vj
+    ww = (w * w).sum(axis=1)
+    tgo = np.where(ww > 0.0, (dp * w).sum(axis=1) / np.where(ww > 0.0, ww, 1.0), 0.0)
+    m = w * tgo[:, None] - dp
+    am = (d * m).sum(axis=1)
+    flip = (am < 0.0) & (np.abs(am) > 1e-9 * _norm(m))
+    return np.where(flip[:, None], -d, d)
+
+
+def ref_in(vi, vj, dp, miss=False):
     n = ref_normal(vj, dp, vi)
     vic = _perp(vi, n)
     rate = (np.cross(dp, vj - vic) * n).sum(axis=1)
@@ -114,7 +118,8 @@ def ref_in(vi, vj, dp):
     flat = side_norm <= 1e-9
     side[flat] = _unit(np.cross(vi[flat], dp[flat]))[0]
     sign = np.where(rate >= -1e-12 * _norm(dp) * _norm(vj - vic), 1.0, -1.0)
-    return side * sign[:, None]
+    out = side * sign[:, None]
+    return ref_miss_sign(vi, vj, dp, out) if miss else out
 
 
 def ref_step3d(pos, vel, speed, wmax, slots, accel, dt):
@@ -154,7 +159,8 @@ def test_collision_plane_kernels_match_their_source_and_the_array_formulas(seed,
     np.testing.assert_allclose(collision_plane_normal(vj, dp, vi), ref_normal(vj, dp, vi),
                                atol=1e-12)
     for which, want in ((0, ref_out(vi, vj, dp, False)), (1, ref_out(vi, vj, dp, True)),
-                        (2, ref_in(vi, vj, dp)), (3, ref_out(vi, vj, dp, False, miss=True))):
+                        (2, ref_in(vi, vj, dp)), (3, ref_out(vi, vj, dp, False, miss=True)),
+                        (4, ref_in(vi, vj, dp, miss=True))):
         for fn in (_directions, py(_directions)):
             out = np.empty((n, 3))
             fn(vi, vj, dp, which, out)

@@ -14,6 +14,7 @@ from agents.avoidance.rca2d import RCA2D
 from agents.avoidance.rca3d import (
     RCA3DI,
     RCA3DO,
+    RCA3DIMiss,
     RCA3DOMiss,
     RCA3DOSplit,
     collision_plane_normal,
@@ -231,3 +232,53 @@ def test_miss_sign_variant_is_rca3d_o_at_the_planar_tie():
     b = RCA3DOMiss(r_des=6 * MILE).decide(own, sensed, 1.0)
     assert a.active.all()
     np.testing.assert_array_equal(a.accel, b.accel)
+
+
+def _opening(own, res, planar):
+    """``a . m_i`` of every active row, relative to ``|a| |m_i|`` (m_i: miss vector)."""
+    rows = np.flatnonzero(res.active)
+    j = res.partner[rows]
+    dp, w = own.pos[rows] - own.pos[j], own.vel[rows] - own.vel[j]
+    if planar:
+        dp, w = dp[:, :2], w[:, :2]
+    tgo = -(dp * w).sum(axis=1) / (w * w).sum(axis=1)
+    m = dp + w * tgo[:, None]
+    a = res.accel[rows][:, : m.shape[1]]
+    scale = np.linalg.norm(a, axis=1) * np.linalg.norm(m, axis=1)
+    return (a * m).sum(axis=1) / np.where(scale > 0, scale, 1.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.floats(-8, 8), st.floats(-8, 8), angle), min_size=2, max_size=6))
+def test_rca2d_always_pulls_the_way_that_opens_the_predicted_miss(uavs):
+    # the property the miss-sign variants carry into 3-D: RCA-2D's LOS-rate rule
+    # (Step 4 of 2.4.1) never turns toward a smaller miss, to first order
+    pos = np.array([[x * MILE, y * MILE, 0.0] for x, y, _ in uavs])
+    if len({(round(p[0]), round(p[1])) for p in pos}) < len(uavs):
+        return  # coincident UAVs
+    own = _own(pos, [h for *_, h in uavs])
+    res = RCA2D(r_des=6 * MILE).decide(own, sense(own.pos, own.vel, np.full(len(uavs), 10 * MILE)),
+                                       1.0)
+    assert (_opening(own, res, planar=True) >= -1e-9).all()
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.floats(-8, 8), st.floats(-8, 8), st.floats(-2, 2), angle,
+                          st.floats(-1.2, 1.2)), min_size=2, max_size=5))
+def test_miss_sign_variants_never_pull_the_way_that_closes_the_predicted_miss(uavs):
+    pos = np.array([[x * MILE, y * MILE, z * MILE] for x, y, z, *_ in uavs])
+    own = _own(pos, [u[3] for u in uavs], [u[4] for u in uavs])
+    sensed = sense(own.pos, own.vel, np.full(len(uavs), 10 * MILE))
+    for law in (RCA3DOMiss, RCA3DIMiss):
+        assert (_opening(own, law(r_des=6 * MILE).decide(own, sensed, 1.0), planar=False)
+                >= -1e-9).all()
+
+
+def test_in_plane_miss_variant_is_rca2d_in_the_plane():
+    own = _own([[0.0, 0.0, 0.0], [8 * MILE, 1 * MILE, 0.0], [3 * MILE, -6 * MILE, 0.0]],
+               [0.0, math.pi, 1.8])
+    sensed = sense(own.pos, own.vel, np.full(3, 10 * MILE))
+    a = RCA2D(r_des=6 * MILE).decide(own, sensed, 1.0)
+    b = RCA3DIMiss(r_des=6 * MILE).decide(own, sensed, 1.0)
+    assert a.active.any()
+    np.testing.assert_allclose(b.accel, a.accel, atol=1e-9)

@@ -11,7 +11,7 @@ from __future__ import annotations
 from agents.avoidance.base import AvoidanceLaw, AvoidanceResult
 from agents.avoidance.none import NoAvoidance
 from agents.avoidance.rca2d import RCA2D
-from agents.avoidance.rca3d import RCA3DI, RCA3DO, RCA3DOMiss, RCA3DOSplit
+from agents.avoidance.rca3d import RCA3DI, RCA3DO, RCA3DIMiss, RCA3DOMiss, RCA3DOSplit
 from agents.avoidance.sgt import SGT
 
 METHODS: dict[str, type[AvoidanceLaw]] = {
@@ -21,6 +21,7 @@ METHODS: dict[str, type[AvoidanceLaw]] = {
     "rca3d_i": RCA3DI,
     "rca3d_o_split": RCA3DOSplit,
     "rca3d_o_miss": RCA3DOMiss,
+    "rca3d_i_miss": RCA3DIMiss,
     "sgt": SGT,
 }
 
@@ -33,6 +34,7 @@ __all__ = [
     "AvoidanceLaw",
     "AvoidanceResult",
     "NoAvoidance",
+    "RCA3DIMiss",
     "RCA3DOMiss",
     "RCA3DOSplit",
 ]

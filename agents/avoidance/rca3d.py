@@ -21,7 +21,7 @@ from desim.jit import kernel
 _TINY = 1e-9
 
 #: Which command :func:`_directions` computes.
-_OUT, _OUT_SPLIT, _IN, _OUT_MISS = 0, 1, 2, 3
+_OUT, _OUT_SPLIT, _IN, _OUT_MISS, _IN_MISS = 0, 1, 2, 3, 4
 
 
 def _rows(a: np.ndarray) -> np.ndarray:
@@ -96,7 +96,8 @@ def out_of_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray, *,
     return out
 
 
-def in_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
+def in_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray, *,
+             miss_sign: bool = False) -> np.ndarray:
     """Unit command direction of RCA-3D-I, Steps 4-8 of 2.4.3.
 
     The own velocity is projected on the collision plane, ``v_ic = v_i -
@@ -113,10 +114,14 @@ def in_plane(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
     thesis calls the limiting case of this algorithm (2.1.2). The direction is
     normal to both ``v_ic`` and ``v_i``. As in RCA-2D, a rate within rounding
     of zero (head-on) counts as zero.
+
+    With ``miss_sign`` the sign is that of ``a . m_i`` instead, as for
+    :func:`out_of_plane` (the printed test where it ties). Not in the thesis
+    (see :class:`RCA3DIMiss`).
     """
     vi, vj, dp = _rows(vi), _rows(vj), _rows(dp)
     out = np.empty(vi.shape)
-    _directions(vi, vj, dp, _IN, out)
+    _directions(vi, vj, dp, _IN_MISS if miss_sign else _IN, out)
     return out
 
 
@@ -155,15 +160,28 @@ def _normals(vi, vj, dp, out):  # pragma: no cover - compiled
 
 
 @kernel
+def _by_miss(vi0, vi1, vi2, vj0, vj1, vj2, d0, d1, d2, a0, a1, a2, sign):  # pragma: no cover
+    """The sign of ``a . m_i`` (``m_i``: i relative to j at closest approach), else ``sign``."""
+    w0, w1, w2 = vi0 - vj0, vi1 - vj1, vi2 - vj2
+    ww = w0 * w0 + w1 * w1 + w2 * w2
+    tgo = (d0 * w0 + d1 * w1 + d2 * w2) / ww if ww > 0.0 else 0.0
+    m0, m1, m2 = w0 * tgo - d0, w1 * tgo - d1, w2 * tgo - d2
+    am = a0 * m0 + a1 * m1 + a2 * m2
+    if abs(am) > _TINY * math.sqrt(m0 * m0 + m1 * m1 + m2 * m2):
+        return 1.0 if am > 0.0 else -1.0
+    return sign
+
+
+@kernel
 def _directions(vi, vj, dp, which, out):  # pragma: no cover - compiled
     """Unit commands of RCA-3D-O (``which`` 0; 1: ties split; 3: sign by the miss) or
-    RCA-3D-I (2), into ``out``."""
+    RCA-3D-I (2; 4: sign by the miss), into ``out``."""
     for k in range(vi.shape[0]):
         vi0, vi1, vi2 = vi[k, 0], vi[k, 1], vi[k, 2]
         vj0, vj1, vj2 = vj[k, 0], vj[k, 1], vj[k, 2]
         d0, d1, d2 = dp[k, 0], dp[k, 1], dp[k, 2]
         n0, n1, n2 = _normal(vi0, vi1, vi2, vj0, vj1, vj2, d0, d1, d2)
-        if which == _IN:
+        if which == _IN or which == _IN_MISS:  # noqa: SIM109 (compiled: no tuple tests)
             # v_ic: the own velocity projected on the collision plane
             nv = vi0 * n0 + vi1 * n1 + vi2 * n2
             c0, c1, c2 = vi0 - nv * n0, vi1 - nv * n1, vi2 - nv * n2
@@ -177,6 +195,8 @@ def _directions(vi, vj, dp, which, out):  # pragma: no cover - compiled
             scale = (math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
                      * math.sqrt(r0 * r0 + r1 * r1 + r2 * r2))
             sign = 1.0 if rate >= -1e-12 * scale else -1.0
+            if which == _IN_MISS:
+                sign = _by_miss(vi0, vi1, vi2, vj0, vj1, vj2, d0, d1, d2, s0, s1, s2, sign)
             out[k, 0], out[k, 1], out[k, 2] = sign * s0, sign * s1, sign * s2
             continue
         u0, u1, u2, V = _unit3(vi0, vi1, vi2)
@@ -191,14 +211,7 @@ def _directions(vi, vj, dp, which, out):  # pragma: no cover - compiled
             side = d0 if d0 != 0.0 else d1
             sign = (1.0 if side < 0.0 else -1.0) * (1.0 if a2 >= 0.0 else -1.0)
         elif which == _OUT_MISS:
-            # m_i: i relative to j at the closest approach of the straight tracks
-            w0, w1, w2 = vi0 - vj0, vi1 - vj1, vi2 - vj2
-            ww = w0 * w0 + w1 * w1 + w2 * w2
-            tgo = (d0 * w0 + d1 * w1 + d2 * w2) / ww if ww > 0.0 else 0.0
-            m0, m1, m2 = w0 * tgo - d0, w1 * tgo - d1, w2 * tgo - d2
-            am = a0 * m0 + a1 * m1 + a2 * m2
-            if abs(am) > _TINY * math.sqrt(m0 * m0 + m1 * m1 + m2 * m2):
-                sign = 1.0 if am > 0.0 else -1.0
+            sign = _by_miss(vi0, vi1, vi2, vj0, vj1, vj2, d0, d1, d2, a0, a1, a2, sign)
         out[k, 0], out[k, 1], out[k, 2] = sign * a0, sign * a1, sign * a2
 
 
@@ -287,3 +300,23 @@ class RCA3DOMiss(CollisionPlaneLaw):
 
     name = "rca3d_o_miss"
     direction = staticmethod(_out_of_plane_miss)
+
+
+def _in_plane_miss(vi: np.ndarray, vj: np.ndarray, dp: np.ndarray) -> np.ndarray:
+    return in_plane(vi, vj, dp, miss_sign=True)
+
+
+class RCA3DIMiss(CollisionPlaneLaw):
+    """RCA-3D-I with the sign taken from the predicted miss (an experiment, not the thesis' rule).
+
+    Step 8 of 2.4.3 signs the in-plane command by the LOS rate in the
+    collision plane, computed with the projected velocity ``v_ic``; the
+    first-order change of the 3-D miss is ``t_go (a . m_i)``, which that test
+    does not always make positive once the engagement is out of the plane. As
+    :class:`RCA3DOMiss`, this variant takes the sign of ``a . m_i`` (the
+    printed test where it ties); direction and magnitude are RCA-3D-I's. For a
+    planar engagement it is RCA-2D, whose sign always agrees with the miss's.
+    """
+
+    name = "rca3d_i_miss"
+    direction = staticmethod(_in_plane_miss)
