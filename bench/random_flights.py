@@ -311,12 +311,13 @@ class _Audit:
     For every active UAV the 3-D zero-effort miss against its chosen threat is
     computed before and after turning its velocity through one step of the
     command (as the point-mass models do: the part normal to ``v``, capped at
-    ``V^2 / R_min``), the threat flying straight.
+    ``V^2 / R_min``), the threat flying straight. ``against`` counts the
+    commands whose first-order effect closes the miss (``a . m_i < 0``).
     """
 
     def __init__(self, law: Any) -> None:
         self.law, self.name = law, law.name
-        self.commands = self.shrink = 0
+        self.commands = self.shrink = self.against = 0
         self.opened = 0.0  # m, the change of the miss summed over the commands
 
     def decide(self, own: Any, sensed: Any, dt: float) -> Any:
@@ -333,7 +334,10 @@ class _Audit:
         n = a / np.where(size > 0, size, 1.0)[:, None]
         v_new = (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * n) * V[:, None]
         dp = own.pos[rows] - own.pos[j]
-        before, _ = zem_tgo(dp, v - own.vel[j])
+        before, tgo = zem_tgo(dp, v - own.vel[j])
+        m = dp + (v - own.vel[j]) * tgo[:, None]  # i relative to j at closest approach
+        am = (a * m).sum(axis=1)
+        self.against += int(np.count_nonzero(am < -1e-9 * size * np.linalg.norm(m, axis=1)))
         after, _ = zem_tgo(dp, v_new - own.vel[j])
         self.commands += rows.size
         self.shrink += int(np.count_nonzero(after < before - 1e-6))
@@ -351,9 +355,9 @@ def sign(seeds: int, n: int = 60, path: Path = TABLE,
     """
     print(f"Commands that shrink the predicted miss: {path.name}, {n} aircraft, "
           f"{seeds} seeds\n")
-    print("| law | avoiding UAV-steps | of them shrinking the miss | share % | "
-          "mean change of the miss per step, m | near misses |")
-    print("|---|---|---|---|---|---|")
+    print("| law | avoiding UAV-steps | against the miss to first order % | one step shrinks "
+          "the miss | share % | mean change of the miss per step, m | near misses |")
+    print("|---|---|---|---|---|---|---|")
     for m in laws:
         cls = METHODS[m]
         audits: list[_Audit] = []
@@ -370,7 +374,8 @@ def sign(seeds: int, n: int = 60, path: Path = TABLE,
             METHODS[m] = cls
         c, k = sum(x.commands for x in audits), sum(x.shrink for x in audits)
         opened = sum(x.opened for x in audits) / c
-        print(f"| {m} | {c} | {k} | {100 * k / c:.2f} | {opened:+.1f} | "
+        against = 100 * sum(x.against for x in audits) / c
+        print(f"| {m} | {c} | {against:.2f} | {k} | {100 * k / c:.2f} | {opened:+.1f} | "
               f"{statistics.mean(nm):.2f} |")
 
 
