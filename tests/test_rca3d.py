@@ -27,6 +27,9 @@ from tests.conftest import MILE, V500
 
 W5 = math.radians(5.0)
 angle = st.floats(-math.pi, math.pi)
+#: 2 to 6 level UAVs as (x mi, y mi, heading rad), for :func:`_planar`
+planar_uavs = st.lists(st.tuples(st.floats(-8, 8), st.floats(-8, 8), angle), min_size=2,
+                       max_size=6)
 
 
 def _own(pos, headings, climb=None):
@@ -39,14 +42,21 @@ def _own(pos, headings, climb=None):
                     r_min=np.full(n, V500 / W5), cooperative=np.ones(n, bool))
 
 
-@settings(max_examples=200, deadline=None)
-@given(st.lists(st.tuples(st.floats(-8, 8), st.floats(-8, 8), angle), min_size=2, max_size=6))
-def test_rca3d_i_equals_rca2d_for_planar_engagements(uavs):
+def _planar(uavs):
+    """Level UAVs at ``(x mi, y mi, heading)`` and what they sense (10 mi); None if two coincide."""
     pos = np.array([[x * MILE, y * MILE, 0.0] for x, y, _ in uavs])
     if len({(round(p[0]), round(p[1])) for p in pos}) < len(uavs):
-        return  # coincident UAVs
+        return None
     own = _own(pos, [h for *_, h in uavs])
-    sensed = sense(own.pos, own.vel, np.full(len(uavs), 10 * MILE))
+    return own, sense(own.pos, own.vel, np.full(len(uavs), 10 * MILE))
+
+
+@settings(max_examples=200, deadline=None)
+@given(planar_uavs)
+def test_rca3d_i_equals_rca2d_for_planar_engagements(uavs):
+    if (fleet := _planar(uavs)) is None:
+        return  # coincident UAVs
+    own, sensed = fleet
     a2 = RCA2D(r_des=6 * MILE).decide(own, sensed, 1.0)
     a3 = RCA3DI(r_des=6 * MILE).decide(own, sensed, 1.0)
     np.testing.assert_array_equal(a3.active, a2.active)
@@ -249,16 +259,14 @@ def _opening(own, res, planar):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.tuples(st.floats(-8, 8), st.floats(-8, 8), angle), min_size=2, max_size=6))
+@given(planar_uavs)
 def test_rca2d_always_pulls_the_way_that_opens_the_predicted_miss(uavs):
     # the property the miss-sign variants carry into 3-D: RCA-2D's LOS-rate rule
     # (Step 4 of 2.4.1) never turns toward a smaller miss, to first order
-    pos = np.array([[x * MILE, y * MILE, 0.0] for x, y, _ in uavs])
-    if len({(round(p[0]), round(p[1])) for p in pos}) < len(uavs):
+    if (fleet := _planar(uavs)) is None:
         return  # coincident UAVs
-    own = _own(pos, [h for *_, h in uavs])
-    res = RCA2D(r_des=6 * MILE).decide(own, sense(own.pos, own.vel, np.full(len(uavs), 10 * MILE)),
-                                       1.0)
+    own, sensed = fleet
+    res = RCA2D(r_des=6 * MILE).decide(own, sensed, 1.0)
     assert (_opening(own, res, planar=True) >= -1e-9).all()
 
 
