@@ -381,7 +381,7 @@ def sign(seeds: int, n: int = 60, path: Path = TABLE,
 
 def cost(seeds: int) -> None:
     """Table 2.6: decision time of the 3-D laws against RCA-2D, one process, in turn."""
-    methods = ("rca2d", "rca3d_o", "rca3d_i")
+    methods = ("rca2d", "rca3d_o", "rca3d_i", "rca3d_o_miss", "rca3d_i_miss")
     for m in methods:  # untimed: load the compiled kernels before the first timed run
         _one({"random_flights.count": 20, "random_flights.measure": 60.0, "avoidance.method": m})
     jobs = [{"random_flights.count": n, "avoidance.method": m, "scenario.seed": s}
@@ -389,12 +389,13 @@ def cost(seeds: int) -> None:
     cells = _cells(jobs, _many(jobs, 1), ("random_flights.count", "avoidance.method"))
     print(f"Table 2.6: decision time per UAV and simulated second, {seeds} seeds, one "
           "process (the laws of a seed run one after another, after an untimed warm-up)\n")
-    print("| aircraft | RCA-2D us | RCA-3D-O us | RCA-3D-I us | 3D-O / 2D | 3D-I / 2D |")
-    print("|---|---|---|---|---|---|")
+    print("| aircraft | " + " | ".join(f"{m} us" for m in methods) + " | "
+          + " | ".join(f"{m} / rca2d" for m in methods[1:]) + " |")
+    print("|---|" + "---|" * (2 * len(methods) - 1))
     for n in THESIS_T25:
         t = [1e6 * _mean(cells[(n, m)], "decision_time_per_uav_s") for m in methods]
-        print(f"| {n} | {t[0]:.2f} | {t[1]:.2f} | {t[2]:.2f} | {t[1] / t[0]:.2f} | "
-              f"{t[2] / t[0]:.2f} |")
+        print(f"| {n} | " + " | ".join(f"{x:.2f}" for x in t) + " | "
+              + " | ".join(f"{x / t[0]:.2f}" for x in t[1:]) + " |")
 
 
 def _two_laws(files: dict[str, tuple], seeds: int, workers: int, title: str) -> None:
