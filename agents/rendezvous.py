@@ -3,7 +3,7 @@
 A group of UAVs must reach one point together. Each member estimates its time
 of arrival, ``ETA_i = L_i / V_i`` with ``L_i`` the length of its
 turn-then-straight path to the point (Eqs. 6.7-6.12,
-:func:`agents.geometry.dubins.turn_straight_length`), steers along that path
+:func:`desim.agents.geometry.dubins.turn_straight_length`), steers along that path
 (Algorithm 2.2) and changes its speed by the consensus protocol
 (Eqs. 6.4-6.5, or 6.13)::
 
@@ -25,7 +25,7 @@ The point may move (Fig. 6.5): at constant speed along a heading that turns
 at a constant rate.
 
 Members do not avoid one another (6.1, 6.2.1); they set the fleet column
-``group``, which :class:`agents.behaviours.avoidance.Avoidance` reads.
+``group``, which :class:`desim.agents.behaviours.avoidance.Avoidance` reads.
 """
 
 from __future__ import annotations
@@ -35,12 +35,12 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+from desim.agents.behaviours.homing import dubins_heading_change
+from desim.agents.behaviours.priority import PRIORITY
+from desim.agents.geometry.dubins import turn_straight_length
 
-from agents.behaviours.base import PRIORITY
-from agents.behaviours.homing import dubins_heading_change
-from agents.context import TickContext
-from agents.fleet import MODE_RENDEZVOUS
-from agents.geometry.dubins import turn_straight_length
+from desim.context import TickContext
+from desim.fleet import MODE_RENDEZVOUS
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.world import World

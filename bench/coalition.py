@@ -21,8 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 import scipy
-
-from agents.coalition import (
+from desim.agents.coalition import (
     GlobalProblem,
     evaluate,
     greedy_particle,

@@ -20,12 +20,12 @@ import time
 
 import numpy as np
 import simpy
+from desim.network.dyngraph import DynamicGraph
+from desim.network.messages import Request
+from desim.network.radio import Radio
 
-from agents.fleet import Fleet
+from desim.fleet import Fleet
 from desim.trace import Trace
-from network.dyngraph import DynamicGraph
-from network.messages import Request
-from network.radio import Radio
 
 
 def best_of(repeats: int, fn):

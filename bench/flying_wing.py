@@ -30,12 +30,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+import desim.scenarios  # noqa: E402
+from desim.agents.vehicles.flying_wing import fly  # noqa: E402
+from desim.scenarios import execute as run  # noqa: E402
 from random_flights import _ci, _many  # noqa: E402
 
-import scenarios  # noqa: E402
-from agents.vehicles.flying_wing import fly  # noqa: E402
 from desim.atomic import atomic_path  # noqa: E402
-from desim.run import run  # noqa: E402
 
 FILES = ROOT / "scenarios" / "files"
 d = math.radians
@@ -265,7 +265,7 @@ def cost(sizes: list[int]) -> None:
     """Wall time of the integration per UAV and simulated second, flying wing and kinematic."""
     base = {"trace.sample_every": 0.0, "random_flights.measure": 300.0}
     for model in ("flying_wing", "auto"):  # untimed: load the compiled kernels
-        run(scenarios.load(FILES / "table-3.5.toml", {**base, "uav.model": model,
+        run(desim.scenarios.load(FILES / "table-3.5.toml", {**base, "uav.model": model,
                                                       "random_flights.measure": 20.0}))
     print("Integration cost, Table 3.5 geometry scaled to constant density, RCA-2D, dt = 0.1 s "
           "(RK4 at 0.01 s inside each tick), one process, 300 s measured\n")
@@ -275,7 +275,7 @@ def cost(sizes: list[int]) -> None:
     for n in sizes:
         grow = math.sqrt(n / 20)
         for model in ("flying_wing", "auto"):
-            sc = scenarios.load(FILES / "table-3.5.toml", {
+            sc = desim.scenarios.load(FILES / "table-3.5.toml", {
                 **base, "uav.model": model, "random_flights.count": n,
                 "random_flights.spawn_interval": 5.0 * 20 / n,
                 "random_flights.r_outer": 500.0 * grow, "random_flights.r_inner": 400.0 * grow})

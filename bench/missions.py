@@ -24,8 +24,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import scenarios  # noqa: E402
-from desim.run import run  # noqa: E402
+import desim.scenarios  # noqa: E402
+from desim.scenarios import execute as run  # noqa: E402
 
 FILE = ROOT / "scenarios" / "files" / "search-prosecute-10x10.toml"
 
@@ -38,7 +38,7 @@ def main() -> None:
                         "ever adds time)")
     a = p.parse_args()
     t0 = time.perf_counter()
-    run(scenarios.load(FILE, {"scenario.duration": 5.0, "trace.sample_every": 0.0}))
+    run(desim.scenarios.load(FILE, {"scenario.duration": 5.0, "trace.sample_every": 0.0}))
     print(f"kernel load (first mission of the process): {time.perf_counter() - t0:.2f} s\n")
     print("| UAVs x targets | seeds | mean mission time s | mean wall s | real-time factor "
           "(sim s / wall s) | CPU ms per tick |")
@@ -46,7 +46,7 @@ def main() -> None:
     for uavs, targets in ((10, 10), (40, 15)):
         rows = []
         for seed in range(1, a.seeds + 1):
-            sc = scenarios.load(FILE, {"random.uavs": uavs, "random.targets": targets,
+            sc = desim.scenarios.load(FILE, {"random.uavs": uavs, "random.targets": targets,
                                        "scenario.seed": seed, "trace.sample_every": 0.0})
             runs = [run(sc).summary for _ in range(a.repeat)]
             rows.append(min(runs, key=lambda r: r["wall_time_s"]))

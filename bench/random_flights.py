@@ -35,10 +35,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import scenarios  # noqa: E402
-from agents.avoidance import METHODS  # noqa: E402
-from agents.geometry.conflict import zem_tgo  # noqa: E402
-from desim.run import run  # noqa: E402
+import desim.scenarios  # noqa: E402
+from desim.agents.avoidance import METHODS  # noqa: E402
+from desim.agents.geometry.conflict import zem_tgo  # noqa: E402
+from desim.scenarios import execute as run  # noqa: E402
 
 TABLE = ROOT / "scenarios" / "files" / "table-2.1.toml"
 MILE = 1609.344
@@ -55,7 +55,7 @@ EXTRA: dict[str, Any] = {}
 def _one(overrides: dict[str, Any]) -> dict[str, Any]:
     overrides = {**EXTRA, **overrides}
     path = overrides.pop("file", TABLE)
-    sc = scenarios.load(path, {"trace.sample_every": 0.0, **overrides})
+    sc = desim.scenarios.load(path, {"trace.sample_every": 0.0, **overrides})
     s = run(sc).summary
     return {k: s[k] for k in ("near_misses", "efficiency", "efficiency_distance", "finished",
                               "wall_time_s", "decision_time_s", "uav_seconds",
@@ -122,9 +122,12 @@ def arrival(seeds: int, workers: int) -> None:
 
 def pairwise() -> None:
     """Fig. 2.2: minimum separation of a pair 10 mi apart, full RCA-2D vs the pure turn."""
-    from agents.behaviours.avoidance import Avoidance
-    from agents.behaviours.homing import Homing
-    from agents.geometry.conflict import los_rate_2d, zem_tgo
+    from desim.agents.avoidance.rca2d import RCA2D
+    from desim.agents.behaviours.avoidance import Avoidance
+    from desim.agents.behaviours.homing import Homing
+    from desim.agents.geometry.conflict import los_rate_2d, zem_tgo
+    from desim.agents.vehicles import Kinematic2D
+
     from desim.world import World
 
     V, w = 500 * MILE / 3600, math.radians(5)
@@ -134,13 +137,13 @@ def pairwise() -> None:
           "(dt = 0.01 s) | pure turn, R = Rmin (dt = 0.01 s) |")
     print("|---|---|---|---|")
     for t1, t2 in ((0, 0), (0, 45), (15, 45)):
-        world = World(dt=1.0)
+        world = World(dt=1.0, model=Kinematic2D())
         for uid, p, h in ((1, (0.0, 0, 0), math.radians(t1)),
                           (2, (10 * MILE, 0, 0), math.pi - math.radians(t2))):
             far = np.array(p) + 60 * MILE * np.array([math.cos(h), math.sin(h), 0])
             world.spawn(id=uid, pos=p, heading=h, speed=V, turn_rate_max=w,
                         sensor_range=10 * MILE, dest=far)
-        world.add_behaviour(Avoidance("rca2d", r_des=6 * MILE, lam=0.5))
+        world.add_behaviour(Avoidance(RCA2D(r_des=6 * MILE, lam=0.5)))
         world.add_behaviour(Homing())
         best = [math.inf]
 

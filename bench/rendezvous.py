@@ -27,8 +27,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import scenarios  # noqa: E402
-from desim.run import run  # noqa: E402
+import desim.scenarios  # noqa: E402
+from desim.scenarios import execute as run  # noqa: E402
 
 FILE = ROOT / "scenarios" / "files" / "table-6.1.toml"
 #: Table 6.1 of the thesis: near misses and efficiency (%) by traffic density.
@@ -40,7 +40,7 @@ EXTRA: dict[str, Any] = {}
 
 
 def _one(overrides: dict[str, Any]) -> dict[str, Any]:
-    sc = scenarios.load(FILE, {"trace.sample_every": 0.0, **EXTRA, **overrides})
+    sc = desim.scenarios.load(FILE, {"trace.sample_every": 0.0, **EXTRA, **overrides})
     return run(sc).summary
 
 
@@ -80,7 +80,7 @@ GROUP = ROOT / "scenarios" / "files" / "fig-6.6.toml"
 
 
 def _group(overrides: dict[str, Any]) -> dict[str, Any]:
-    return run(scenarios.load(GROUP, {"trace.sample_every": 0.0, **overrides})).summary
+    return run(desim.scenarios.load(GROUP, {"trace.sample_every": 0.0, **overrides})).summary
 
 
 def protocols(seeds: int, workers: int) -> None:
@@ -123,9 +123,9 @@ def figure(seed: int, out: Path, count: int = 40) -> None:
 
     fig, ax = plt.subplots(figsize=(7, 7))
     for method, style in (("none", "-"), ("rca2d", "--")):
-        res = run(scenarios.load(FILE, {"traffic.count": count, "avoidance.method": method,
+        res = run(desim.scenarios.load(FILE, {"traffic.count": count, "avoidance.method": method,
                                         "scenario.seed": seed, "trace.sample_every": 0.5}))
-        st = res.states.to_pandas()
+        st = res.states
         for k, (uav, track) in enumerate(st[st["uav"] <= 4].groupby("uav")):
             ax.plot(track["x"], track["y"], style, color=f"C{k}", lw=1.2,
                     label=f"U{uav} {'with' if method == 'rca2d' else 'without'} avoidance")
@@ -161,7 +161,7 @@ def main() -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a key of the scenario file (as desim run --set)")
     a = p.parse_args()
-    EXTRA.update(scenarios.parse_overrides(a.set))
+    EXTRA.update(desim.scenarios.parse_overrides(a.set))
     if a.study == "protocols":
         protocols(a.seeds, a.workers)
     elif a.study == "figure":

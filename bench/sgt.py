@@ -28,8 +28,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import scenarios  # noqa: E402
-from agents.avoidance.sgt import DELAY_RESOLUTION, SGT  # noqa: E402
+import desim.scenarios  # noqa: E402
+from desim.agents.avoidance.sgt import DELAY_RESOLUTION, SGT  # noqa: E402
 
 TABLE = ROOT / "scenarios" / "files" / "table-2.1.toml"
 
@@ -49,7 +49,7 @@ def _label(job: dict[str, Any]) -> str:
 
 
 def _one(job: dict[str, Any]) -> dict[str, Any]:
-    sc = scenarios.load(TABLE, {
+    sc = desim.scenarios.load(TABLE, {
         "random_flights.count": job["count"], "scenario.seed": job["seed"],
         "avoidance.method": job["method"], "trace.sample_every": 0.0,
     })

@@ -6,7 +6,7 @@ Usage::
 
 Runs a 2 x 2 grid (random_flights.count 10, 20; avoidance.method none, rca2d)
 x ``seeds`` of ``scenarios/files/table-2.1.toml`` (40 runs by default) through
-``desim.sweeprun.run_sweep`` with 1 worker process, then 2, each into a fresh
+``desim.sweeps.runner.run_sweep`` with 1 worker process, then 2, each into a fresh
 results folder, and prints a Markdown table of wall times, speed-up and
 scaling efficiency (speed-up / workers), and the share of the elapsed time
 the workers spent inside runs (what the sweep machinery itself leaves idle,
@@ -27,9 +27,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from desim.store import read_results  # noqa: E402
-from desim.sweep import load_sweep  # noqa: E402
-from desim.sweeprun import run_sweep  # noqa: E402
+from desim.sweeps.runner import run_sweep  # noqa: E402
+from desim.sweeps.spec import load_sweep  # noqa: E402
+from desim.sweeps.store import read_results  # noqa: E402
 
 TABLE = ROOT / "scenarios" / "files" / "table-2.1.toml"
 

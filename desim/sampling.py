@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pyarrow as pa
 
-from agents.fleet import MODE_NAMES
+from desim.fleet import MODE_NAMES
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.world import World

@@ -13,7 +13,7 @@ The whole fleet is stepped by **one** SimPy process every ``dt``. A tick at time
    held until the next tick.
 
 Between ticks, positions are extrapolated with the current velocity
-(:meth:`agents.fleet.Fleet.positions_at`), so an event at any instant sees
+(:meth:`desim.fleet.Fleet.positions_at`), so an event at any instant sees
 consistent geometry. A UAV spawned between ticks is stored back-extrapolated
 to the last tick, so this holds for it too.
 """
@@ -27,11 +27,9 @@ from typing import Any
 import numpy as np
 import simpy
 
-from agents.behaviours.base import Behaviour
-from agents.context import TickContext
-from agents.fleet import Fleet
-from agents.vehicles import MODELS
-from agents.vehicles.base import VehicleModel
+from desim.context import TickContext
+from desim.fleet import Fleet
+from desim.protocols import Behaviour, VehicleModel
 from desim.rng import Streams
 from desim.trace import Trace
 
@@ -47,8 +45,10 @@ class World:
         Tick of the fleet process.
     seed : int
         Run seed; every random stream derives from it.
-    model : str or VehicleModel
-        Vehicle model name in :data:`agents.vehicles.MODELS`, or an instance.
+    model : VehicleModel
+        Integrates the fleet every tick, e.g.
+        :class:`desim.agents.vehicles.Kinematic2D` (the registry
+        :data:`desim.agents.vehicles.MODELS` names them all).
     sigma_pos : float, m
         Sensing noise on neighbour positions.
     sigma_heading : float, rad
@@ -74,8 +74,8 @@ class World:
         self,
         dt: float,
         seed: int = 0,
-        model: str | VehicleModel = "kinematic2d",
         *,
+        model: VehicleModel,
         sigma_pos: float = 0.0,
         sigma_heading: float = 0.0,
     ) -> None:
@@ -87,7 +87,11 @@ class World:
         self.fleet = Fleet()
         self.trace = Trace()
         self.rng = Streams(self.seed)
-        self.model: VehicleModel = MODELS[model]() if isinstance(model, str) else model
+        if isinstance(model, str):
+            raise TypeError("model must be a vehicle model object, e.g. "
+                            "desim.agents.vehicles.Kinematic2D(); the registry "
+                            "desim.agents.vehicles.MODELS resolves names")
+        self.model: VehicleModel = model
         self.model.attach(self.fleet)
         self.fleet.add_column("cmd", (3,), np.float64, 0.0)
         self.sigma_pos = float(sigma_pos)
@@ -228,7 +232,7 @@ class World:
         if n == 0:
             return
         accel = np.zeros((n, 3))
-        mode = np.zeros(n, dtype=np.int8)  # agents.fleet.MODE_IDLE is 0
+        mode = np.zeros(n, dtype=np.int8)  # desim.fleet.MODE_IDLE is 0
         pending = self._rows(n)
         timers, clock = self.timers, time.perf_counter
         for b in self.behaviours:

@@ -3,11 +3,11 @@
 Range-limited (unit-disk) or global links, flooding with hop delay, TTL
 (``hmax``) and relay logs, the invariant sub-network rule, the messages of
 Section 5.2.3, a dynamic graph kept as a change log with an invariance
-monitor, and faults (loss, UAV failures). :class:`~network.radio.Radio`
+monitor, and faults (loss, UAV failures). :class:`~desim.network.radio.Radio`
 puts them together; see ``docs/NETWORK.md``.
 """
 
-from network.messages import (
+from desim.network.messages import (
     MESSAGE_TYPES,
     Decision,
     Delivery,
@@ -18,7 +18,7 @@ from network.messages import (
     TargetUpdate,
     make_message,
 )
-from network.radio import Radio
+from desim.network.radio import Radio
 
 __all__ = [
     "MESSAGE_TYPES",

@@ -14,7 +14,7 @@ if, at arrival,
 All transmissions due at the same instant are delivered by one SimPy event,
 in the order they were made, each to its receivers in ascending fleet-slot
 order, so runs are reproducible; the checks are vectorised over the whole
-batch. Neighbours come from a :class:`~network.neighbours.NeighbourIndex`
+batch. Neighbours come from a :class:`~desim.network.neighbours.NeighbourIndex`
 (KD-tree Verlet list), never from all-pairs loops.
 """
 
@@ -26,12 +26,12 @@ from typing import Any
 
 import numpy as np
 import simpy
+from desim.network.faults import Faults
+from desim.network.links import stays_in_range, within
+from desim.network.neighbours import NeighbourIndex
+from desim.network.timing import exact_delay
 
 from desim.trace import encode
-from network.faults import Faults
-from network.links import stays_in_range, within
-from network.neighbours import NeighbourIndex
-from network.timing import exact_delay
 
 MODES = ("limited", "global")
 
@@ -89,15 +89,15 @@ class Channel:
     Parameters
     ----------
     env : simpy.Environment
-    fleet : agents.fleet.Fleet
+    fleet : desim.fleet.Fleet
     comm_range : float, m
         Link range ``R_comm`` (ignored in global mode).
     mode : {"limited", "global"}
-    faults : network.faults.Faults
+    faults : desim.network.faults.Faults
     trace : desim.trace.Trace, optional
     on_receive : callable, optional
         ``on_receive(reception)`` with a :class:`Reception`, once per delivery
-        batch that reached anyone; set by :class:`~network.flooding.Flooding`.
+        batch that reached anyone; set by :class:`~desim.network.flooding.Flooding`.
     """
 
     def __init__(
@@ -172,7 +172,7 @@ class Channel:
 
         The invariant sub-network test of Section 5.2.2; exact for constant
         velocities because the squared distance is convex in time
-        (:func:`network.links.stays_in_range`). Always true in global mode.
+        (:func:`desim.network.links.stays_in_range`). Always true in global mode.
 
         Parameters
         ----------

@@ -2,7 +2,7 @@
 
 At every fleet tick :meth:`DynamicGraph.update` computes the link set of the
 UAVs whose radio works (flying, not failed) -- the unit-disk graph of the
-tick's positions, found with :func:`network.links.fleet_link_keys` -- and
+tick's positions, found with :func:`desim.network.links.fleet_link_keys` -- and
 appends only the differences to the previous tick: one record ``(t, link,
 up)`` per link that came up or went down, and one ``(t, uav, up)`` per UAV
 that joined or left. Memory grows with the number of changes, not of ticks.
@@ -20,10 +20,10 @@ from typing import Any
 import networkx as nx
 import numpy as np
 import pandas as pd
+from desim.network.channel import MODES
+from desim.network.links import fleet_link_keys, link_key, split_key
 
 from desim.jit import kernel
-from network.channel import MODES
-from network.links import fleet_link_keys, link_key, split_key
 
 _ID_LIMIT = 1 << 31
 
@@ -119,14 +119,14 @@ class DynamicGraph:
 
     Parameters
     ----------
-    fleet : agents.fleet.Fleet
+    fleet : desim.fleet.Fleet
     comm_range : float, m
     mode : {"limited", "global"}
 
     Attributes
     ----------
     edges : ChangeLog
-        Link records; keys from :func:`network.links.link_key`.
+        Link records; keys from :func:`desim.network.links.link_key`.
     nodes : ChangeLog
         Node records; keys are UAV ids.
     n_ticks : int

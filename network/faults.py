@@ -20,8 +20,7 @@ from typing import Any
 
 import numpy as np
 import simpy
-
-from network.timing import URGENT, call_at
+from desim.network.timing import URGENT, call_at
 
 SeedLike = int | np.random.Generator | None
 
@@ -56,7 +55,7 @@ class Faults:
     Parameters
     ----------
     env : simpy.Environment
-    fleet : agents.fleet.Fleet
+    fleet : desim.fleet.Fleet
         Gets a boolean column ``failed`` (if it has none yet).
     loss : float
         Drop probability of each delivered copy, in ``[0, 1]``.

@@ -24,7 +24,7 @@ order (trace ``drop`` with the reason, else ``relay``):
 
 So every UAV accepts, and relays, each message at most once. The links over
 which messages were accepted form the flood's invariant sub-network, which an
-:class:`~network.monitor.InvarianceMonitor` watches until the go-ahead time.
+:class:`~desim.network.monitor.InvarianceMonitor` watches until the go-ahead time.
 In global mode every UAV hears the origin directly: a flood has one hop.
 """
 
@@ -37,11 +37,11 @@ from typing import Any
 
 import numpy as np
 import simpy
+from desim.network.channel import Channel, Reception
+from desim.network.messages import Delivery, Message
+from desim.network.relaylog import RelayLog
 
 from desim.trace import encode
-from network.channel import Channel, Reception
-from network.messages import Delivery, Message
-from network.relaylog import RelayLog
 
 
 class Flood:
@@ -82,19 +82,19 @@ class Copy:
 
 
 class Flooding:
-    """Flooding protocol over a :class:`~network.channel.Channel`.
+    """Flooding protocol over a :class:`~desim.network.channel.Channel`.
 
     Parameters
     ----------
     env : simpy.Environment
-    channel : network.channel.Channel
+    channel : desim.network.channel.Channel
         Its ``on_receive`` is set to this object's handler.
     hmax : int
         Default hop limit ``H_max`` (a message's own ``hmax`` wins).
     hop_delay : float, s
         ``Delta_hop``, delay of each hop (may be 0).
-    log : network.relaylog.RelayLog, optional
-    monitor : network.monitor.InvarianceMonitor, optional
+    log : desim.network.relaylog.RelayLog, optional
+    monitor : desim.network.monitor.InvarianceMonitor, optional
         Told about each flood and each link a message was accepted over.
     trace : desim.trace.Trace, optional
     """
@@ -141,7 +141,7 @@ class Flooding:
         """The SimPy store that collects UAV ``uav``'s accepted messages.
 
         Created on first call; from then on each accepted message is put as a
-        :class:`~network.messages.Delivery`, so a protocol process waits with
+        :class:`~desim.network.messages.Delivery`, so a protocol process waits with
         ``delivery = yield flooding.inbox(uav).get()``. The store is unbounded:
         whoever asks for it should drain it.
         """
@@ -169,7 +169,7 @@ class Flooding:
         ----------
         uav : int
             Transmitting UAV id; must be ``message.origin``.
-        message : network.messages.Message
+        message : desim.network.messages.Message
             ``message.go_ahead`` (s) must be finite and not in the past.
         hmax : int, optional
             Hop limit; default ``message.hmax``, else the network's. In global

@@ -3,7 +3,7 @@
 A *message* is what a UAV says; it is immutable and carries the fields of the
 thesis' message structures. The radio wraps it, per transmission, in a copy
 with a unique message id ``msg``, the transmitter and the hop counter
-``hops_left`` (the thesis' ``H``; see :mod:`network.flooding`), so the hop
+``hops_left`` (the thesis' ``H``; see :mod:`desim.network.flooding`), so the hop
 counter is not a field of the message itself.
 
 Every message names its ``origin`` (the UAV that created it) and a go-ahead

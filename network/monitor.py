@@ -22,8 +22,7 @@ from typing import Any
 
 import numpy as np
 import simpy
-
-from network.timing import LATE, call_at
+from desim.network.timing import LATE, call_at
 
 
 class Violation:
@@ -98,7 +97,7 @@ class InvarianceMonitor:
         t : float, s
             Tick time.
         down : ndarray of int64
-            Keys (:func:`network.links.link_key`) of links down since the last tick.
+            Keys (:func:`desim.network.links.link_key`) of links down since the last tick.
 
         Returns
         -------

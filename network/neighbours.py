@@ -16,9 +16,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from desim.network.links import within
 from scipy.spatial import cKDTree
-
-from network.links import within
 
 #: Skin of the list as a fraction of ``comm_range``.
 SKIN = 0.25
@@ -40,7 +39,7 @@ class NeighbourIndex:
 
     Parameters
     ----------
-    fleet : agents.fleet.Fleet
+    fleet : desim.fleet.Fleet
     comm_range : float, m
     skin : float, m, optional
         Default ``SKIN * comm_range``.

@@ -1,9 +1,9 @@
 """The radio: one object giving protocol code and the world the whole network.
 
-It composes the broadcast channel (:mod:`network.channel`), flooding with
-TTL and relay logs (:mod:`network.flooding`), faults (:mod:`network.faults`),
-the dynamic graph (:mod:`network.dyngraph`) and the invariance monitor
-(:mod:`network.monitor`), all on the world's one SimPy clock.
+It composes the broadcast channel (:mod:`desim.network.channel`), flooding with
+TTL and relay logs (:mod:`desim.network.flooding`), faults (:mod:`desim.network.faults`),
+the dynamic graph (:mod:`desim.network.dyngraph`) and the invariance monitor
+(:mod:`desim.network.monitor`), all on the world's one SimPy clock.
 
 The world calls :meth:`Radio.on_tick` once per fleet tick, after integrating
 positions. Protocol processes call :meth:`Radio.broadcast`, wait on
@@ -13,8 +13,8 @@ positions. Protocol processes call :meth:`Radio.broadcast`, wait on
 Examples
 --------
 >>> import simpy
->>> from agents.fleet import Fleet
->>> from network.messages import Request
+>>> from desim.fleet import Fleet
+>>> from desim.network.messages import Request
 >>> env, fleet = simpy.Environment(), Fleet()
 >>> for i in range(4):
 ...     _ = fleet.spawn(0.0, id=i + 1, pos=[100.0 * i, 0, 0])
@@ -35,14 +35,13 @@ from typing import Any
 
 import numpy as np
 import simpy
-
-from network.channel import Channel
-from network.dyngraph import DynamicGraph
-from network.faults import Faults, SeedLike
-from network.flooding import Flooding
-from network.messages import Delivery, Message
-from network.monitor import InvarianceMonitor, Violation
-from network.relaylog import RelayLog
+from desim.network.channel import Channel
+from desim.network.dyngraph import DynamicGraph
+from desim.network.faults import Faults, SeedLike
+from desim.network.flooding import Flooding
+from desim.network.messages import Delivery, Message
+from desim.network.monitor import InvarianceMonitor, Violation
+from desim.network.relaylog import RelayLog
 
 
 class Radio:
@@ -52,7 +51,7 @@ class Radio:
     ----------
     env : simpy.Environment
         The only clock.
-    fleet : agents.fleet.Fleet
+    fleet : desim.fleet.Fleet
     mode : {"limited", "global"}
         ``limited``: unit-disk links of radius ``comm_range``; ``global``: every
         pair linked, one hop (Chapter 4).
@@ -131,7 +130,7 @@ class Radio:
         ``fleet.pos`` is the state at ``t`` and ``fleet.t_tick == t``). Appends
         the links that came up or went down to :attr:`graph` and traces an
         ``invariance_violation`` for each link of a running flood that went
-        down (:class:`~network.monitor.InvarianceMonitor`).
+        down (:class:`~desim.network.monitor.InvarianceMonitor`).
 
         Parameters
         ----------
@@ -151,7 +150,7 @@ class Radio:
     def broadcast(self, uav: int, message: Message, *, hmax: int | None = None) -> int:
         """Flood ``message`` from UAV ``uav`` now; returns its id ``msg``.
 
-        See :meth:`network.flooding.Flooding.broadcast`.
+        See :meth:`desim.network.flooding.Flooding.broadcast`.
         """
         return self.flooding.broadcast(uav, message, hmax=hmax)
 
@@ -181,7 +180,7 @@ class Radio:
         The invariant sub-network rule (Section 5.2.2): a member answers a
         request only under this prediction. Straight-line extrapolation of the
         fleet state; the squared distance is convex in time, so the two end
-        points decide (:func:`network.links.stays_in_range`). Always true in
+        points decide (:func:`desim.network.links.stays_in_range`). Always true in
         global mode.
 
         Parameters

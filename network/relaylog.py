@@ -8,7 +8,7 @@ when to delete the message from its log"). Here a UAV logs every message it
 out), and the origin logs its own message, so nobody handles a message twice.
 
 All logs are one table keyed by message id; an entry is forgotten at the
-message's go-ahead time by an event of priority :data:`network.timing.LATE`,
+message's go-ahead time by an event of priority :data:`desim.network.timing.LATE`,
 after every copy arriving at that same instant was handled. Memory is
 bounded by the messages whose go-ahead time is still ahead.
 """
@@ -16,8 +16,7 @@ bounded by the messages whose go-ahead time is still ahead.
 from __future__ import annotations
 
 import simpy
-
-from network.timing import LATE, call_at
+from desim.network.timing import LATE, call_at
 
 
 class RelayLog:

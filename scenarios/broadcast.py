@@ -12,15 +12,23 @@ import math
 from typing import Any
 
 import numpy as np
+from desim.agents.vehicles import Kinematic2D, Kinematic3D
+from desim.network.messages import MESSAGE_TYPES, make_message
+from desim.network.radio import Radio
+from desim.scenarios.common import (
+    BEHAVIOURS_SLOT,
+    TRACE,
+    UNITS,
+    add_behaviours,
+    check_behaviours,
+    scenario_section,
+)
+from desim.scenarios.kinds import Built, Kind, register
+from desim.scenarios.loader import Scenario
+from desim.scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
 
+from desim.errors import ScenarioError
 from desim.world import World
-from network.messages import MESSAGE_TYPES, make_message
-from network.radio import Radio
-from scenarios.common import TRACE, UNITS, scenario_section
-from scenarios.errors import ScenarioError
-from scenarios.kinds import Built, Kind, register
-from scenarios.loader import Scenario
-from scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
 
 NETWORK = Section(
     {
@@ -72,10 +80,12 @@ SCHEMA = {
         doc="UAVs that fail (neither send nor receive from then on)",
     ),
     "trace": TRACE,
+    "behaviours": BEHAVIOURS_SLOT,
 }
 
 
 def _validate(c: Checked, src: str) -> None:
+    check_behaviours(c, src)
     net = c.given["network"]
     if net["mode"] == "limited" and net["comm_range"] is None:
         raise ScenarioError(src, "network.comm_range",
@@ -108,7 +118,7 @@ def build(sc: Scenario) -> Built:
     """Assemble the world of a broadcast study."""
     si = sc.si
     three_d = any(len(u["pos"]) == 3 or u["climb"] for u in si["uavs"])
-    world = World(dt=sc.dt, seed=sc.seed, model="kinematic3d" if three_d else "kinematic2d")
+    world = World(dt=sc.dt, seed=sc.seed, model=Kinematic3D() if three_d else Kinematic2D())
     for u in si["uavs"]:
         p = [*u["pos"], 0.0][:3]
         h, g, v = u["heading"], u["climb"], u["speed"]
@@ -125,6 +135,7 @@ def build(sc: Scenario) -> Built:
     )
     world.radio = radio  # type: ignore[attr-defined]
     world.add_hook(lambda w, t: radio.on_tick(t))
+    add_behaviours(world, si, sc.source)
 
     def flood(b: dict[str, Any]):
         yield world.env.timeout(b["t"])

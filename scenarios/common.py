@@ -1,16 +1,30 @@
-"""Sections every scenario kind shares: [scenario], [units], [trace]; and the
-[uav], [avoidance] and [sensing] keys of the kinds that fly UAVs to destinations."""
+"""Sections every scenario kind shares: [scenario], [units], [trace]; the
+[uav], [avoidance] and [sensing] keys of the kinds that fly UAVs to
+destinations; and the ``[[behaviours]]`` slot for plugin behaviours.
+
+What a law, a vehicle model or a behaviour accepts comes from its registry
+(:data:`desim.agents.avoidance.METHODS`, :data:`desim.agents.vehicles.MODELS`,
+:data:`desim.agents.behaviours.BEHAVIOURS`): each declares its own parameters
+and properties, and nothing here repeats them.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
-from agents.avoidance import METHODS
-from agents.behaviours.avoidance import Avoidance
-from agents.behaviours.homing import Homing
-from scenarios.errors import ScenarioError
-from scenarios.schema import REQUIRED, Checked, Field, Section
-from scenarios.units import LENGTH
+from desim.agents.avoidance import METHODS, declared
+from desim.agents.behaviours import BEHAVIOURS
+from desim.agents.behaviours.avoidance import Avoidance
+from desim.agents.behaviours.homing import Homing
+from desim.agents.vehicles import FAMILIES, MODELS, resolve
+from desim.scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
+from desim.scenarios.units import LENGTH
+
+from desim.errors import ScenarioError
+from desim.params import si_name
+from desim.registry import Registry, UnknownNameError, is_reference
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.world import World
@@ -47,6 +61,143 @@ TRACE = Section(
 )
 
 
+# -- registries -------------------------------------------------------------------
+
+def lookup(registry: Registry[Any], name: str, src: str, key: str) -> Any:
+    """``registry[name]``, or a :class:`ScenarioError` naming ``key``."""
+    try:
+        return registry[name]
+    except UnknownNameError as exc:
+        expected = (registry.choices() if not is_reference(name)
+                    else f"an importable {registry.what} ({exc.message.partition(': ')[2]})")
+        raise ScenarioError(src, key, expected, name) from None
+
+
+def declared_fields(params: Mapping[str, Field], src: str, key: str) -> dict[str, Field]:
+    """A strategy's declared parameters as schema fields (checked to be :class:`Field`)."""
+    if not isinstance(params, Mapping) or not all(isinstance(f, Field) for f in params.values()):
+        raise ScenarioError(src, key, "a strategy whose params map names to desim.params.Param",
+                            "its params")
+    return dict(params)
+
+
+def construct(cls: type, params: Mapping[str, Field], si: Mapping[str, Any], src: str,
+              key: str, name: str, **fixed: Any) -> Any:
+    """``cls(**values)``: the declared parameters that are set (SI names), and ``fixed``.
+
+    A constructor that refuses the values (ValueError, TypeError) is bad input:
+    the error names ``key`` and says why.
+    """
+    kwargs = {si_name(k): si[si_name(k)] for k in params if si.get(si_name(k)) is not None}
+    kwargs.update(fixed)
+    try:
+        return cls(**kwargs)
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(src, key, f"parameters {name} accepts ({exc})", name) from None
+
+
+# -- [avoidance] -------------------------------------------------------------------
+
+def _shared_vocabulary() -> dict[str, Field]:
+    """The parameters of all built-in laws, optional: a file may hold them whatever
+    built-in law it names, so one file can sweep ``avoidance.method``."""
+    out: dict[str, Field] = {}
+    for law in METHODS.builtin().values():
+        for k, f in law.params.items():
+            out.setdefault(k, f if f.default is not REQUIRED else replace(f, default=None))
+    return out
+
+
+LawCheck = Callable[[type], "str | None"]
+
+
+def avoidance_section(*, default: str = "rca2d", doc: str = "avoidance law",
+                      fixed: Mapping[str, Field] | None = None,
+                      allow: LawCheck | None = None, section_doc: str = "") -> Section:
+    """The [avoidance] table: ``method`` and the parameters the chosen law declares.
+
+    A built-in law also accepts the other built-in laws' parameters (unused;
+    see :func:`_shared_vocabulary`); a plugin law accepts only its own.
+    ``allow(law) -> reason | None`` refuses laws the kind cannot fly.
+    """
+
+    def law_fields(given: Mapping[str, Any], checked: Checked, src: str,
+                   prefix: str) -> Mapping[str, Field]:
+        name = given["method"]
+        law = lookup(METHODS, name, src, f"{prefix}.method")
+        fields = declared_fields(declared(law)["params"], src, f"{prefix}.method")
+        reason = allow(law) if allow else None
+        if reason:
+            raise ScenarioError(src, f"{prefix}.method", reason, name)
+        if METHODS.is_builtin(name):
+            for k, f in _shared_vocabulary().items():
+                fields.setdefault(k, f)
+        return fields
+
+    return Section({"method": Field("str", default, doc=doc), **(fixed or {})},
+                   doc=section_doc, extra=law_fields)
+
+
+def planar_law_without_destinations(law: type) -> str | None:
+    """Why a kind whose UAVs fly in the plane, with no destinations, cannot fly ``law``."""
+    props = declared(law)
+    if props["three_d"]:
+        return "a planar law (this kind flies in the plane)"
+    if props["uses_destination"]:
+        return "a law that needs no destinations (this kind's UAVs have none)"
+    return None
+
+
+def make_law(si: Mapping[str, Any], src: str = "") -> Any:
+    """The law object of a checked scenario's [avoidance] (``avoidance.r_nm``
+    defaults to ``metrics.near_miss``)."""
+    av = si["avoidance"]
+    law = METHODS[av["method"]]
+    params = declared(law)["params"]
+    values = dict(av)
+    if "r_nm" in params and values.get("r_nm") is None:
+        values["r_nm"] = (si.get("metrics") or {}).get("near_miss")
+    return construct(law, params, values, src, "avoidance.method", av["method"])
+
+
+def check_avoidance(c: Checked, src: str) -> None:
+    """Build the law once, so that what its constructor refuses is refused here."""
+    make_law(c.si, src)
+
+
+# -- [[behaviours]]: plugin behaviours --------------------------------------------
+
+def _behaviour_fields(given: Mapping[str, Any], checked: Checked, src: str,
+                      prefix: str) -> Mapping[str, Field]:
+    cls = lookup(BEHAVIOURS, given["use"], src, f"{prefix}.use")
+    return declared_fields(getattr(cls, "params", {}), src, f"{prefix}.use")
+
+
+#: ``[[behaviours]]``: behaviours a plugin provides, added to every UAV's arbiter.
+BEHAVIOURS_SLOT = TableArray(
+    {"use": Field("str", REQUIRED,
+                  doc='the behaviour: an entry point of desim.behaviours or '
+                      '"package.module:ClassName"; its declared parameters follow')},
+    doc="extra behaviours from plugins, by priority with the kind's own",
+    extra=_behaviour_fields,
+)
+
+
+def add_behaviours(world: World, si: Mapping[str, Any], src: str = "") -> None:
+    """Add the ``[[behaviours]]`` of a checked scenario to ``world``."""
+    for k, b in enumerate(si.get("behaviours", ())):
+        cls = BEHAVIOURS[b["use"]]
+        world.add_behaviour(construct(cls, getattr(cls, "params", {}), b, src,
+                                      f"behaviours[{k}].use", b["use"]))
+
+
+def check_behaviours(c: Checked, src: str) -> None:
+    """Build each ``[[behaviours]]`` entry once (what its constructor refuses is bad input)."""
+    for k, b in enumerate(c.si.get("behaviours", ())):
+        cls = BEHAVIOURS[b["use"]]
+        construct(cls, getattr(cls, "params", {}), b, src, f"behaviours[{k}].use", b["use"])
+
+
 # -- shared by the kinds that fly UAVs to destinations under an avoidance law --
 
 #: Keys of [uav] every such kind has (each kind adds its own speed keys first).
@@ -59,24 +210,12 @@ UAV_FIELDS = {
                                   "circle counts as on it (0: Algorithm 2.2 as printed; "
                                   "the arrival radius removes its sliding orbit)"),
     "model": Field("str", "auto",
-                   choices=("auto", "kinematic2d", "kinematic3d", "flying_wing", "flying_wing2d",
-                            "flying_wing3d"),
                    doc="vehicle model; auto: kinematic, 3-D when the law or the geometry is; "
                        "flying_wing: the 6-DoF UAV of Ch. 3, spatial autopilot when the law "
                        "or the geometry is 3-D"),
 }
 
-AVOIDANCE = Section(
-    {
-        "method": Field("str", "rca2d", choices=tuple(sorted(METHODS)), doc="avoidance law"),
-        "r_des": Field("length", None, positive=True, doc="desired separation"),
-        "lam": Field("float", 0.5, nonnegative=True, doc="gain lambda of Eq. 2.8"),
-        "r_nm": Field("length", None, positive=True,
-                      doc="near-miss radius the law avoids (sgt; default: metrics.near_miss)"),
-        "delay_resolution": Field("time", 1.0, positive=True,
-                                  doc="sgt: delays closer than this count as equal, s"),
-    },
-)
+AVOIDANCE = avoidance_section()
 
 SENSING = Section(
     {
@@ -87,55 +226,52 @@ SENSING = Section(
     },
 )
 
-#: Laws that do not use ``avoidance.r_des``.
-NO_R_DES = ("none", "sgt")
-
-#: Laws that command accelerations out of the horizontal plane.
-THREE_D_METHODS = ("rca3d_o", "rca3d_i", "rca3d_o_split", "rca3d_o_miss", "rca3d_i_miss")
-
-#: Vehicle models that keep a UAV at the altitude it entered at.
-PLANAR_MODELS = ("kinematic2d", "flying_wing2d")
-
-#: What to set instead of a planar model when the law or the geometry is 3-D.
-SPATIAL_CHOICES = '"kinematic3d", "flying_wing3d", "flying_wing" or "auto"'
+def model_choices() -> str:
+    """What ``uav.model`` accepts, for messages."""
+    names = [*FAMILIES, *MODELS.names()]
+    return "one of " + ", ".join(f'"{n}"' for n in names) + ' or a reference "package.module:Name"'
 
 
-def check_planar_law(c: Checked, src: str) -> None:
-    """Refuse a planar ``uav.model`` with a 3-D avoidance law."""
-    model = c.given["uav"]["model"]
-    if model in PLANAR_MODELS and c.given["avoidance"]["method"] in THREE_D_METHODS:
-        raise ScenarioError(src, "uav.model", f"{SPATIAL_CHOICES} for a 3-D law", model)
+def model_class(c: Checked, src: str, three_d_geometry: bool) -> type:
+    """The vehicle-model class ``uav.model`` names (resolved as :func:`vehicle_model`)."""
+    choice = c.given["uav"]["model"]
+    name = vehicle_model(c.given, three_d_geometry)
+    if choice not in FAMILIES and not is_reference(choice) and choice not in MODELS:
+        raise ScenarioError(src, "uav.model", model_choices(), choice)
+    return lookup(MODELS, name, src, "uav.model")
 
 
-def check_r_des(c: Checked, src: str) -> None:
-    """Require ``avoidance.r_des`` for the laws that use it."""
-    av = c.given["avoidance"]
-    if av["method"] not in NO_R_DES and av["r_des"] is None:
-        raise ScenarioError(src, "avoidance.r_des",
-                            f'a positive length (method "{av["method"]}" needs it)')
+def law_is_3d(given: Mapping[str, Any]) -> bool:
+    """True when the scenario's avoidance law commands out of the plane."""
+    return bool(declared(METHODS[given["avoidance"]["method"]])["three_d"])
 
 
-def vehicle_model(given: dict[str, Any], three_d_geometry: bool) -> str:
-    """``uav.model`` as set; for "auto" (kinematic) and "flying_wing" (6-DoF), the
-    3-D variant when the law or the geometry needs it."""
+def check_model(c: Checked, src: str, three_d_geometry: bool, why_3d: str) -> None:
+    """Refuse a planar ``uav.model`` with a 3-D law or geometry (``why_3d`` says which key)."""
+    model = model_class(c, src, three_d_geometry)
+    if not model.planar:
+        return
+    spatial = ", ".join(f'"{n}"' for n in (*FAMILIES, *(m for m in MODELS.builtin()
+                                                       if not MODELS[m].planar)))
+    if three_d_geometry:
+        raise ScenarioError(src, "uav.model", f"one of {spatial} ({why_3d})",
+                            c.given["uav"]["model"])
+    if law_is_3d(c.given):
+        raise ScenarioError(src, "uav.model", f"one of {spatial} for a 3-D law",
+                            c.given["uav"]["model"])
+
+
+def vehicle_model(given: Mapping[str, Any], three_d_geometry: bool) -> str:
+    """``uav.model`` as set; for a family ("auto": kinematic, "flying_wing": 6-DoF),
+    its 3-D member when the law or the geometry needs it."""
     choice = given["uav"]["model"]
-    if choice not in ("auto", "flying_wing"):
+    if choice not in FAMILIES:
         return choice
-    three_d = given["avoidance"]["method"] in THREE_D_METHODS or three_d_geometry
-    base = "kinematic" if choice == "auto" else "flying_wing"
-    return f"{base}3d" if three_d else f"{base}2d"
+    return resolve(choice, three_d=law_is_3d(given) or three_d_geometry)
 
 
-def add_guidance(world: World, si: dict[str, Any], model: str) -> None:
-    """Give ``world`` the avoidance law of [avoidance] over Dubins homing.
-
-    ``avoidance.r_nm`` defaults to ``metrics.near_miss``.
-    """
-    av, uav = si["avoidance"], si["uav"]
-    r_nm = av["r_nm"] or si["metrics"]["near_miss"]
-    world.add_behaviour(
-        Avoidance(av["method"], r_des=av["r_des"] or 1.0, lam=av["lam"], r_nm=r_nm,
-                  delay_resolution=av["delay_resolution"])
-    )
-    world.add_behaviour(Homing(gain=uav["homing_gain"], planar=model in PLANAR_MODELS,
-                               tolerance=uav["homing_tolerance"]))
+def add_guidance(world: World, si: Mapping[str, Any], planar: bool) -> None:
+    """Give ``world`` the avoidance law of [avoidance] over Dubins homing."""
+    world.add_behaviour(Avoidance(make_law(si)))
+    world.add_behaviour(Homing(gain=si["uav"]["homing_gain"], planar=planar,
+                               tolerance=si["uav"]["homing_tolerance"]))

@@ -1,7 +1,7 @@
 """The registry of scenario kinds.
 
 A kind names a schema (what its file may hold), an optional cross-field
-validator and a builder that turns a loaded :class:`~scenarios.loader.Scenario`
+validator and a builder that turns a loaded :class:`~desim.scenarios.loader.Scenario`
 into a ready-to-run :class:`Built`.
 """
 
@@ -11,11 +11,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from scenarios.schema import Checked, Schema
+from desim.registry import Registry
+from desim.scenarios.schema import Checked, Schema
 
 if TYPE_CHECKING:  # pragma: no cover
+    from desim.scenarios.loader import Scenario
+
     from desim.world import World
-    from scenarios.loader import Scenario
 
 
 @dataclass
@@ -47,15 +49,20 @@ class Kind:
     doc: str = ""
 
 
-KINDS: dict[str, Kind] = {}
+def _check_kind(obj: Any) -> str | None:
+    return None if isinstance(obj, Kind) else "expected a desim.scenarios.Kind"
+
+
+#: The scenario kinds, by name (``scenario.kind``). Installed packages add
+#: theirs under the entry-point group ``desim.kinds`` (a :class:`Kind` object).
+KINDS: Registry[Kind] = Registry("scenario kind", "desim.kinds", check=_check_kind)
 
 
 def register(kind: Kind) -> Kind:
     """Add ``kind`` to :data:`KINDS`."""
-    KINDS[kind.name] = kind
-    return kind
+    return KINDS.register(kind.name, kind)
 
 
 def kind_names() -> tuple[str, ...]:
-    """Names of all registered kinds (import :mod:`scenarios` first)."""
-    return tuple(sorted(KINDS))
+    """Names of all registered kinds (import :mod:`desim.scenarios` first)."""
+    return KINDS.names()

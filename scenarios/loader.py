@@ -7,12 +7,17 @@ import os
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from scenarios.errors import ScenarioError
-from scenarios.kinds import KINDS, Kind
-from scenarios.schema import Checked, Section, check
-from scenarios.units import LENGTH
+from desim.scenarios.kinds import KINDS, Kind
+from desim.scenarios.schema import Checked, Section, check
+from desim.scenarios.units import LENGTH
+
+from desim.errors import ScenarioError
+from desim.registry import is_reference
+
+if TYPE_CHECKING:  # pragma: no cover
+    from desim.runfolder import Run
 
 
 @dataclass
@@ -58,6 +63,26 @@ class Scenario:
         """Fleet tick, s."""
         return float(self.si["scenario"]["dt"])
 
+    def run(self, seed: int | None = None, out: str | os.PathLike[str] | None = None) -> Run:
+        """Run this scenario (with another ``seed`` if given); write ``out`` if given.
+
+        Parameters
+        ----------
+        seed : int, optional
+            Run seed instead of ``scenario.seed`` (validated like the file's).
+        out : path-like, optional
+            Run folder to write (atomically, as a whole).
+
+        Returns
+        -------
+        Run
+            ``.summary``, ``.trace`` (DataFrame), ``.states`` and ``.path``.
+        """
+        from desim.scenarios.execute import execute
+
+        sc = self if seed is None else self.with_seed(seed)
+        return execute(sc, out)
+
     def with_seed(self, seed: int) -> Scenario:
         """A copy with another seed (validated like the file's)."""
         return load_document(
@@ -98,7 +123,8 @@ def _apply(doc: dict[str, Any], overrides: dict[str, Any], kind: Kind) -> None:
     for key, value in overrides.items():
         sec, _, name = key.partition(".")
         spec = kind.schema.get(sec)
-        if not isinstance(spec, Section) or name not in spec.fields:
+        dynamic = isinstance(spec, Section) and spec.extra is not None  # checked with the table
+        if not isinstance(spec, Section) or (name not in spec.fields and not dynamic):
             known = sorted(
                 f"{s}.{k}" for s, t in kind.schema.items() if isinstance(t, Section)
                 for k in t.fields
@@ -127,16 +153,20 @@ def load_document(
         raise ScenarioError(source, "scenario", "a [scenario] table with kind = ...",
                             scen if scen is not None else ScenarioError._MISSING)
     kind_name = overrides.get("scenario.kind", scen.get("kind"))
-    if kind_name not in KINDS:
-        raise ScenarioError(
-            source, "scenario.kind", "one of " + ", ".join(f'"{k}"' for k in sorted(KINDS)),
-            kind_name if kind_name is not None else ScenarioError._MISSING,
-        )
+    if kind_name is None:
+        raise ScenarioError(source, "scenario.kind", KINDS.choices())
+    if not isinstance(kind_name, str) or KINDS.get(kind_name) is None:
+        expected = KINDS.choices()
+        if isinstance(kind_name, str) and is_reference(kind_name):
+            expected = f"an importable scenario kind ({KINDS.why(kind_name)})"
+        raise ScenarioError(source, "scenario.kind", expected, kind_name)
     kind = KINDS[kind_name]
     _apply(doc, overrides, kind)
     units = doc.get("units", {})
-    unit = units.get("length", "m") if isinstance(units, dict) else "m"
-    if unit not in LENGTH:
+    if not isinstance(units, dict):
+        raise ScenarioError(source, "units", "a table", units)
+    unit = units.get("length", "m")
+    if not isinstance(unit, str) or unit not in LENGTH:
         raise ScenarioError(
             source, "units.length", "one of " + ", ".join(f'"{u}"' for u in LENGTH), unit
         )
@@ -149,14 +179,17 @@ def load_document(
 
 
 def load(
-    path: str | os.PathLike[str], overrides: dict[str, Any] | list[str] | None = None
+    source: str | os.PathLike[str] | dict[str, Any],
+    overrides: dict[str, Any] | list[str] | None = None,
 ) -> Scenario:
-    """Read and validate a scenario file.
+    """Read and validate a scenario: a file, TOML text, or a dict in the file schema.
 
     Parameters
     ----------
-    path : path-like
-        A TOML scenario file.
+    source : path-like, str or dict
+        A path to a TOML scenario file; TOML text (a ``str`` with a newline);
+        or a dict shaped as the file (``{"scenario": {"kind": ...}, ...}``,
+        lengths in ``units.length``, angles in ``_deg`` keys).
     overrides : dict or list of str, optional
         ``{"section.key": value}`` or ``["section.key=value"]`` applied on top
         of the file and validated like its own values.
@@ -170,20 +203,44 @@ def load(
     ScenarioError
         On any unreadable file, TOML syntax error, unknown key, wrong type or
         out-of-range value; the message names the file, the key and what was
-        expected.
+        expected. A dict or text names itself ``<dict>`` or ``<toml>``.
+
+    Examples
+    --------
+    >>> sc = load("[scenario]\nkind = 'broadcast'\nduration = 1.0\n"
+    ...           "[network]\nmode = 'global'\n[[uavs]]\nid = 1\npos = [0, 0]\n")
+    >>> sc.kind.name, sc.si["scenario"]["duration"]
+    ('broadcast', 1.0)
+    >>> load({"scenario": {"kind": "broadcast"}})
+    Traceback (most recent call last):
+    ...
+    desim.errors.ScenarioError: <dict>: scenario.duration: missing: expected a positive time in s
     """
-    p = Path(path)
-    source = str(path)
     if isinstance(overrides, list):
         overrides = parse_overrides(overrides)
+    if isinstance(source, dict):
+        return load_document(source, "<dict>", overrides=overrides)
+    if isinstance(source, str) and "\n" in source:
+        return load_document(_parse_toml(source, "<toml>"), "<toml>", overrides=overrides)
+    if not isinstance(source, str | os.PathLike):
+        raise ScenarioError(repr(source)[:60], "", "a path, TOML text or a dict")
+    p = Path(source)
+    src = str(source)
     try:
         raw = p.read_bytes()
     except OSError as exc:
-        raise ScenarioError(source, "", f"a readable file ({exc.strerror})") from None
+        raise ScenarioError(src, "", f"a readable file ({exc.strerror})") from None
+    except ValueError as exc:  # an embedded NUL byte in the path
+        raise ScenarioError(src.replace("\0", "\\0"), "", f"a file path ({exc})") from None
     try:
-        doc = tomllib.loads(raw.decode("utf-8"))
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
-        raise ScenarioError(source, "", "a UTF-8 text file") from None
+        raise ScenarioError(src, "", "a UTF-8 text file") from None
+    return load_document(_parse_toml(text, src), src, path=p, overrides=overrides)
+
+
+def _parse_toml(text: str, src: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, "", f"valid TOML ({exc})") from None
-    return load_document(doc, source, path=p, overrides=overrides)
+        raise ScenarioError(src, "", f"valid TOML ({exc})") from None

@@ -5,28 +5,30 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
-from agents.flights import RandomFlights, UAVTemplate
-from desim.metrics import NearMissMonitor, efficiency
-from desim.world import World
-from scenarios.common import (
+from desim.agents.flights import RandomFlights, UAVTemplate
+from desim.agents.vehicles import MODELS
+from desim.scenarios.common import (
     AVOIDANCE,
-    PLANAR_MODELS,
+    BEHAVIOURS_SLOT,
     SENSING,
-    SPATIAL_CHOICES,
     TRACE,
     UAV_FIELDS,
     UNITS,
+    add_behaviours,
     add_guidance,
-    check_planar_law,
-    check_r_des,
+    check_avoidance,
+    check_behaviours,
+    check_model,
     scenario_section,
     vehicle_model,
 )
-from scenarios.errors import ScenarioError
-from scenarios.kinds import Built, Kind, register
-from scenarios.loader import Scenario
-from scenarios.schema import REQUIRED, Checked, Field, Section
+from desim.scenarios.kinds import Built, Kind, register
+from desim.scenarios.loader import Scenario
+from desim.scenarios.schema import REQUIRED, Checked, Field, Section
+
+from desim.errors import ScenarioError
+from desim.metrics import NearMissMonitor, efficiency
+from desim.world import World
 
 SCHEMA = {
     "scenario": scenario_section(dt=1.0),
@@ -74,6 +76,7 @@ SCHEMA = {
         required=True,
     ),
     "trace": TRACE,
+    "behaviours": BEHAVIOURS_SLOT,
 }
 
 
@@ -102,12 +105,10 @@ def _validate(c: Checked, src: str) -> None:
         n = "uav.speeds" if u["speeds"] is not None else "a uav.speeds list"
         raise ScenarioError(src, "uav.turn_rates_max_deg", f"one rate for each of {n}",
                             u["turn_rates_max_deg"])
-    model = c.given["uav"]["model"]
-    if model in PLANAR_MODELS and (rf["altitude_band"] > 0 or rf["h"] != 0):
-        key = "random_flights.h" if rf["h"] != 0 else "random_flights.altitude_band"
-        raise ScenarioError(src, "uav.model", f"{SPATIAL_CHOICES} ({key} is not zero)", model)
-    check_planar_law(c, src)
-    check_r_des(c, src)
+    key = "random_flights.h" if rf["h"] != 0 else "random_flights.altitude_band"
+    check_model(c, src, rf["altitude_band"] > 0 or rf["h"] != 0, f"{key} is not zero")
+    check_avoidance(c, src)
+    check_behaviours(c, src)
 
 
 def _model(sc: Scenario) -> str:
@@ -120,7 +121,7 @@ def build(sc: Scenario) -> Built:
     """Assemble the world of a random-flights scenario."""
     si = sc.si
     rf, uav, sen = si["random_flights"], si["uav"], si["sensing"]
-    model = _model(sc)
+    model = MODELS[_model(sc)]()
     world = World(
         dt=sc.dt, seed=sc.seed, model=model,
         sigma_pos=sen["sigma_pos"], sigma_heading=sen["sigma_heading"],
@@ -137,7 +138,8 @@ def build(sc: Scenario) -> Built:
         uav=template,
         altitude_band=rf["altitude_band"], h=rf["h"], spawn_clearance=rf["spawn_clearance"],
     )
-    add_guidance(world, si, model)
+    add_guidance(world, si, model.planar)
+    add_behaviours(world, si, sc.source)
     flights.attach(world)
     near = NearMissMonitor(si["metrics"]["near_miss"], (flights.t_density, flights.t_end))
     world.add_hook(near)

@@ -12,18 +12,30 @@ import math
 from typing import Any
 
 import numpy as np
+from desim.agents.behaviours.avoidance import Avoidance
+from desim.agents.behaviours.homing import Homing
+from desim.agents.rendezvous import PATHS, PROTOCOLS, MovingPoint, Rendezvous
+from desim.agents.traffic import CrossTraffic
+from desim.agents.vehicles import Kinematic2D
+from desim.scenarios.common import (
+    BEHAVIOURS_SLOT,
+    TRACE,
+    UNITS,
+    add_behaviours,
+    avoidance_section,
+    check_avoidance,
+    check_behaviours,
+    make_law,
+    planar_law_without_destinations,
+    scenario_section,
+)
+from desim.scenarios.kinds import Built, Kind, register
+from desim.scenarios.loader import Scenario
+from desim.scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
 
-from agents.behaviours.avoidance import Avoidance
-from agents.behaviours.homing import Homing
-from agents.rendezvous import PATHS, PROTOCOLS, MovingPoint, Rendezvous
-from agents.traffic import CrossTraffic
+from desim.errors import ScenarioError
 from desim.metrics import NearMissMonitor
 from desim.world import World
-from scenarios.common import AVOIDANCE, TRACE, UNITS, check_r_des, scenario_section
-from scenarios.errors import ScenarioError
-from scenarios.kinds import Built, Kind, register
-from scenarios.loader import Scenario
-from scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
 
 #: Members generated at random start at least this many turn radii from the point.
 FAR = 3.0
@@ -92,9 +104,8 @@ SCHEMA = {
         {"sensor_range": Field("length", None, positive=True,
                                doc="sensor range (needed with an avoidance law)")},
     ),
-    "avoidance": Section({**AVOIDANCE.fields, "method": Field(
-        "str", "none", choices=AVOIDANCE.fields["method"].choices,
-        doc="avoidance law of the members (6.2: rca2d)")}),
+    "avoidance": avoidance_section(default="none", doc="avoidance law of the members (6.2: rca2d)",
+                                   allow=planar_law_without_destinations),
     "metrics": Section(
         {"near_miss": Field("length", None, positive=True,
                             doc="near-miss radius between a member and traffic")},
@@ -102,6 +113,7 @@ SCHEMA = {
     "trace": Section({**TRACE.fields, "sample_every": Field(
         "time", 1.0, nonnegative=True,
         doc="s between fleet-state samples and member ETA rows; 0 = none")}),
+    "behaviours": BEHAVIOURS_SLOT,
 }
 
 
@@ -136,10 +148,8 @@ def _validate(c: Checked, src: str) -> None:
         if c.given["uav"]["sensor_range"] is None:
             raise ScenarioError(src, "uav.sensor_range",
                                 "a positive length (an avoidance law needs it)")
-        check_r_des(c, src)
-        if c.given["avoidance"]["method"] != "rca2d":
-            raise ScenarioError(src, "avoidance.method", '"none" or "rca2d" (planar kind)',
-                                c.given["avoidance"]["method"])
+        check_avoidance(c, src)
+    check_behaviours(c, src)
     ids = [m["id"] for m in c.given["members"] if m["id"] is not None]
     if len(ids) != len(set(ids)):
         raise ScenarioError(src, "members", "distinct ids", ids)
@@ -172,7 +182,7 @@ def build(sc: Scenario) -> Built:
     """Assemble the world of a rendezvous scenario."""
     si = sc.si
     rv, tr, av = si["rendezvous"], si["traffic"], si["avoidance"]
-    world = World(dt=sc.dt, seed=sc.seed, model="kinematic2d")
+    world = World(dt=sc.dt, seed=sc.seed, model=Kinematic2D())
     sensor = si["uav"]["sensor_range"] or 1.0
     members = []
     for uid, p, psi, v in _starts(sc, world.rng.get("members")):
@@ -189,7 +199,8 @@ def build(sc: Scenario) -> Built:
         sample_every=si["trace"]["sample_every"], path=rv["path"],
     )
     if av["method"] != "none":
-        world.add_behaviour(Avoidance(av["method"], r_des=av["r_des"], lam=av["lam"]))
+        world.add_behaviour(Avoidance(make_law(si)))
+    add_behaviours(world, si, sc.source)
     group.install(world)
     group.join(world)
     world.add_behaviour(Homing(planar=True))  # the traffic flies to its destinations

@@ -14,104 +14,45 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from scenarios.errors import ScenarioError
-from scenarios.units import DEG
+from desim.scenarios.units import DEG
 
-REQUIRED = object()
+from desim.errors import ScenarioError
+from desim.params import LIST_ELEMENTS, REQUIRED, Param, si_name
 
-#: Field kinds and how they convert to SI. ``length`` and ``speed`` scale by the
-#: file's length unit; ``angle``/``rate`` are degrees (per second) -> rad (per s).
-KINDS = ("int", "float", "str", "bool", "length", "speed", "time", "angle", "rate",
-         "lengths", "speeds", "rates", "floats", "ints")
-
-#: List kinds and the kind of their elements.
-_LISTS = {"lengths": "length", "speeds": "speed", "rates": "rate", "floats": "float",
-          "ints": "int"}
-
-_EXPECT = {
-    "int": "an integer",
-    "float": "a number",
-    "str": "a string",
-    "bool": "true or false",
-    "length": "a length",
-    "speed": "a speed (length/s)",
-    "time": "a time in s",
-    "angle": "an angle in degrees",
-    "rate": "a rate in degrees/s",
-    "lengths": "a list of lengths",
-    "speeds": "a list of speeds (length/s)",
-    "rates": "a list of rates in degrees/s",
-    "floats": "a list of numbers",
-    "ints": "a list of integers",
-}
+#: A key of a section is a declared parameter (:class:`desim.params.Param`).
+Field = Param
 
 
-@dataclass(frozen=True)
-class Field:
-    """One key of a section.
-
-    Parameters
-    ----------
-    kind : str
-        One of :data:`KINDS`.
-    default : Any
-        Value (in file units) when the key is absent; :data:`REQUIRED` makes it
-        mandatory; ``None`` means "not set".
-    positive : bool
-        Require > 0 (for lists: every element).
-    nonnegative : bool
-        Require >= 0.
-    choices : tuple, optional
-        Allowed values (strings).
-    maximum : float, optional
-        Inclusive upper bound (file units).
-    length : tuple of int, optional
-        Allowed list lengths.
-    doc : str
-        One line for the README and ``desim validate``.
-    """
-
-    kind: str
-    default: Any = REQUIRED
-    positive: bool = False
-    nonnegative: bool = False
-    choices: tuple[str, ...] | None = None
-    maximum: float | None = None
-    length: tuple[int, ...] | None = None
-    doc: str = ""
-
-    def expectation(self) -> str:
-        if self.choices:
-            return "one of " + ", ".join(f'"{c}"' for c in self.choices)
-        base = _EXPECT[self.kind]
-        word = "positive" if self.positive else "non-negative" if self.nonnegative else ""
-        if word and base.startswith("a list of "):
-            base = f"a list of {word} " + base[len("a list of "):]
-        elif word:
-            base = f"a {word} " + base.split(" ", 1)[1]
-        if self.maximum is not None:
-            base += f" at most {self.maximum:g}"
-        if self.length:
-            base += " with " + " or ".join(str(n) for n in self.length) + " elements"
-        return base
+#: ``extra(given, checked, src, key) -> fields``: the keys a table may hold
+#: beyond its fixed ones, from the fixed ones' values (``given``, file units)
+#: and the sections checked before it (``checked``, a :class:`Checked`). The
+#: keys a strategy declares (an avoidance law's parameters) come in this way.
+Extra = Callable[[Mapping[str, Any], "Checked", str, str], Mapping[str, Field]]
 
 
 @dataclass(frozen=True)
 class Section:
-    """A TOML table: named fields, all optional unless REQUIRED."""
+    """A TOML table: named fields, all optional unless REQUIRED.
+
+    ``extra``, when set, adds the fields that depend on the fixed ones'
+    values (:data:`Extra`); they are checked after the fixed fields.
+    """
 
     fields: Mapping[str, Field]
     doc: str = ""
     required: bool = False
+    extra: Extra | None = None
 
 
 @dataclass(frozen=True)
 class TableArray:
-    """A TOML array of tables (``[[name]]``), each checked against ``fields``."""
+    """A TOML array of tables (``[[name]]``), each checked against ``fields``
+    (and ``extra``, as for :class:`Section`)."""
 
     fields: Mapping[str, Field]
     doc: str = ""
     required: bool = False
+    extra: Extra | None = None
 
 
 Schema = Mapping[str, Section | TableArray]
@@ -134,11 +75,6 @@ class Checked:
     si: dict[str, Any] = field(default_factory=dict)
 
 
-def si_name(key: str) -> str:
-    """SI key for a file key (``turn_rate_max_deg`` -> ``turn_rate_max``)."""
-    return key[:-4] if key.endswith("_deg") else key
-
-
 def _is_number(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool)
 
@@ -146,10 +82,10 @@ def _is_number(v: Any) -> bool:
 def _convert(f: Field, v: Any, length_unit: float, src: str, key: str) -> Any:
     bad = ScenarioError(src, key, f.expectation(), v)
     k = f.kind
-    if k in _LISTS:
+    if k in LIST_ELEMENTS:
         if not isinstance(v, list):
             raise bad
-        elem = _LISTS[k]
+        elem = LIST_ELEMENTS[k]
         if f.length and len(v) not in f.length:
             raise bad
         sub = Field(elem, positive=f.positive, nonnegative=f.nonnegative, maximum=f.maximum)
@@ -177,38 +113,60 @@ def _convert(f: Field, v: Any, length_unit: float, src: str, key: str) -> Any:
     if f.maximum is not None and v > f.maximum:
         raise bad
     if k in ("length", "speed"):
-        return float(v) * length_unit
-    if k in ("angle", "rate"):
-        return float(v) * DEG
-    if k in ("float", "time"):
-        return float(v)
-    return v
+        out = float(v) * length_unit
+    elif k in ("angle", "rate"):
+        out = float(v) * DEG
+    elif k in ("float", "time"):
+        out = float(v)
+    else:
+        return v
+    if not math.isfinite(out):  # finite as written, not once in SI (1e306 nmi)
+        raise bad
+    return out
 
 
 def _check_table(
-    fields: Mapping[str, Field], table: Any, length_unit: float, src: str, prefix: str
+    sec: Section | TableArray, table: Any, length_unit: float, src: str, prefix: str,
+    checked: Checked,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     if not isinstance(table, dict):
         raise ScenarioError(src, prefix, "a table", table)
-    unknown = sorted(set(table) - set(fields))
+    given: dict[str, Any] = {}
+    si: dict[str, Any] = {}
+
+    def fill(fields: Mapping[str, Field]) -> None:
+        for key, f in fields.items():
+            path = f"{prefix}.{key}"
+            if key in table:
+                v = table[key]
+            elif f.default is REQUIRED:
+                raise ScenarioError(src, path, f.expectation())
+            else:
+                v = f.default
+            given[key] = v
+            si[si_name(key)] = None if v is None else _convert(f, v, length_unit, src, path)
+
+    fields: dict[str, Field] = dict(sec.fields)
+    if sec.extra is None:
+        _refuse_unknown(table, fields, src, prefix)
+        fill(fields)
+    else:
+        fill(fields)
+        more = sec.extra(given, checked, src, prefix)
+        fields.update((k, f) for k, f in more.items() if k not in fields)
+        _refuse_unknown(table, fields, src, prefix)
+        fill({k: f for k, f in fields.items() if k not in given})
+    return given, si
+
+
+def _refuse_unknown(table: dict[str, Any], fields: Mapping[str, Field], src: str,
+                    prefix: str) -> None:
+    unknown = sorted(set(table) - set(fields), key=str)
     if unknown:
         key = unknown[0]
         raise ScenarioError(
             src, f"{prefix}.{key}", "one of the keys " + ", ".join(sorted(fields)), table[key]
         )
-    given: dict[str, Any] = {}
-    si: dict[str, Any] = {}
-    for key, f in fields.items():
-        path = f"{prefix}.{key}"
-        if key in table:
-            v = table[key]
-        elif f.default is REQUIRED:
-            raise ScenarioError(src, path, f.expectation())
-        else:
-            v = f.default
-        given[key] = v
-        si[si_name(key)] = None if v is None else _convert(f, v, length_unit, src, path)
-    return given, si
 
 
 def check(
@@ -252,14 +210,14 @@ def check(
                 raise ScenarioError(src, name, f"an array of tables ([[{name}]])", items)
             gl, sl = [], []
             for k, item in enumerate(items):
-                g, s = _check_table(sec.fields, item, length_unit, src, f"{name}[{k}]")
+                g, s = _check_table(sec, item, length_unit, src, f"{name}[{k}]", out)
                 gl.append(g)
                 sl.append(s)
             out.given[name], out.si[name] = gl, sl
         else:
             if name not in doc and sec.required:
                 raise ScenarioError(src, name, f"a [{name}] table")
-            g, s = _check_table(sec.fields, doc.get(name, {}), length_unit, src, name)
+            g, s = _check_table(sec, doc.get(name, {}), length_unit, src, name, out)
             out.given[name], out.si[name] = g, s
     return out
 

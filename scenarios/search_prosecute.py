@@ -6,22 +6,34 @@ import math
 from typing import Any
 
 import numpy as np
+from desim.agents.behaviours.avoidance import Avoidance
+from desim.agents.coalition import ALGORITHMS
+from desim.agents.mission.prosecution import Prosecution
+from desim.agents.mission.protocol import Mission, Timing
+from desim.agents.mission.search import RandomSearch
+from desim.agents.mission.state import COMMITTED, HOLD, STRIKE, TRACK, attach_mission_columns
+from desim.agents.targets import MOTIONS, Region, Targets
+from desim.agents.vehicles import Kinematic2D
+from desim.network.radio import Radio
+from desim.scenarios.common import (
+    BEHAVIOURS_SLOT,
+    TRACE,
+    UNITS,
+    add_behaviours,
+    avoidance_section,
+    check_avoidance,
+    check_behaviours,
+    make_law,
+    planar_law_without_destinations,
+    scenario_section,
+)
+from desim.scenarios.kinds import Built, Kind, register
+from desim.scenarios.loader import Scenario
+from desim.scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
 
-from agents.behaviours.avoidance import Avoidance
-from agents.coalition import ALGORITHMS
-from agents.mission.prosecution import Prosecution
-from agents.mission.protocol import Mission, Timing
-from agents.mission.search import RandomSearch
-from agents.mission.state import COMMITTED, HOLD, STRIKE, TRACK, attach_mission_columns
-from agents.targets import MOTIONS, Region, Targets
+from desim.errors import ScenarioError
 from desim.metrics import NearMissMonitor
 from desim.world import World
-from network.radio import Radio
-from scenarios.common import TRACE, UNITS, scenario_section
-from scenarios.errors import ScenarioError
-from scenarios.kinds import Built, Kind, register
-from scenarios.loader import Scenario
-from scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
 
 #: ``avoidance.stand_on``: the mission phases whose UAVs keep their course.
 STAND_ON = {"none": (), "striking": (STRIKE, TRACK), "busy": (HOLD, COMMITTED, STRIKE, TRACK)}
@@ -109,21 +121,17 @@ SCHEMA = {
         },
         doc="a random instance (4.5.2, 5.5.3) drawn from the seed",
     ),
-    "avoidance": Section(
-        {
-            "method": Field("str", "none", choices=("none", "rca2d"),
-                            doc="collision avoidance among the UAVs, above prosecution "
-                                "and search (6.3)"),
-            "r_des": Field("length", None, positive=True, doc="desired separation"),
-            "lam": Field("float", 0.5, nonnegative=True, doc="gain lambda of Eq. 2.8"),
-            "stand_on": Field("str", "none", choices=tuple(STAND_ON),
-                              doc="who keeps its course while the others avoid it: none "
-                                  "(everyone avoids, the thesis' priority), striking "
-                                  "(UAVs on their strike path) or busy (also those "
-                                  "holding or committed for a coalition)"),
-        },
-        doc="collision avoidance among the UAVs (6.3); they sense each other within "
-            "uav.sensor_range",
+    "avoidance": avoidance_section(
+        default="none",
+        doc="collision avoidance among the UAVs, above prosecution and search (6.3)",
+        fixed={"stand_on": Field("str", "none", choices=tuple(STAND_ON),
+                                 doc="who keeps its course while the others avoid it: none "
+                                     "(everyone avoids, the thesis' priority), striking "
+                                     "(UAVs on their strike path) or busy (also those "
+                                     "holding or committed for a coalition)")},
+        allow=planar_law_without_destinations,
+        section_doc="collision avoidance among the UAVs (6.3); they sense each other within "
+                    "uav.sensor_range",
     ),
     "metrics": Section(
         {"near_miss": Field("length", None, positive=True,
@@ -140,14 +148,13 @@ SCHEMA = {
         },
         doc=TRACE.doc,
     ),
+    "behaviours": BEHAVIOURS_SLOT,
 }
 
 
 def _validate(c: Checked, src: str) -> None:
-    if c.given["avoidance"]["method"] != "none" and c.given["avoidance"]["r_des"] is None:
-        raise ScenarioError(src, "avoidance.r_des",
-                            f'a positive length (method "{c.given["avoidance"]["method"]}" '
-                            "needs it)")
+    check_avoidance(c, src)
+    check_behaviours(c, src)
     g = c.given
     net, uav, rnd = g["network"], g["uav"], g["random"]
     if net["mode"] == "limited" and net["comm_range"] is None:
@@ -216,7 +223,7 @@ def _random_instance(sc: Scenario, rng: np.random.Generator) -> tuple[list, list
 def build(sc: Scenario) -> Built:
     """Assemble a search-and-prosecute world."""
     si = sc.si
-    world = World(dt=sc.dt, seed=sc.seed, model="kinematic2d")
+    world = World(dt=sc.dt, seed=sc.seed, model=Kinematic2D())
     if si["random"]["uavs"] is not None:
         uavs, tgts = _random_instance(sc, world.rng.get("spawn"))
     else:
@@ -267,7 +274,8 @@ def build(sc: Scenario) -> Built:
         world.add_hook(_strike_groups if av["stand_on"] == "none" else
                        lambda wd, t, keep=STAND_ON[av["stand_on"]]: _stand_on_groups(wd, t, keep))
     if av["method"] != "none":
-        world.add_behaviour(Avoidance(av["method"], r_des=av["r_des"], lam=av["lam"]))
+        world.add_behaviour(Avoidance(make_law(si)))
+    add_behaviours(world, si, sc.source)
     near = None
     if si["metrics"]["near_miss"] is not None:
         near = NearMissMonitor(si["metrics"]["near_miss"], select=_other_groups)

@@ -6,28 +6,30 @@ import math
 from typing import Any
 
 import numpy as np
-
-from agents.streams import Stream, StreamFlights
-from desim.metrics import MinSeparation, NearMissMonitor, efficiency
-from desim.world import World
-from scenarios.common import (
+from desim.agents.streams import Stream, StreamFlights
+from desim.agents.vehicles import MODELS
+from desim.scenarios.common import (
     AVOIDANCE,
-    PLANAR_MODELS,
+    BEHAVIOURS_SLOT,
     SENSING,
-    SPATIAL_CHOICES,
     TRACE,
     UAV_FIELDS,
     UNITS,
+    add_behaviours,
     add_guidance,
-    check_planar_law,
-    check_r_des,
+    check_avoidance,
+    check_behaviours,
+    check_model,
     scenario_section,
     vehicle_model,
 )
-from scenarios.errors import ScenarioError
-from scenarios.kinds import Built, Kind, register
-from scenarios.loader import Scenario
-from scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
+from desim.scenarios.kinds import Built, Kind, register
+from desim.scenarios.loader import Scenario
+from desim.scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
+
+from desim.errors import ScenarioError
+from desim.metrics import MinSeparation, NearMissMonitor, efficiency
+from desim.world import World
 
 #: Collision radius when ``metrics.collision`` is not set: 300 ft (Rc of 2.4.4), m.
 COLLISION_DEFAULT = 300 * 0.3048
@@ -56,6 +58,7 @@ SCHEMA = {
         required=True,
     ),
     "trace": TRACE,
+    "behaviours": BEHAVIOURS_SLOT,
     "streams": TableArray(
         {
             "origin": Field("lengths", REQUIRED, length=(2, 3),
@@ -100,14 +103,10 @@ def _validate(c: Checked, src: str) -> None:
                                 f"a positive time in s (streams[{k}].count is {st['count']})",
                                 st["interval"])
     z = _altitudes(c.given)
-    model = c.given["uav"]["model"]
-    if model in PLANAR_MODELS and len(set(z)) > 1:
-        k = next(i for i, v in enumerate(z) if v != z[0])
-        raise ScenarioError(src, "uav.model",
-                            f"{SPATIAL_CHOICES} (streams[{k}].origin is at another altitude)",
-                            model)
-    check_planar_law(c, src)
-    check_r_des(c, src)
+    k = next((i for i, v in enumerate(z) if v != z[0]), 0)
+    check_model(c, src, len(set(z)) > 1, f"streams[{k}].origin is at another altitude")
+    check_avoidance(c, src)
+    check_behaviours(c, src)
 
 
 def _model(sc: Scenario) -> str:
@@ -139,14 +138,15 @@ def build(sc: Scenario) -> Built:
     """Assemble the world of a streams scenario."""
     si = sc.si
     sen = si["sensing"]
-    model = _model(sc)
+    model = MODELS[_model(sc)]()
     world = World(
         dt=sc.dt, seed=sc.seed, model=model,
         sigma_pos=sen["sigma_pos"], sigma_heading=sen["sigma_heading"],
     )
     streams = _streams(sc)
     flights = StreamFlights(streams)
-    add_guidance(world, si, model)
+    add_guidance(world, si, model.planar)
+    add_behaviours(world, si, sc.source)
     flights.attach(world)
     near = NearMissMonitor(si["metrics"]["near_miss"])
     r_col = si["metrics"]["collision"] or COLLISION_DEFAULT

@@ -7,13 +7,13 @@ import struct
 
 import pandas as pd
 import pytest
+from desim.scenarios import execute as run
+from desim.scenarios import load
 
 from desim import analysis
 from desim.cli import main
-from desim.run import run
-from desim.timeline import animate_run, plot_timeline
+from desim.plots.timeline import animate_run, plot_timeline
 from desim.trace import Trace
-from scenarios import load
 from tests.conftest import SCENARIOS
 
 

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+from desim.agents.coalition import ocfa, ptcfa
+from desim.agents.coalition.ocfa import min_size_coalition
+from desim.agents.coalition.resources import pool
 from hypothesis import given, settings
 
-from agents.coalition import ocfa, ptcfa
-from agents.coalition.ocfa import min_size_coalition
-from agents.coalition.resources import pool
 from tests.test_coalition_ptcfa import (
     REQUIRED_T1,
     TABLE_4_1,

@@ -6,10 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-from agents.geometry.conflict import (
+from desim.agents.geometry.conflict import (
     los_rate_2d,
     time_to_go,
     turning_min_separation_angle,
@@ -17,6 +14,8 @@ from agents.geometry.conflict import (
     zem,
     zem_tgo,
 )
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 finite = st.floats(-1e4, 1e4, allow_nan=False)
 

@@ -6,14 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-from agents.fleet import Fleet
-from agents.vehicles import MODELS
-from agents.vehicles.airframe import Airframe, G, trim
-from agents.vehicles.autopilot import Gains
-from agents.vehicles.flying_wing import (
+from desim.agents.vehicles import MODELS
+from desim.agents.vehicles.airframe import Airframe, G, trim
+from desim.agents.vehicles.autopilot import Gains
+from desim.agents.vehicles.flying_wing import (
     N_REF,
     N_STATE,
     PLANAR,
@@ -24,9 +20,13 @@ from agents.vehicles.flying_wing import (
     fly,
     level_state,
 )
-from desim.run import run
-from scenarios import ScenarioError, load
-from scenarios.common import vehicle_model
+from desim.scenarios import ScenarioError, load
+from desim.scenarios import execute as run
+from desim.scenarios.common import vehicle_model
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from desim.fleet import Fleet
 
 d = math.radians
 A = Airframe().vector()
@@ -335,7 +335,7 @@ def test_state_samples_add_attitude_and_surfaces_without_changing_the_run():
     quiet = run(load(FILES / "table-3.5.toml", over))
     sampled = run(load(FILES / "table-3.5.toml", {**over, "trace.sample_every": 0.3}))
     assert quiet.to_pandas().equals(sampled.to_pandas())
-    st = sampled.states.to_pandas()
+    st = sampled.states
     extra = ["airspeed", "bank", "pitch", "alpha", "elevator", "aileron", "throttle"]
     assert st.columns.tolist()[-len(extra):] == extra
     assert st["airspeed"].between(11.0, 13.0).all()
@@ -345,4 +345,4 @@ def test_state_samples_add_attitude_and_surfaces_without_changing_the_run():
     # the point-mass models add nothing
     kin = run(load(FILES / "table-3.5.toml", {**over, "trace.sample_every": 1.0,
                                               "uav.model": "auto"}))
-    assert kin.states.column_names[-1] == "mode"
+    assert kin.states_table.column_names[-1] == "mode"

@@ -6,15 +6,16 @@ import math
 
 import numpy as np
 import pytest
+from desim.agents.behaviours.homing import Homing, dubins_heading_change
+from desim.agents.vehicles import Kinematic2D, Kinematic3D
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents.behaviours.homing import Homing, dubins_heading_change
 from desim.world import World
 
 
 def _fly_home(dest_xy, heading=0.0, V=20.0, w=0.1, dt=1.0, seconds=400.0):
-    w_ = World(dt=dt)
+    w_ = World(dt=dt, model=Kinematic2D())
     w_.spawn(id=1, pos=[0.0, 0.0, 0.0], heading=heading, speed=V, turn_rate_max=w,
              sensor_range=1.0, dest=[*dest_xy, 0.0])
     w_.add_behaviour(Homing())
@@ -82,7 +83,7 @@ def test_heading_change_within_turn_limit(h, x, y):
 
 
 def test_homing_inactive_without_destination():
-    w = World(dt=1.0)
+    w = World(dt=1.0, model=Kinematic2D())
     w.spawn(id=1, pos=[0.0, 0.0, 0.0], heading=0.0, speed=10.0, turn_rate_max=0.1)
     _, active = Homing().command(_ctx(w), np.array([0]))
     assert not active.any()
@@ -100,7 +101,7 @@ TEN_DEG = math.radians(10.0)
 def _first_arrival(tol, planar, pos, vel_dir, dest, V=12.0, w=TEN_DEG, dt=0.1,
                    seconds=150.0, radius=5.0):
     """First time within ``radius`` of ``dest`` under homing alone (None: never)."""
-    w_ = World(dt=dt, model="kinematic2d" if planar else "kinematic3d")
+    w_ = World(dt=dt, model=Kinematic2D() if planar else Kinematic3D())
     u = np.asarray(vel_dir, float) / np.linalg.norm(vel_dir)
     w_.spawn(id=1, pos=pos, vel=V * u, heading=math.atan2(u[1], u[0]), speed=V,
              turn_rate_max=w, sensor_range=1.0, dest=dest)

@@ -8,14 +8,18 @@ library's in the last bit on other machines.
 """
 
 import numpy as np
+from desim.agents.avoidance.rca2d import _turn_accel
+from desim.agents.avoidance.rca3d import _directions, collision_plane_normal, in_plane, out_of_plane
+from desim.agents.behaviours.homing import (
+    _home_3d,
+    _home_planar,
+    dubins_accel_3d,
+    dubins_heading_change,
+)
+from desim.agents.geometry.angles import wrap_pi
+from desim.agents.vehicles.kinematic3d import _step
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from agents.avoidance.rca2d import _turn_accel
-from agents.avoidance.rca3d import _directions, collision_plane_normal, in_plane, out_of_plane
-from agents.behaviours.homing import _home_3d, _home_planar, dubins_accel_3d, dubins_heading_change
-from agents.geometry.angles import wrap_pi
-from agents.vehicles.kinematic3d import _step
 
 seeds = st.integers(0, 2**32 - 1)
 UP = np.array([0.0, 0.0, 1.0])

@@ -8,10 +8,10 @@ import tomllib
 
 import numpy as np
 import pytest
+from desim.scenarios import ScenarioError, load, load_document
+from desim.scenarios import execute as run
 
-from desim.run import run
 from desim.trace import decode_data
-from scenarios import ScenarioError, load, load_document
 from tests.conftest import SCENARIOS
 
 EX = SCENARIOS / "ex-4.5.1.toml"
@@ -171,7 +171,7 @@ def test_manoeuvring_target_is_tracked_and_struck_in_turn():
 
 
 def test_targets_stay_in_the_region():
-    from agents.targets import CONSTANT, MANOEUVRING, Region, Targets
+    from desim.agents.targets import CONSTANT, MANOEUVRING, Region, Targets
 
     rng = np.random.default_rng(0)
     n = 50

@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 import pytest
+from desim.agents.mission.state import COMMITTED, SEARCH, STRIKE
+from desim.scenarios import ScenarioError, load
+from desim.scenarios import execute as run
 
-from agents.mission.state import COMMITTED, SEARCH, STRIKE
-from desim.run import run
-from scenarios import ScenarioError, load
 from tests.conftest import SCENARIOS
 
 AVOID = SCENARIOS / "search-prosecute-avoid.toml"
@@ -49,7 +49,7 @@ def test_coalition_members_do_not_avoid_one_another(runs):
 
 
 def test_strike_groups_follow_the_phase():
-    from scenarios.search_prosecute import _strike_groups
+    from desim.scenarios.search_prosecute import _strike_groups
 
     sc = load(AVOID)
     built = sc.kind.build(sc)

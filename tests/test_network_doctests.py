@@ -4,11 +4,10 @@ import doctest
 import importlib
 import pkgutil
 
+import desim.network
 import pytest
 
-import network
-
-MODULES = sorted(m.name for m in pkgutil.iter_modules(network.__path__, "network."))
+MODULES = sorted(m.name for m in pkgutil.iter_modules(desim.network.__path__, "network."))
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -5,12 +5,12 @@ import json
 import numpy as np
 import pytest
 import simpy
+from desim.network.dyngraph import ChangeLog, DynamicGraph
+from desim.network.messages import Request
+from desim.network.radio import Radio
 
-from agents.fleet import Fleet
+from desim.fleet import Fleet
 from desim.trace import Trace
-from network.dyngraph import ChangeLog, DynamicGraph
-from network.messages import Request
-from network.radio import Radio
 
 
 def brute_edges(fleet, r, t):

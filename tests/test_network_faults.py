@@ -5,12 +5,12 @@ import json
 import numpy as np
 import pytest
 import simpy
+from desim.network.faults import Faults, as_generator, parse_failures
+from desim.network.messages import Request
+from desim.network.radio import Radio
 
-from agents.fleet import Fleet
+from desim.fleet import Fleet
 from desim.trace import Trace
-from network.faults import Faults, as_generator, parse_failures
-from network.messages import Request
-from network.radio import Radio
 
 
 def grid_radio(loss=0.0, failures=(), seed=0, n=5):

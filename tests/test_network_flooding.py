@@ -6,13 +6,13 @@ import networkx as nx
 import numpy as np
 import pytest
 import simpy
+from desim.network.messages import Decision, Proposal, Request
+from desim.network.radio import Radio
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from agents.fleet import Fleet
+from desim.fleet import Fleet
 from desim.trace import Trace
-from network.messages import Decision, Proposal, Request
-from network.radio import Radio
 
 
 def make(positions, *, vel=(0.0, 0.0, 0.0), vels=None, comm_range=1.0, hop_delay=0.1,

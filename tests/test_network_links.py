@@ -5,11 +5,10 @@ import math
 import numpy as np
 import pytest
 import simpy
+from desim.network.links import link_key, split_key, stays_in_range, unit_disk_pairs, within
+from desim.network.timing import LATE, URGENT, call_at, exact_delay
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from network.links import link_key, split_key, stays_in_range, unit_disk_pairs, within
-from network.timing import LATE, URGENT, call_at, exact_delay
 
 coord = st.floats(-1e3, 1e3, allow_nan=False)
 vec3 = st.tuples(coord, coord, coord)
@@ -121,7 +120,7 @@ def test_late_events_follow_ordinary_ones_and_urgent_precede_them():
 
 
 def test_dense_and_tree_unit_disk_pairs_agree():
-    from network import links
+    from desim.network import links
 
     rng = np.random.default_rng(11)
     pos = rng.uniform(0, 1000, size=(60, 2))

@@ -3,8 +3,7 @@
 import dataclasses
 
 import pytest
-
-from network import (
+from desim.network import (
     MESSAGE_TYPES,
     Decision,
     DirectedSearch,

@@ -3,14 +3,15 @@
 import json
 
 import numpy as np
+from desim.agents.vehicles import Kinematic2D
+from desim.network.messages import Request
+from desim.network.radio import Radio
 
 from desim.world import World
-from network.messages import Request
-from network.radio import Radio
 
 
 def world_with_radio(**kw):
-    w = World(dt=0.1, seed=3)
+    w = World(dt=0.1, seed=3, model=Kinematic2D())
     for i in range(6):
         w.spawn(id=i + 1, pos=[250.0 * i, 0.0, 0.0], heading=np.pi / 2, speed=15.0)
     radio = Radio(w.env, w.fleet, comm_range=300.0, hop_delay=0.1, hmax=3,

@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from desim.scenarios import execute as run
+from desim.scenarios import load
 
-from desim.run import run
 from desim.trace import COLUMNS, decode_data
-from scenarios import load
 from tests.conftest import SCENARIOS
 
 TABLE = SCENARIOS / "table-2.1.toml"
@@ -116,7 +116,7 @@ def _hetero_doc(**uav):
 
 def test_heterogeneous_speeds_with_matching_turn_rates():
     """3.6.5: each UAV draws one of the listed speeds and keeps it, with its own limit."""
-    from scenarios import load_document
+    from desim.scenarios import load_document
 
     speeds = [0.1, 0.14, 0.18]  # mi/s
     rates = [6.0, 5.0, 4.0]  # deg/s
@@ -135,7 +135,7 @@ def test_heterogeneous_speeds_with_matching_turn_rates():
 
 
 def test_speed_and_speeds_are_exclusive():
-    from scenarios import ScenarioError, load_document
+    from desim.scenarios import ScenarioError, load_document
 
     doc = _hetero_doc(speeds=[0.1], speed=0.1, turn_rate_max_deg=5.0)
     with pytest.raises(ScenarioError, match=r"exactly one of uav\.speed and uav\.speeds"):
@@ -193,7 +193,7 @@ def test_near_misses_at_entry_are_the_pairs_that_met_there():
     s = res.summary
     tr = res.to_pandas()
     spawns = decode_data(tr[tr["kind"] == "spawn"]).set_index("uav")
-    states = res.states.to_pandas().set_index(["uav", "t"])
+    states = res.states.set_index(["uav", "t"])
     nm = tr[(tr["kind"] == "near_miss") & (tr["t"] >= s["t_density_s"])]
     met = 0
     for a, b in zip(nm["uav"], nm["other"], strict=True):
@@ -207,7 +207,7 @@ def test_near_misses_at_entry_are_the_pairs_that_met_there():
 
 
 def test_spawn_clearance_must_not_be_negative(tmp_path):
-    from scenarios.errors import ScenarioError
+    from desim.errors import ScenarioError
 
     with pytest.raises(ScenarioError, match="spawn_clearance"):
         load(TABLE, {"random_flights.spawn_clearance": -1.0})

@@ -6,12 +6,13 @@ import math
 
 import numpy as np
 import pytest
+from desim.agents.avoidance.base import OwnState
+from desim.agents.avoidance.rca2d import RCA2D, turn_radius
+from desim.agents.behaviours.avoidance import Avoidance
+from desim.agents.behaviours.homing import Homing
+from desim.agents.vehicles import Kinematic2D
 
-from agents.avoidance.base import OwnState
-from agents.avoidance.rca2d import RCA2D, turn_radius
-from agents.behaviours.avoidance import Avoidance
-from agents.behaviours.homing import Homing
-from agents.sensing import sense
+from desim.sensing import sense
 from desim.world import World
 from tests.conftest import MILE, V500
 from tests.pairs import min_separation, pair_world
@@ -113,7 +114,7 @@ def test_non_cooperative_uav_never_deviates():
 @pytest.mark.parametrize(("v2_mph", "w2_deg"), [(300.0, 8.0), (700.0, 3.5)])
 def test_heterogeneous_pair_keeps_5_miles(v2_mph, w2_deg):
     """Per-UAV speed and turn limit (2.2.5): a slow and a fast UAV head-on still separate."""
-    w = World(dt=1.0)
+    w = World(dt=1.0, model=Kinematic2D())
     v2 = v2_mph * MILE / 3600.0
     specs = ((1, (0.0, 0.0, 0.0), 0.0, V500, W5),
              (2, (10 * MILE, 0.0, 0.0), math.pi, v2, math.radians(w2_deg)))
@@ -121,7 +122,7 @@ def test_heterogeneous_pair_keeps_5_miles(v2_mph, w2_deg):
         far = np.array(p) + 60 * MILE * np.array([math.cos(h), math.sin(h), 0.0])
         w.spawn(id=uid, pos=p, heading=h, speed=v, turn_rate_max=rate,
                 sensor_range=10 * MILE, dest=far)
-    w.add_behaviour(Avoidance("rca2d", r_des=6 * MILE, lam=0.5))
+    w.add_behaviour(Avoidance(RCA2D(r_des=6 * MILE, lam=0.5)))
     w.add_behaviour(Homing())
     assert _min_separation(w, 150.0) > 5 * MILE
 

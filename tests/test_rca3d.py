@@ -6,12 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-from agents.avoidance.base import OwnState
-from agents.avoidance.rca2d import RCA2D
-from agents.avoidance.rca3d import (
+from desim.agents.avoidance import METHODS
+from desim.agents.avoidance.base import OwnState
+from desim.agents.avoidance.rca2d import RCA2D
+from desim.agents.avoidance.rca3d import (
     RCA3DI,
     RCA3DO,
     RCA3DIMiss,
@@ -19,9 +17,13 @@ from agents.avoidance.rca3d import (
     RCA3DOSplit,
     collision_plane_normal,
 )
-from agents.behaviours.avoidance import Avoidance
-from agents.behaviours.homing import Homing, dubins_accel_3d, dubins_heading_change
-from agents.sensing import sense
+from desim.agents.behaviours.avoidance import Avoidance
+from desim.agents.behaviours.homing import Homing, dubins_accel_3d, dubins_heading_change
+from desim.agents.vehicles import Kinematic3D
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from desim.sensing import sense
 from desim.world import World
 from tests.conftest import MILE, V500
 
@@ -104,13 +106,13 @@ def test_rca3d_o_pulls_a_planar_crossing_pair_to_opposite_sides():
 
 
 def _pair_world_3d(method: str, theta2_deg: float = 0.0) -> World:
-    w = World(dt=1.0, model="kinematic3d")
+    w = World(dt=1.0, model=Kinematic3D())
     h2 = math.pi - math.radians(theta2_deg)
     for uid, p, h in ((1, (0.0, 0.0, 0.0), 0.0), (2, (10 * MILE, 0.0, 0.0), h2)):
         far = np.array(p) + 60 * MILE * np.array([math.cos(h), math.sin(h), 0.0])
         w.spawn(id=uid, pos=p, heading=h, speed=V500, turn_rate_max=W5,
                 sensor_range=10 * MILE, dest=far)
-    w.add_behaviour(Avoidance(method, r_des=6 * MILE, lam=0.5))
+    w.add_behaviour(Avoidance(METHODS[method](r_des=6 * MILE, lam=0.5)))
     w.add_behaviour(Homing(planar=False))
     return w
 
@@ -157,7 +159,7 @@ def test_3d_homing_equals_2d_homing_in_the_plane(h, x, y):
 @pytest.mark.parametrize("dest", [(2000.0, 500.0, 800.0), (-500.0, 300.0, -400.0),
                                   (50.0, 150.0, 60.0)])
 def test_3d_homing_reaches_destinations(dest):
-    w = World(dt=0.5, model="kinematic3d")
+    w = World(dt=0.5, model=Kinematic3D())
     w.spawn(id=1, pos=[0.0, 0.0, 0.0], heading=0.0, speed=20.0, turn_rate_max=0.1,
             dest=list(dest))
     w.add_behaviour(Homing(planar=False))

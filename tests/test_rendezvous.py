@@ -6,14 +6,14 @@ import math
 
 import numpy as np
 import pytest
+from desim.agents.geometry.dubins import turn_straight_length
+from desim.agents.rendezvous import MovingPoint, consensus_update
+from desim.scenarios import ScenarioError, load
+from desim.scenarios import execute as run
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents.geometry.dubins import turn_straight_length
-from agents.rendezvous import MovingPoint, consensus_update
-from desim.run import run
 from desim.trace import decode_data
-from scenarios import ScenarioError, load
 from tests.conftest import SCENARIOS
 
 R = 100.0
@@ -163,7 +163,7 @@ def test_members_avoid_traffic_not_one_another():
 
 def test_traffic_flies_straight_edge_to_edge():
     res = run(load(SCENARIOS / "table-6.1.toml", {"scenario.duration": 30.0}))
-    st_ = res.states.to_pandas()
+    st_ = res.states
     traffic = st_[st_["uav"] > 4]
     for _, track in traffic.groupby("uav"):
         if len(track) > 2:
@@ -224,7 +224,7 @@ def test_algorithm_2_2_circles_a_point_abeam_at_twice_the_radius(tmp_path):
         f.write_text(ONE.format(path=path))
         res = run(load(f))
         out[path] = res.summary
-        d = np.hypot(res.states.to_pandas()["x"], res.states.to_pandas()["y"])
+        d = np.hypot(res.states["x"], res.states["y"])
         if path == "algorithm_2_2":
             assert d.min() > 100.0  # never closes in
     assert out["algorithm_2_2"]["arrived"] == 0

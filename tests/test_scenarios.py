@@ -6,11 +6,11 @@ import copy
 import tomllib
 from pathlib import Path
 
+import desim.scenarios
 import pytest
+from desim.scenarios import ScenarioError, load, load_document
+from desim.scenarios import execute as run
 
-import scenarios
-from desim.run import run
-from scenarios import ScenarioError, load, load_document
 from tests.conftest import MILE, SCENARIOS
 
 TABLE = SCENARIOS / "table-2.1.toml"
@@ -143,9 +143,9 @@ def test_overrides_are_validated_like_file_values():
 
 
 def test_parse_overrides_form():
-    assert scenarios.parse_overrides(["a.b=1", "c.d=x"]) == {"a.b": 1, "c.d": "x"}
+    assert desim.scenarios.parse_overrides(["a.b=1", "c.d=x"]) == {"a.b": 1, "c.d": "x"}
     with pytest.raises(ScenarioError, match=r"section\.key=value"):
-        scenarios.parse_overrides(["nodot=1"])
+        desim.scenarios.parse_overrides(["nodot=1"])
 
 
 def test_toml_syntax_error_names_the_file(tmp_path):
@@ -172,7 +172,7 @@ def test_planar_model_refuses_3d_geometry_and_laws():
 
 
 def test_auto_model_follows_law_and_geometry():
-    from scenarios.random_flights import _model
+    from desim.scenarios.random_flights import _model
 
     assert _model(load(TABLE)) == "kinematic2d"
     assert _model(load(TABLE, {"avoidance.method": "rca3d_i"})) == "kinematic3d"

@@ -7,10 +7,9 @@ import tomllib
 
 import numpy as np
 import pytest
-
-from agents.avoidance import METHODS
-from agents.avoidance.base import OwnState
-from agents.avoidance.sgt import (
+from desim.agents.avoidance import METHODS
+from desim.agents.avoidance.base import OwnState
+from desim.agents.avoidance.sgt import (
     CHOICES,
     SGT,
     SIGMA_S,
@@ -21,11 +20,12 @@ from agents.avoidance.sgt import (
     marginal_selectability,
     priority_rank,
 )
-from agents.behaviours.homing import dubins_heading_change
-from agents.sensing import sense
-from desim.run import run
+from desim.agents.behaviours.homing import dubins_heading_change
+from desim.scenarios import execute as run
+from desim.scenarios import load, load_document
+
+from desim.sensing import sense
 from desim.world import World
-from scenarios import load, load_document
 from tests.conftest import MILE, SCENARIOS, V500
 from tests.pairs import min_separation, pair_world
 

@@ -7,15 +7,15 @@ import doctest
 import math
 import tomllib
 
+import desim.agents.streams
 import numpy as np
 import pandas as pd
 import pytest
+from desim.agents.streams import Stream, ideal_flight_time
+from desim.scenarios import ScenarioError, load, load_document
+from desim.scenarios import execute as run
 
-import agents.streams
-from agents.streams import Stream, ideal_flight_time
-from desim.run import run
 from desim.trace import decode_data
-from scenarios import ScenarioError, load, load_document
 from tests.conftest import SCENARIOS
 
 PERPENDICULAR = SCENARIOS / "perpendicular-flow.toml"
@@ -96,7 +96,7 @@ def test_collision_radius_defaults_to_300_ft(perpendicular):
 def test_non_cooperating_uavs_fly_straight_to_their_destinations():
     res = run(load(ARRAY["one"]))
     spawns = _spawns(res)
-    states = res.states.to_pandas()
+    states = res.states
     length = load(ARRAY["one"]).si["streams"][1]["length"]
     passive = spawns.index[spawns["data.stream"] == 1]
     active = spawns.index[spawns["data.stream"] == 0]
@@ -160,7 +160,7 @@ def test_ideal_flight_time_follows_the_tick_grid():
     assert ideal_flight_time(100.0, 10.0, 10.0, 1.0, 0.0) == pytest.approx(9.0)
     assert ideal_flight_time(100.0, 10.0, 10.0, 1.0, 0.5) == pytest.approx(9.5)
     assert ideal_flight_time(95.0, 10.0, 10.0, 1.0, 0.0) == pytest.approx(9.0)
-    assert doctest.testmod(agents.streams).failed == 0
+    assert doctest.testmod(desim.agents.streams).failed == 0
 
 
 def test_straight_flights_between_ticks_have_full_efficiency():
@@ -227,7 +227,7 @@ def test_planar_model_refuses_streams_at_several_altitudes_and_3d_laws():
 
 
 def test_auto_model_follows_law_and_altitudes():
-    from scenarios.streams import _model
+    from desim.scenarios.streams import _model
 
     assert _model(load(ARRAY["one"], {"uav.model": "auto"})) == "kinematic2d"
     assert _model(load(PERPENDICULAR)) == "kinematic3d"

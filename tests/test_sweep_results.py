@@ -10,12 +10,12 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from desim.aggregate import aggregate, ci_half_width, to_long
 from desim.cli import main
-from desim.store import read_results
-from desim.sweep import load_sweep
-from desim.sweepplot import metric_unit
-from desim.sweeprun import run_sweep
+from desim.plots.sweeps import metric_unit
+from desim.sweeps.aggregate import aggregate, ci_half_width, to_long
+from desim.sweeps.runner import run_sweep
+from desim.sweeps.spec import load_sweep
+from desim.sweeps.store import read_results
 from tests.sweep_files import write_sweep
 
 
@@ -96,7 +96,7 @@ def test_plot_writes_a_png_of_the_expected_size(results, tmp_path, capsys):
 
 
 def test_plot_default_name_and_where(results):
-    from desim.sweepplot import plot_sweep
+    from desim.plots.sweeps import plot_sweep
 
     png = plot_sweep(results, "random_flights.count", "near_misses",
                      where={"avoidance.method": "rca2d"}, width=640, height=480)
@@ -122,7 +122,7 @@ def test_metric_units():
     assert metric_unit("near_misses") == ""
 
 
-@pytest.mark.parametrize("name", ["desim.aggregate", "desim.sweepplot"])
+@pytest.mark.parametrize("name", ["desim.sweeps.aggregate", "desim.plots.sweeps"])
 def test_docstring_examples(name):
     import doctest
     import importlib

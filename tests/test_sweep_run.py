@@ -11,13 +11,13 @@ import time
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from desim.scenarios import ScenarioError
 
-import desim.executors
+import desim.sweeps.executors
 from desim.cli import main
-from desim.store import ResultStore, failed, part_files, read_results
-from desim.sweep import load_sweep
-from desim.sweeprun import run_sweep
-from scenarios import ScenarioError
+from desim.sweeps.runner import run_sweep
+from desim.sweeps.spec import load_sweep
+from desim.sweeps.store import ResultStore, failed, part_files, read_results
 from tests.conftest import ROOT
 from tests.sweep_files import METRICS, write_sweep
 
@@ -45,28 +45,29 @@ def test_local_processes_and_dask_give_identical_rows(tmp_path):
 
 
 def test_rows_match_single_runs(tmp_path):
-    import scenarios
-    from desim.run import run
+    import desim.scenarios
+    from desim.scenarios import execute as run
+
     from tests.sweep_files import SHORT
 
     sw = load_sweep(write_sweep(tmp_path, seeds=[3], grid={"avoidance.method": ["none"]}))
     run_sweep(sw, tmp_path, workers=0)
     row = read_results(tmp_path / "short").iloc[0]
-    s = run(scenarios.load(SHORT, {"avoidance.method": "none", "scenario.seed": 3})).summary
+    s = run(desim.scenarios.load(SHORT, {"avoidance.method": "none", "scenario.seed": 3})).summary
     assert row["seed"] == 3
     for m in ("near_misses", "conflicts", "spawned"):
         assert row[m] == s[m]
 
 
 def test_a_failing_run_is_recorded_and_retried_on_resume(tmp_path, monkeypatch):
-    real = desim.executors.run
+    real = desim.sweeps.executors.run
 
     def flaky(sc, out=None):
         if sc.seed == 2 and sc.given["avoidance"]["method"] == "rca2d":
             raise RuntimeError("boom")
         return real(sc, out)
 
-    monkeypatch.setattr(desim.executors, "run", flaky)
+    monkeypatch.setattr(desim.sweeps.executors, "run", flaky)
     sw = load_sweep(write_sweep(tmp_path))
     rep = run_sweep(sw, tmp_path, workers=0)
     assert (rep.finished, rep.failed) == (6, 2)
@@ -77,7 +78,7 @@ def test_a_failing_run_is_recorded_and_retried_on_resume(tmp_path, monkeypatch):
     assert set(bad["seed"]) == {2} and set(bad["error"]) == {"RuntimeError: boom"}
     assert bad["near_misses"].isna().all()
 
-    monkeypatch.setattr(desim.executors, "run", real)
+    monkeypatch.setattr(desim.sweeps.executors, "run", real)
     rep = run_sweep(sw, tmp_path, workers=0)
     assert (rep.skipped, rep.finished, rep.failed) == (6, 2, 0)
     df = read_results(tmp_path / "short")
@@ -89,7 +90,7 @@ def test_failed_runs_make_the_command_exit_1(tmp_path, monkeypatch, capsys):
     def broken(sc, out=None):
         raise ValueError("no luck")
 
-    monkeypatch.setattr(desim.executors, "run", broken)
+    monkeypatch.setattr(desim.sweeps.executors, "run", broken)
     path = write_sweep(tmp_path, seeds=1, grid={"avoidance.method": ["none"]})
     assert main(["sweep", str(path), "--workers", "0", "--out", str(tmp_path)]) == 1
     cap = capsys.readouterr()

@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from desim.agents.vehicles import Kinematic2D, Kinematic3D
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents.fleet import Fleet
-from agents.vehicles import Kinematic2D, Kinematic3D
+from desim.fleet import Fleet
 
 
 def _fleet(heading=0.0, speed=10.0, rate=0.1, vel=None):
@@ -96,7 +96,7 @@ def test_3d_pull_up_leaves_the_plane():
 
 
 def test_row_vector_helpers_match_numpy():
-    from agents.geometry.vectors import cross, dot, norm
+    from desim.agents.geometry.vectors import cross, dot, norm
 
     rng = np.random.default_rng(4)
     a, b = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))

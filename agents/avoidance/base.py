@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Protocol
 
 import numpy as np
+from desim.agents.geometry.conflict import zem_tgo
 
-from agents.geometry.conflict import zem_tgo
-from agents.sensing import Sensed
+from desim.params import REQUIRED, Param
+from desim.sensing import Sensed
 
 
 @dataclass(frozen=True)
@@ -79,7 +82,59 @@ class AvoidanceResult:
         )
 
 
-class ReactiveLaw:
+class AvoidanceLaw(Protocol):
+    """A collision-avoidance strategy, chosen by ``avoidance.method``.
+
+    A law is a class; the scenario builds it with the parameters it declares
+    (``params``, file keys to :class:`~desim.params.Param`; the constructor
+    takes their SI names) and calls :meth:`decide` at every tick.
+
+    Attributes
+    ----------
+    name : str
+    params : mapping of str to Param
+        What ``[avoidance]`` may set for this law (besides ``method``).
+    three_d : bool
+        True when the law commands accelerations out of the horizontal plane
+        (it then needs a 3-D vehicle model).
+    uses_destination : bool
+        True when the law reads ``OwnState.dest`` and the progress fields
+        (SGT); the kinds whose UAVs have no destination refuse it.
+    experiment : bool
+        True for a variant that is not the thesis' rule.
+    """
+
+    name: str
+    params: Mapping[str, Param]
+    three_d: bool
+    uses_destination: bool
+    experiment: bool
+
+    def decide(self, own: OwnState, sensed: Sensed, dt: float) -> AvoidanceResult: ...
+
+
+class Law:
+    """Defaults of the declared properties (see :class:`AvoidanceLaw`).
+
+    A law may subclass this to inherit them: no parameters, planar, no
+    destination, the thesis' rule.
+    """
+
+    name = "law"
+    params: Mapping[str, Param] = MappingProxyType({})
+    three_d = False
+    uses_destination = False
+    experiment = False
+
+
+#: Parameters of the reactive laws (RCA-2D, RCA-3D-O, RCA-3D-I), file keys.
+REACTIVE_PARAMS: Mapping[str, Param] = MappingProxyType({
+    "r_des": Param("length", REQUIRED, positive=True, doc="desired separation R_des"),
+    "lam": Param("float", 0.5, nonnegative=True, doc="gain lambda of Eq. 2.8"),
+})
+
+
+class ReactiveLaw(Law):
     """Shared parameters of the reactive laws (RCA-2D, RCA-3D-O, RCA-3D-I).
 
     Parameters
@@ -90,19 +145,13 @@ class ReactiveLaw:
         Gain ``lambda`` of Eq. (2.8).
     """
 
-    def __init__(self, r_des: float, lam: float = 0.5, **_unused: float) -> None:
-        if r_des <= 0:
+    params = REACTIVE_PARAMS
+
+    def __init__(self, r_des: float, lam: float = 0.5) -> None:
+        if not r_des > 0:
             raise ValueError("r_des must be positive")
         self.r_des = float(r_des)
         self.lam = float(lam)
-
-
-class AvoidanceLaw(Protocol):
-    """A collision-avoidance strategy (``rca2d``, ``rca3d_o``, ``rca3d_i``, ``sgt``, ``none``)."""
-
-    name: str
-
-    def decide(self, own: OwnState, sensed: Sensed, dt: float) -> AvoidanceResult: ...
 
 
 @dataclass(frozen=True)

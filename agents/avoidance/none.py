@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-from agents.avoidance.base import AvoidanceResult, OwnState
-from agents.sensing import Sensed
+from desim.agents.avoidance.base import AvoidanceResult, Law, OwnState
+
+from desim.sensing import Sensed
 
 
-class NoAvoidance:
+class NoAvoidance(Law):
     """Never active; every UAV flies its lower-priority behaviour (homing)."""
 
     name = "none"
-
-    def __init__(self, **_params: float) -> None:
-        pass
 
     def decide(self, own: OwnState, sensed: Sensed, dt: float) -> AvoidanceResult:
         """Return an inactive result for every UAV."""

@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from desim.agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
 
-from agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
-from agents.sensing import Sensed
 from desim.jit import kernel
+from desim.sensing import Sensed
 
 
 def turn_radius(r_min: np.ndarray, zem: np.ndarray, r_des: float, lam: float) -> np.ndarray:
@@ -70,7 +70,7 @@ class RCA2D(ReactiveLaw):
 def _turn_accel(dp, vj, pair, vel, heading, speed, rows, R, accel):  # pragma: no cover
     """Step 4 of 2.4.1 for threat ``k`` of UAV ``rows[k]`` (pair ``pair[k]``), into ``accel``.
 
-    The LOS rate is Eq. (2.6) (:func:`agents.geometry.conflict.los_rate_2d`);
+    The LOS rate is Eq. (2.6) (:func:`desim.agents.geometry.conflict.los_rate_2d`);
     the turn is clockwise when it is ``>= 0``, where a rate within rounding of
     zero (a head-on pair: the heading -pi has a sine of -1.2e-16, not 0) counts
     as zero. ``R`` is Eq. (2.8), computed outside (NumPy's ``exp``, as the

@@ -12,11 +12,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from desim.agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
+from desim.agents.avoidance.rca2d import turn_radius
 
-from agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
-from agents.avoidance.rca2d import turn_radius
-from agents.sensing import Sensed
 from desim.jit import kernel
+from desim.sensing import Sensed
 
 _TINY = 1e-9
 
@@ -227,6 +227,7 @@ class CollisionPlaneLaw(ReactiveLaw):
     """
 
     name = "rca3d"
+    three_d = True
     direction = staticmethod(out_of_plane)
 
     def decide(self, own: OwnState, sensed: Sensed, dt: float) -> AvoidanceResult:
@@ -276,6 +277,7 @@ class RCA3DOSplit(CollisionPlaneLaw):
     """
 
     name = "rca3d_o_split"
+    experiment = True
     direction = staticmethod(_out_of_plane_split)
 
 
@@ -299,6 +301,7 @@ class RCA3DOMiss(CollisionPlaneLaw):
     """
 
     name = "rca3d_o_miss"
+    experiment = True
     direction = staticmethod(_out_of_plane_miss)
 
 
@@ -319,4 +322,5 @@ class RCA3DIMiss(CollisionPlaneLaw):
     """
 
     name = "rca3d_i_miss"
+    experiment = True
     direction = staticmethod(_in_plane_miss)

@@ -15,13 +15,15 @@ at once.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
+from desim.agents.avoidance.base import AvoidanceResult, Law, OwnState, most_imminent
+from desim.agents.geometry.angles import wrap_pi
+from desim.agents.geometry.conflict import time_to_go, zem_tgo
 
-from agents.avoidance.base import AvoidanceResult, OwnState, most_imminent
-from agents.geometry.angles import wrap_pi
-from agents.geometry.conflict import time_to_go, zem_tgo
-from agents.sensing import Sensed
+from desim.params import Param
+from desim.sensing import Sensed
 
 MILE = 1609.344
 FOOT = 0.3048
@@ -293,7 +295,7 @@ def _column(x: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray:
     return np.full(shape, np.nan) if x is None else np.asarray(x, dtype=float)
 
 
-class SGT:
+class SGT(Law):
     """Simplified satisficing game theory collision avoidance (2.4.4, Steps 1-8).
 
     Each UAV, at each step:
@@ -366,6 +368,19 @@ class SGT:
     """
 
     name = "sgt"
+    uses_destination = True
+    params = MappingProxyType({
+        "r_nm": Param("length", None, positive=True,
+                      doc="near-miss radius Rnm the law avoids (default: metrics.near_miss)"),
+        "r_c": Param("length", None, positive=True, doc="collision radius Rc (300 ft)"),
+        "beta": Param("float", None, positive=True, doc="distance-weight exponent (2/3)"),
+        "eta": Param("float", None, nonnegative=True, maximum=1.0,
+                     doc="weight of the base selectability (0.001)"),
+        "r_near": Param("length", None, positive=True,
+                        doc="distance to destination of the first priority group (5 mi)"),
+        "delay_resolution": Param("time", DELAY_RESOLUTION, positive=True,
+                                  doc="delays closer than this rank as equal, s"),
+    })
 
     def __init__(
         self,
@@ -376,7 +391,6 @@ class SGT:
         r_near: float = 5.0 * MILE,
         delay_resolution: float = DELAY_RESOLUTION,
         marginal: str = "enumerate",
-        **_unused: float,
     ) -> None:
         if not 0 < r_c < r_nm:
             raise ValueError("need 0 < r_c < r_nm")

@@ -5,13 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from desim.agents.avoidance.base import AvoidanceLaw, AvoidanceResult, OwnState
+from desim.agents.behaviours.priority import PRIORITY
 
-from agents.avoidance import METHODS
-from agents.avoidance.base import AvoidanceLaw, AvoidanceResult, OwnState
-from agents.behaviours.base import PRIORITY
-from agents.context import TickContext
-from agents.fleet import MODE_AVOIDING, Fleet
-from agents.sensing import Sensed
+from desim.context import TickContext
+from desim.fleet import MODE_AVOIDING, Fleet
+from desim.sensing import Sensed
 
 
 @dataclass(frozen=True)
@@ -34,10 +33,9 @@ class Avoidance:
 
     Parameters
     ----------
-    law : AvoidanceLaw or str
-        A law object, or a name in :data:`agents.avoidance.METHODS`.
-    **params
-        Passed to the law's constructor when ``law`` is a name.
+    law : AvoidanceLaw
+        The law object, e.g. ``RCA2D(r_des=...)`` (the registry
+        :data:`desim.agents.avoidance.METHODS` names them all).
 
     Attributes
     ----------
@@ -52,8 +50,11 @@ class Avoidance:
     priority = PRIORITY["avoidance"]
     mode = MODE_AVOIDING
 
-    def __init__(self, law: AvoidanceLaw | str, **params: float) -> None:
-        self.law: AvoidanceLaw = METHODS[law](**params) if isinstance(law, str) else law
+    def __init__(self, law: AvoidanceLaw) -> None:
+        if isinstance(law, str | type):
+            raise TypeError("law must be a law object, e.g. RCA2D(r_des=...); "
+                            "desim.agents.avoidance.METHODS names the classes")
+        self.law: AvoidanceLaw = law
         self.last: AvoidanceResult | None = None
         self.new_conflicts = ConflictStarts.none()
 

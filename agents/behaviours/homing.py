@@ -18,10 +18,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from desim.agents.behaviours.priority import PRIORITY
 
-from agents.behaviours.base import PRIORITY
-from agents.context import TickContext
-from agents.fleet import MODE_HOMING
+from desim.context import TickContext
+from desim.fleet import MODE_HOMING
 from desim.jit import kernel
 
 

@@ -14,18 +14,17 @@ from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
-
-from agents.coalition.global_problem import (
+from desim.agents.coalition.global_problem import (
     Assignment,
     Evaluation,
     GlobalProblem,
     evaluate,
     greedy_particle,
 )
-from agents.coalition.ocfa import min_size_coalition, ocfa
-from agents.coalition.pso import GlobalSolution, pso, solve_global
-from agents.coalition.ptcfa import min_time_coalition, prune, ptcfa
-from agents.coalition.resources import Candidate, Coalition, consumption
+from desim.agents.coalition.ocfa import min_size_coalition, ocfa
+from desim.agents.coalition.pso import GlobalSolution, pso, solve_global
+from desim.agents.coalition.ptcfa import min_time_coalition, prune, ptcfa
+from desim.agents.coalition.resources import Candidate, Coalition, consumption
 
 CoalitionAlgorithm = Callable[..., Coalition | None]
 

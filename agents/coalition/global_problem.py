@@ -14,7 +14,7 @@ naming ``T_j`` in sequence ``s`` are its coalition. The coalition is formed if
 resources cover ``R^{T_j}``; its coalition time is the largest member ETA,
 where a member's ETA is the coalition time of its previous target (0 if none)
 plus its travel time from there (from its start pose if none). Members then
-spend resources greedily in UAV order (:func:`~agents.coalition.consumption`)
+spend resources greedily in UAV order (:func:`~desim.agents.coalition.consumption`)
 and wait at ``T_j`` until the coalition time. Within one sequence a UAV names
 one target, so coalitions of one sequence are disjoint and their order does
 not matter.
@@ -49,10 +49,9 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
-
-from agents.coalition.ptcfa import min_time_coalition, prune
-from agents.coalition.resources import Pool, consumption
-from agents.strike.roundabout import roundabout_path
+from desim.agents.coalition.ptcfa import min_time_coalition, prune
+from desim.agents.coalition.resources import Pool, consumption
+from desim.agents.strike.roundabout import roundabout_path
 
 Objective = Literal["sum", "max"]
 

@@ -26,10 +26,9 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 
 import numpy as np
+from desim.agents.coalition.ptcfa import _result, min_time_coalition
+from desim.agents.coalition.resources import Candidate, Coalition, Pool, covers, pool
 from scipy.optimize import LinearConstraint, milp
-
-from agents.coalition.ptcfa import _result, min_time_coalition
-from agents.coalition.resources import Candidate, Coalition, Pool, covers, pool
 
 
 def min_size_coalition(p: Pool, members: np.ndarray) -> np.ndarray:
@@ -91,7 +90,7 @@ def ocfa(
     required : array_like, shape (m,)
         Target requirement ``R^T`` (Eq. 4.2), non-negative.
     candidates : iterable of (uav_id, resources, eta)
-        As for :func:`agents.coalition.ptcfa`; ETA in s.
+        As for :func:`desim.agents.coalition.ptcfa`; ETA in s.
     seed : ignored
         Accepted so every entry of ``ALGORITHMS`` has the same signature.
 

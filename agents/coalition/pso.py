@@ -4,7 +4,7 @@ Decision variables: the integer particle of Eq. (4.18), an ``(N, M)`` matrix
 whose entry ``(i, s)`` is the target UAV ``i`` prosecutes in its ``s``-th
 sequence (0 = search). Fitness: the sum of coalition times over all targets,
 with resources depleted after each strike (see
-:mod:`agents.coalition.global_problem`).
+:mod:`desim.agents.coalition.global_problem`).
 
 Swarm update, Eqs. (4.16)-(4.17): ``v <- chi (w v + c1 r1 (p - x) + c2 r2 (g - x))``,
 ``x <- round(x + v)``, with ``c1 = c2 = 0.5``, ``chi = 1`` and the inertia
@@ -15,7 +15,7 @@ Choices the thesis leaves open:
   are clamped there; rounded positions are clipped to ``0..M`` (so line 19's
   validity test always passes).
 * One particle of the first swarm is built by PTCFA target by target
-  (:func:`~agents.coalition.global_problem.greedy_particle`): random swarms
+  (:func:`~desim.agents.coalition.global_problem.greedy_particle`): random swarms
   almost never found a feasible particle with five or more targets, and with
   it the answer is never worse than that sequential PTCFA plan.
 * With rounded positions a swarm collapses onto its best particle within tens
@@ -36,8 +36,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-
-from agents.coalition.global_problem import (
+from desim.agents.coalition.global_problem import (
     Assignment,
     GlobalProblem,
     Objective,
@@ -46,7 +45,7 @@ from agents.coalition.global_problem import (
     greedy_particle,
     to_records,
 )
-from agents.coalition.resources import Candidate, Coalition, covers, pool
+from desim.agents.coalition.resources import Candidate, Coalition, covers, pool
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -128,7 +127,7 @@ def solve_global(
         Stop when the best particle over all swarms has not improved for this
         many iterations; None: run all ``max_iter``.
     warm_start : bool
-        Put the particle of :func:`~agents.coalition.global_problem.greedy_particle`
+        Put the particle of :func:`~desim.agents.coalition.global_problem.greedy_particle`
         (PTCFA target by target) into the first swarm; the rest is random.
     c1, c2 : float
         Cognitive and social parameters, Eq. (4.16).
@@ -232,7 +231,7 @@ def pso(
     required : array_like, shape (m,)
         Target requirement ``R^T``.
     candidates : iterable of (uav_id, resources, eta)
-        As for :func:`agents.coalition.ptcfa`; ETA in s.
+        As for :func:`desim.agents.coalition.ptcfa`; ETA in s.
     seed : None, int or numpy.random.Generator
     swarm, max_iter, stall, patience
         As for :func:`solve_global` (here the search stops once the best has

@@ -12,8 +12,7 @@ from __future__ import annotations
 from collections.abc import Hashable, Iterable, Sequence
 
 import numpy as np
-
-from agents.coalition.resources import Candidate, Coalition, Pool, covers, pool
+from desim.agents.coalition.resources import Candidate, Coalition, Pool, covers, pool
 
 
 def min_time_coalition(p: Pool) -> np.ndarray | None:
@@ -22,7 +21,7 @@ def min_time_coalition(p: Pool) -> np.ndarray | None:
     Parameters
     ----------
     p : Pool
-        Candidates from :func:`agents.coalition.resources.pool`.
+        Candidates from :func:`desim.agents.coalition.resources.pool`.
 
     Returns
     -------

@@ -14,11 +14,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from desim.agents.behaviours.priority import PRIORITY
+from desim.agents.mission.state import SEARCH, STRIKE
 
-from agents.behaviours.base import PRIORITY
-from agents.context import TickContext
-from agents.fleet import MODE_PROSECUTE
-from agents.mission.state import SEARCH, STRIKE
+from desim.context import TickContext
+from desim.fleet import MODE_PROSECUTE
 from desim.jit import kernel
 
 

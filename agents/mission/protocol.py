@@ -22,7 +22,7 @@ event happens:
   ``tau_G``: it goes back to searching. A UAV in a coalition can lead another
   but not join it.
 * **Strike** (a tick hook): a member that reaches its aim point strikes,
-  spends its share of the requirement (:func:`agents.coalition.consumption`),
+  spends its share of the requirement (:func:`desim.agents.coalition.consumption`),
   and searches again; the target is destroyed when its requirement is met.
 
 ETA (5.3): stationary target — roundabout path at the minimum radius from the
@@ -44,16 +44,13 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.spatial import cKDTree
-
-from agents.coalition import consumption, form_coalition
-from agents.mission.state import COMMITTED, HOLD, SEARCH, STRIKE, TRACK
-from agents.strike.intercept import intercept_point, region_exit
-from agents.strike.roundabout import roundabout_eta, roundabout_path
-from agents.strike.simultaneous import strike_radius
-from agents.targets import CONSTANT, MANOEUVRING, STATIONARY, Targets
-from desim.jit import kernel
-from network.messages import (
+from desim.agents.coalition import consumption, form_coalition
+from desim.agents.mission.state import COMMITTED, HOLD, SEARCH, STRIKE, TRACK
+from desim.agents.strike.intercept import intercept_point, region_exit
+from desim.agents.strike.roundabout import roundabout_eta, roundabout_path
+from desim.agents.strike.simultaneous import strike_radius
+from desim.agents.targets import CONSTANT, MANOEUVRING, STATIONARY, Targets
+from desim.network.messages import (
     Decision,
     Delivery,
     DirectedSearch,
@@ -61,11 +58,15 @@ from network.messages import (
     Request,
     TargetUpdate,
 )
-from network.timing import LATE, call_at, exact_delay
+from desim.network.timing import LATE, call_at, exact_delay
+from scipy.spatial import cKDTree
+
+from desim.jit import kernel
 
 if TYPE_CHECKING:  # pragma: no cover
+    from desim.network.radio import Radio
+
     from desim.world import World
-    from network.radio import Radio
 
 
 #: Above this many UAV-target pairs detection uses a k-d tree instead of a dense distance table.
@@ -237,7 +238,7 @@ class Mission:
         none is traced; each coalition is traced as a ``coalition_decision`` with
         ``data.global = true`` at t = 0.
         """
-        from agents.coalition import GlobalProblem, solve_global
+        from desim.agents.coalition import GlobalProblem, solve_global
 
         f, tg = self.world.fleet, self.targets
         slots = f.live()

@@ -14,12 +14,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from desim.agents.behaviours.priority import PRIORITY
+from desim.agents.mission.state import SEARCH
+from desim.agents.targets import Region
 
-from agents.behaviours.base import PRIORITY
-from agents.context import TickContext
-from agents.fleet import MODE_SEARCH
-from agents.mission.state import SEARCH
-from agents.targets import Region
+from desim.context import TickContext
+from desim.fleet import MODE_SEARCH
 from desim.jit import kernel
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.fleet import Fleet
+from desim.fleet import Fleet
 
 #: Mission phases in ``fleet.phase`` (the order matters: STRIKE and TRACK are the
 #: phases that steer at ``fleet.aim``, every phase but SEARCH belongs to prosecution).

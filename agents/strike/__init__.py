@@ -2,8 +2,8 @@
 the simultaneous-strike turn radius (4.3) and the earliest interception point
 of a constant-velocity target (Algorithm 5.1)."""
 
-from agents.strike.intercept import Interception, intercept_point, region_exit
-from agents.strike.roundabout import (
+from desim.agents.strike.intercept import Interception, intercept_point, region_exit
+from desim.agents.strike.roundabout import (
     Pose,
     RoundaboutPath,
     roundabout_eta,
@@ -11,7 +11,7 @@ from agents.strike.roundabout import (
     roundabout_path,
     roundabout_pose,
 )
-from agents.strike.simultaneous import StrikePlan, strike_radius
+from desim.agents.strike.simultaneous import StrikePlan, strike_radius
 
 __all__ = [
     "Interception",

@@ -20,7 +20,7 @@ Choices where the thesis is loose:
   near end of the segment; here it is the time from ``I_0`` (the target's time
   since the origin), which is what makes the test an interception test.
 * ``tau_U`` counts a point dead ahead as reached after one loop
-  (``loop_ahead`` of :func:`~agents.strike.roundabout_path`), the limit from
+  (``loop_ahead`` of :func:`~desim.agents.strike.roundabout_path`), the limit from
   either side of the heading line. A straight shot arrives at a given time
   and cannot be delayed, so ``tau_U <= tau_T`` would not make it an
   interception; with the loop, ``tau_U`` is continuous along the track and
@@ -44,8 +44,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from desim.agents.strike.roundabout import AHEAD_TOL, _roundabout_one
 
-from agents.strike.roundabout import AHEAD_TOL, _roundabout_one
 from desim.jit import kernel
 
 Region = tuple[float, float, float, float]

@@ -24,8 +24,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-
-from agents.strike.roundabout import roundabout_path
+from desim.agents.strike.roundabout import roundabout_path
 
 #: Doublings of the upper bracket before giving up (radius grows by 2**60).
 _MAX_DOUBLINGS = 60
@@ -48,7 +47,7 @@ class StrikePlan(NamedTuple):
         ``|error| <= tol``.
     loop : ndarray of bool
         The target is dead ahead and the path loops once before going straight
-        (pass it as ``loop_ahead`` to :func:`~agents.strike.roundabout_path`).
+        (pass it as ``loop_ahead`` to :func:`~desim.agents.strike.roundabout_path`).
     """
 
     radius: np.ndarray

@@ -1,26 +1,70 @@
-"""Vehicle models, chosen by name.
+"""Vehicle models, chosen by ``uav.model``.
 
 A model integrates the fleet over one tick:
 ``model.step(fleet, slots, accel, dt)`` with ``accel`` the commanded
-acceleration, shape (len(slots), 3), m/s^2, normal to the velocity. Models keep
-any extra state they need as fleet columns (registered in ``attach``), and may
-sub-step internally (a 6-DoF model integrates with RK4 sub-steps of 0.01 s
-inside one tick), so callers never change.
+acceleration, shape (len(slots), 3), m/s^2, normal to the velocity (the
+contract is :class:`desim.protocols.VehicleModel`). Models keep any extra
+state they need as fleet columns (registered in ``attach``), and may sub-step
+internally (a 6-DoF model integrates with RK4 sub-steps of 0.01 s inside one
+tick), so callers never change.
+
+:data:`MODELS` is the registry (entry-point group ``desim.vehicles``, or
+``"package.module:ClassName"``); a model class declares ``planar`` (it keeps
+each UAV at the altitude it entered at). :data:`FAMILIES` are the choices that
+pick a planar or a spatial model by what the scenario needs.
+
+>>> resolve("auto", three_d=True), resolve("flying_wing", three_d=False)
+('kinematic3d', 'flying_wing2d')
+>>> MODELS["kinematic2d"].planar
+True
 """
 
 from __future__ import annotations
 
-from agents.vehicles.base import VehicleModel
-from agents.vehicles.flying_wing import FlyingWing, FlyingWing2D, FlyingWing3D
-from agents.vehicles.kinematic2d import Kinematic2D
-from agents.vehicles.kinematic3d import Kinematic3D
+from typing import Any
 
-MODELS: dict[str, type[VehicleModel]] = {
-    "kinematic2d": Kinematic2D,
-    "kinematic3d": Kinematic3D,
-    "flying_wing2d": FlyingWing2D,
-    "flying_wing3d": FlyingWing3D,
+from desim.agents.vehicles.flying_wing import FlyingWing, FlyingWing2D, FlyingWing3D
+from desim.agents.vehicles.kinematic2d import Kinematic2D
+from desim.agents.vehicles.kinematic3d import Kinematic3D
+
+from desim.protocols import VehicleModel
+from desim.registry import Registry
+
+
+def check_model(obj: Any) -> str | None:
+    """Why ``obj`` cannot serve as a vehicle model (None when it can)."""
+    if not isinstance(obj, type):
+        return "expected a class"
+    for method in ("attach", "step"):
+        if not callable(getattr(obj, method, None)):
+            return f"it has no {method} method"
+    if not isinstance(getattr(obj, "planar", None), bool):
+        return "it must declare planar = True or False"
+    return None
+
+
+#: The vehicle models, by name.
+MODELS: Registry[type[VehicleModel]] = Registry("vehicle model", "desim.vehicles",
+                                                check=check_model)
+for _name, _cls in (("kinematic2d", Kinematic2D), ("kinematic3d", Kinematic3D),
+                    ("flying_wing2d", FlyingWing2D), ("flying_wing3d", FlyingWing3D)):
+    MODELS.register(_name, _cls)
+
+#: Choices of ``uav.model`` that name a pair (planar, spatial) of models.
+FAMILIES: dict[str, tuple[str, str]] = {
+    "auto": ("kinematic2d", "kinematic3d"),
+    "flying_wing": ("flying_wing2d", "flying_wing3d"),
 }
 
-__all__ = ["MODELS", "FlyingWing", "FlyingWing2D", "FlyingWing3D", "Kinematic2D", "Kinematic3D",
-           "VehicleModel"]
+
+def resolve(choice: str, *, three_d: bool) -> str:
+    """The model name ``uav.model = choice`` flies: a family's spatial member when
+    the law or the geometry is 3-D, its planar one otherwise; other names as given."""
+    pair = FAMILIES.get(choice)
+    if pair is None:
+        return choice
+    return pair[1] if three_d else pair[0]
+
+
+__all__ = ["FAMILIES", "MODELS", "FlyingWing", "FlyingWing2D", "FlyingWing3D", "Kinematic2D",
+           "Kinematic3D", "VehicleModel", "resolve"]

@@ -2,7 +2,7 @@
 
 Parameters are those of Tables 3.1 and 3.2 (the Aviones flying wing, a
 Zagi-like UAV of 1.4224 m span and 1.56 kg). The equations of motion that use
-them (Eqs. 3.1-3.9) are compiled in :mod:`agents.vehicles.flying_wing`; this
+them (Eqs. 3.1-3.9) are compiled in :mod:`desim.agents.vehicles.flying_wing`; this
 module holds the numbers, the inertia coefficients of Eq. 3.6 and the trim of
 Section 3.2 (Eqs. 3.11-3.13), which are plain Python.
 """
@@ -82,7 +82,7 @@ class Airframe:
         Gamma_6 is ``Jxz / Jy`` as in Stevens & Lewis (2003), the reference the
         thesis follows; the thesis prints ``1 / Jy``, which is the coefficient
         of the pitching moment in the q equation (kept apart here as
-        ``1 / Jy``, see :func:`agents.vehicles.flying_wing.derivatives`).
+        ``1 / Jy``, see :func:`desim.agents.vehicles.flying_wing.derivatives`).
         """
         jx, jy, jz, jxz = self.Jx, self.Jy, self.Jz, self.Jxz
         g = jx * jz - jxz**2

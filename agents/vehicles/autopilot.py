@@ -1,6 +1,6 @@
 """PI autopilot gains and limits of the flying wing (thesis 3.3 and 3.5).
 
-Two autopilots fly the airframe of :mod:`agents.vehicles.airframe`, each a set
+Two autopilots fly the airframe of :mod:`desim.agents.vehicles.airframe`, each a set
 of proportional-integral loops closed in succession (outer loops on slow
 variables command the inner, faster ones):
 

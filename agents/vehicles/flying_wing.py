@@ -1,7 +1,7 @@
 """The 6-DoF flying wing with its autopilots, integrated by RK4 (thesis Ch. 3).
 
-The aircraft (Eqs. 3.1-3.9, parameters of :mod:`agents.vehicles.airframe`)
-and the PI loops of :mod:`agents.vehicles.autopilot` form one closed-loop
+The aircraft (Eqs. 3.1-3.9, parameters of :mod:`desim.agents.vehicles.airframe`)
+and the PI loops of :mod:`desim.agents.vehicles.autopilot` form one closed-loop
 system of ordinary differential equations per UAV, which one compiled kernel
 integrates with fourth-order Runge-Kutta steps of 0.01 s (3.4: "the 6 DoF UAV
 equations along with the controller equations are solved simultaneously using
@@ -40,10 +40,10 @@ import math
 from dataclasses import fields
 
 import numpy as np
+from desim.agents.vehicles.airframe import Airframe, G, Trim, trim
+from desim.agents.vehicles.autopilot import Gains
 
-from agents.fleet import Fleet
-from agents.vehicles.airframe import Airframe, G, Trim, trim
-from agents.vehicles.autopilot import Gains
+from desim.fleet import Fleet
 from desim.jit import kernel
 
 #: Length of a UAV's closed-loop state.
@@ -70,9 +70,9 @@ _GAINS_ORDER = (
     "bank_max", "gamma_max", "chi_lead_max", "turn_per_bank_speed",
 )
 if tuple(f.name for f in fields(Airframe)) != _AIRFRAME_ORDER:  # pragma: no cover
-    raise ImportError("agents.vehicles.flying_wing: Airframe fields changed order")
+    raise ImportError("desim.agents.vehicles.flying_wing: Airframe fields changed order")
 if tuple(f.name for f in fields(Gains)) != _GAINS_ORDER:  # pragma: no cover
-    raise ImportError("agents.vehicles.flying_wing: Gains fields changed order")
+    raise ImportError("desim.agents.vehicles.flying_wing: Gains fields changed order")
 
 _G = G
 
@@ -449,6 +449,7 @@ class FlyingWing:
             raise ValueError("substep must be positive")
         self.autopilot = autopilot
         self.name = "flying_wing2d" if autopilot == "planar" else "flying_wing3d"
+        self.planar = autopilot == "planar"
         self.airframe = airframe or Airframe()
         self.gains = gains or Gains()
         self.substep = float(substep)
@@ -514,12 +515,16 @@ class FlyingWing:
 class FlyingWing2D(FlyingWing):
     """:class:`FlyingWing` with the planar autopilot (3.3)."""
 
+    planar = True
+
     def __init__(self, **kw) -> None:
         super().__init__("planar", **kw)
 
 
 class FlyingWing3D(FlyingWing):
     """:class:`FlyingWing` with the spatial autopilot (3.5)."""
+
+    planar = False
 
     def __init__(self, **kw) -> None:
         super().__init__("spatial", **kw)

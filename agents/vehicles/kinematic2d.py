@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from agents.fleet import Fleet
+from desim.fleet import Fleet
 from desim.jit import kernel
 
 
@@ -23,6 +23,7 @@ class Kinematic2D:
     """
 
     name = "kinematic2d"
+    planar = True
 
     def attach(self, fleet: Fleet) -> None:
         """Nothing to register: the model's state is the fleet's heading and speed."""

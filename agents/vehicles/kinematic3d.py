@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from agents.fleet import Fleet
+from desim.fleet import Fleet
 from desim.jit import kernel
 
 
@@ -26,6 +26,7 @@ class Kinematic3D:
     """
 
     name = "kinematic3d"
+    planar = False
 
     def attach(self, fleet: Fleet) -> None:
         """Nothing to register: the state is the fleet's position and velocity."""

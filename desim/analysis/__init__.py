@@ -14,7 +14,7 @@ DataFrame of ``trace.parquet``) and return one DataFrame each:
 
 Hop depth
 ---------
-A copy on the air carries ``hops_left`` (:mod:`network.flooding`): the origin's
+A copy on the air carries ``hops_left`` (:mod:`desim.network.flooding`): the origin's
 copy has ``hmax - 1`` and each relay decrements it, so a copy received with
 ``hops_left`` has made ``hmax - hops_left`` hops. A message's ``hmax`` is read
 from the trace itself, as ``1 +`` the ``hops_left`` of the origin's ``send``

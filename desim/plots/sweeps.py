@@ -14,10 +14,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from desim.aggregate import aggregate
 from desim.atomic import atomic_path
-from desim.store import read_results
-from scenarios.errors import ScenarioError
+from desim.errors import ScenarioError
+from desim.sweeps.aggregate import aggregate
+from desim.sweeps.store import read_results
 
 #: Units of metrics whose names carry none.
 METRIC_UNITS = {"efficiency": "%", "efficiency_distance": "%", "percent_completed": "%",

@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.fleet import Fleet
-from agents.sensing import Sensed, sense
+from desim.fleet import Fleet
+from desim.sensing import Sensed, sense
 
 
 @dataclass

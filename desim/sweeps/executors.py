@@ -1,6 +1,6 @@
 """Where sweep jobs run: in this process, in local worker processes, or on Dask.
 
-Every executor takes :class:`~desim.sweep.Job` objects and runs
+Every executor takes :class:`~desim.sweeps.spec.Job` objects and runs
 :func:`run_job` on each; they differ only in where. :func:`run_job` never
 raises for a failing run: the error string is part of its outcome, so one bad
 run cannot stop a sweep.
@@ -16,11 +16,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
+from desim.scenarios import execute as run
+
 import desim
-from desim.run import run
 
 if TYPE_CHECKING:  # pragma: no cover
-    from desim.sweep import Job
+    from desim.sweeps.spec import Job
 
 
 @dataclass
@@ -56,7 +57,7 @@ def run_job(job: Job) -> Outcome:
         With ``row["error"]`` set to ``"ExceptionType: message"`` when loading
         or running raised.
     """
-    from scenarios.loader import load_document
+    from desim.scenarios.loader import load_document
 
     t0 = time.perf_counter()
     metrics: dict[str, Any] = dict.fromkeys(job.metrics)

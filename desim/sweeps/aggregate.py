@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from desim.store import failed
+from desim.sweeps.store import failed
 
 
 def ci_half_width(values: Sequence[float] | np.ndarray, confidence: float = 0.95) -> float:
@@ -44,7 +44,7 @@ def aggregate(df: pd.DataFrame, metrics: Sequence[str] | None = None, *,
     Parameters
     ----------
     df : pandas.DataFrame
-        From :func:`desim.store.read_results`.
+        From :func:`desim.sweeps.store.read_results`.
     metrics : sequence of str, optional
         Default: the sweep's metrics (``df.attrs["metrics"]``).
     by : sequence of str, optional

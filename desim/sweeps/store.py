@@ -33,7 +33,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from desim.atomic import atomic_path, write_json
-from scenarios.errors import ScenarioError
+from desim.errors import ScenarioError
 
 MANIFEST = "sweep.json"
 _PART = re.compile(r"^part-(\d+)-[0-9a-f]+\.parquet$")
@@ -139,7 +139,7 @@ class ResultStore:
         ----------
         folder : path-like
         manifest : dict
-            :meth:`desim.sweep.Sweep.manifest`. A folder holding rows of another
+            :meth:`desim.sweeps.spec.Sweep.manifest`. A folder holding rows of another
             sweep (other grid keys or metrics) is refused.
         types : dict of str to pyarrow.DataType, optional
             Column types to write (grid keys); others are inferred.

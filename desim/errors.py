@@ -1,12 +1,18 @@
-"""The one error type for bad scenario and sweep input."""
+"""Errors of bad input: one exception type, one line naming the file, key and value.
+
+Every error the user can fix (a scenario, sweep or results file, a run
+folder, a command-line value, a plan too large to run) is an
+:class:`InputError`; the command line prints its message and exits with 2.
+The subclasses say where the input came from.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
 
-class ScenarioError(ValueError):
-    """Bad input in a scenario or sweep file, or in a ``--set`` override.
+class InputError(ValueError):
+    """Bad input, named: the file (or option), the key path, the value and what was expected.
 
     The message names the file, the key path, the value found and what was
     expected, e.g.::
@@ -30,7 +36,7 @@ class ScenarioError(ValueError):
     def __init__(self, source: str, key: str, expected: str, value: Any = _MISSING) -> None:
         self.source, self.key, self.expected, self.value = source, key, expected, value
         where = f"{source}: {key}" if key else source
-        if value is ScenarioError._MISSING:
+        if value is InputError._MISSING:
             msg = f"{where}: missing: expected {expected}"
             if not key:
                 msg = f"{where}: expected {expected}"
@@ -47,3 +53,15 @@ def _show(value: Any) -> str:
     if isinstance(value, dict):
         return "a table"
     return repr(value)
+
+
+class ScenarioError(InputError):
+    """Bad input in a scenario or sweep file, or in a ``--set`` override."""
+
+
+class RunFolderError(InputError):
+    """A run or results folder that is missing, corrupt, or mixes two runs."""
+
+
+class PlanError(InputError):
+    """A scenario or sweep whose estimated memory or work exceeds the limits."""

@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from desim.executors import Executor, failed_outcome, make_executor
-from desim.store import ResultStore, arrow_type
-from desim.sweep import Sweep
-from scenarios.errors import ScenarioError
+from desim.errors import ScenarioError
+from desim.sweeps.executors import Executor, failed_outcome, make_executor
+from desim.sweeps.spec import Sweep
+from desim.sweeps.store import ResultStore, arrow_type
 
 
 @dataclass
@@ -77,7 +77,7 @@ def run_sweep(
     Parameters
     ----------
     sweep : Sweep
-        From :func:`desim.sweep.load_sweep`.
+        From :func:`desim.sweeps.spec.load_sweep`.
     out : path-like, optional
         Results root (default ``results``); rows go to ``OUT/<sweep.name>/``.
     workers : int, optional

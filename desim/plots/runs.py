@@ -21,10 +21,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from desim.scenarios.units import LENGTH
 
 from desim.atomic import atomic_path
 from desim.trace import decode_data
-from scenarios.units import LENGTH
 
 
 def _unit(run_dir: Path) -> tuple[str, float]:

@@ -14,7 +14,7 @@ A sweep file (TOML)::
 
 Every grid key must be a key of the scenario's kind, and every grid point is
 loaded (validated like a ``--set`` value) before anything runs, so a bad value
-stops the sweep at once with a :class:`~scenarios.errors.ScenarioError` naming
+stops the sweep at once with a :class:`~desim.errors.ScenarioError` naming
 the sweep file, the key, the value and what was expected. Metrics are checked
 against the summary of the first run that finishes: a name the summary lacks
 stops the sweep with the list of keys it has.
@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from scenarios.errors import ScenarioError
+from desim.errors import ScenarioError
 
 #: Store columns that are not grid keys or metrics; a metric may not take these names.
 RESERVED = ("sweep", "seed", "wall_time_s", "error", "version")
@@ -266,10 +266,10 @@ def _grid(table: Any, src: str) -> dict[str, tuple[Any, ...]]:
 
 
 def _scenario(path: Path, given: str, src: str) -> dict[str, Any]:
-    import scenarios
+    import desim.scenarios
 
     try:
-        scenarios.load(path)
+        desim.scenarios.load(path)
     except ScenarioError as exc:
         raise ScenarioError(src, "sweep.scenario", f"a valid scenario file ({exc})",
                             given) from None
@@ -280,7 +280,7 @@ def _check_points(document: dict[str, Any], path: Path, grid: dict[str, tuple[An
                   seeds: tuple[int, ...], src: str) -> dict[str, str]:
     """Load every grid point (with the first seed, and the first point with every
     seed's extremes) so a bad value stops the sweep before any run; return the units."""
-    from scenarios.loader import load_document
+    from desim.scenarios.loader import load_document
 
     points = [dict(zip(grid, vs, strict=True)) for vs in itertools.product(*grid.values())]
     checks = [(pt, seeds[0]) for pt in points] + [(points[0], min(seeds)), (points[0], max(seeds))]

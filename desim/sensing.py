@@ -51,7 +51,7 @@ def directed_pairs(
     ranges : ndarray, shape (n,), m
         Sensor range of each observer.
     tree : cKDTree, optional
-        A tree already built on ``pos`` (see :meth:`agents.fleet.Fleet.live_tree`).
+        A tree already built on ``pos`` (see :meth:`desim.fleet.Fleet.live_tree`).
 
     Returns
     -------

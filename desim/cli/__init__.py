@@ -92,12 +92,12 @@ def _sweep_parsers(sub: Any) -> None:
 
 
 def _load(args: argparse.Namespace):
-    import scenarios
+    import desim.scenarios
 
-    overrides = scenarios.parse_overrides(args.overrides)
+    overrides = desim.scenarios.parse_overrides(args.overrides)
     if getattr(args, "seed", None) is not None:
         overrides["scenario.seed"] = args.seed
-    return scenarios.load(args.scenario, overrides)
+    return desim.scenarios.load(args.scenario, overrides)
 
 
 def _fmt(v: Any) -> str:
@@ -107,7 +107,7 @@ def _fmt(v: Any) -> str:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from desim.run import run
+    from desim.scenarios import execute as run
 
     sc = _load(args)
     out = args.out or Path("runs") / f"{sc.name}-{sc.seed}"
@@ -116,7 +116,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         rows = [(k, v) for k, v in res.summary.items()
                 if not isinstance(v, dict) and k not in ("parameters", "overrides")]
         width = max(len(k) for k, _ in rows)
-        print(f"{sc.name} (seed {sc.seed}) -> {res.out}")
+        print(f"{sc.name} (seed {sc.seed}) -> {res.path}")
         for k, v in rows:
             print(f"  {k:<{width}}  {_fmt(v)}")
     return EXIT_OK
@@ -135,12 +135,12 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot_run(args: argparse.Namespace) -> int:
-    from desim.plots import plot_run
-    from scenarios.errors import ScenarioError
+    from desim.errors import ScenarioError
+    from desim.plots.runs import plot_run
 
     if args.timeline:
         from desim.analysis import is_run_dir
-        from desim.timeline import plot_timeline
+        from desim.plots.timeline import plot_timeline
 
         if not is_run_dir(args.run_dir):
             raise ScenarioError(str(args.run_dir), "", "a run folder with trace.parquet")
@@ -150,11 +150,11 @@ def _cmd_plot_run(args: argparse.Namespace) -> int:
         raise ScenarioError(str(args.run_dir), "", "a run folder with states.parquet")
     try:
         if args.animate:
-            from desim.timeline import animate_run
+            from desim.plots.timeline import animate_run
 
             out = animate_run(args.run_dir, args.out)
         elif args.uav is not None:
-            from desim.plots import plot_uav
+            from desim.plots.runs import plot_uav
 
             try:
                 out = plot_uav(args.run_dir, args.uav, args.out)
@@ -171,7 +171,7 @@ def _cmd_plot_run(args: argparse.Namespace) -> int:
 
 def _cmd_trace(args: argparse.Namespace) -> int:
     from desim.analysis import is_run_dir, load, report
-    from scenarios.errors import ScenarioError
+    from desim.errors import ScenarioError
 
     if not is_run_dir(args.run_dir):
         raise ScenarioError(str(args.run_dir), "", "a run folder with trace.parquet and "
@@ -181,9 +181,9 @@ def _cmd_trace(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from desim.sweep import load_sweep
-    from desim.sweeprun import run_sweep
-    from scenarios.errors import ScenarioError
+    from desim.errors import ScenarioError
+    from desim.sweeps.runner import run_sweep
+    from desim.sweeps.spec import load_sweep
 
     if args.workers is not None and args.workers < 0:
         raise ScenarioError("--workers", "", "a number of processes >= 0", args.workers)
@@ -197,9 +197,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_results(args: argparse.Namespace) -> int:
-    from desim.aggregate import aggregate, to_long
-    from desim.store import failed, read_results
-    from scenarios.errors import ScenarioError
+    from desim.errors import ScenarioError
+    from desim.sweeps.aggregate import aggregate, to_long
+    from desim.sweeps.store import failed, read_results
 
     df = read_results(args.dir)
     metrics = args.metrics or df.attrs["metrics"]
@@ -220,9 +220,9 @@ def _cmd_results(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from desim.sweepplot import plot_sweep
-    from scenarios.errors import ScenarioError
-    from scenarios.loader import parse_value
+    from desim.errors import ScenarioError
+    from desim.plots.sweeps import plot_sweep
+    from desim.scenarios.loader import parse_value
 
     where = {}
     for item in args.where:
@@ -241,7 +241,7 @@ COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "plot-run": _cmd_plot_ru
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``desim`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
-    from scenarios.errors import ScenarioError
+    from desim.errors import ScenarioError
 
     try:
         return COMMANDS[args.command](args)

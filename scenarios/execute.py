@@ -1,0 +1,74 @@
+"""Run one scenario: build its world, run it, collect the summary.
+
+:func:`execute` is what :meth:`desim.Scenario.run` and ``desim run`` call;
+the result is a :class:`desim.runfolder.Run`, written as a run folder when an
+``out`` folder is given.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import TYPE_CHECKING, Any
+
+import desim
+from desim.runfolder import Run
+from desim.sampling import StateSampler
+
+if TYPE_CHECKING:  # pragma: no cover
+    from desim.scenarios.loader import Scenario
+
+
+def execute(scenario: Scenario, out: str | os.PathLike[str] | None = None) -> Run:
+    """Build, run and (optionally) write one scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`desim.load`.
+    out : path-like, optional
+        Run folder, written as a whole, atomically
+        (:meth:`desim.runfolder.Run.write`). Nothing is written when omitted.
+
+    Returns
+    -------
+    Run
+    """
+    wall0 = time.perf_counter()
+    built = scenario.kind.build(scenario)
+    world = built.world
+    every = scenario.si["trace"]["sample_every"]
+    sampler = StateSampler(every) if every and every > 0 else None
+    if sampler:
+        world.add_hook(sampler, after_decide=True)
+    world.run(built.until)
+    t_end = built.until if world.stopped_at is None else world.stopped_at
+    world.trace.event(t_end, "mission_end")
+    metrics = built.summary()
+    wall = time.perf_counter() - wall0
+    uav_s = world.uav_seconds
+    summary: dict[str, Any] = {
+        "scenario": scenario.name,
+        "kind": scenario.kind.name,
+        "seed": scenario.seed,
+        "version": desim.__version__,
+        "vehicle_model": world.model.name,
+        **metrics,
+        "sim_time_s": t_end,
+        "ticks": world.ticks,
+        "uav_seconds": uav_s,
+        "decision_time_s": world.decision_time,
+        "decision_time_per_uav_s": world.decision_time / uav_s if uav_s else float("nan"),
+        "wall_time_s": wall,
+        "timers_s": dict(world.timers),
+        "parameters": scenario.given,
+        "overrides": scenario.overrides,
+    }
+    states = sampler.to_arrow() if sampler else None
+    run = Run(summary, world.trace.to_arrow(), states, world=world)
+    if out is not None:
+        run.write(out)
+    return run
+
+
+__all__ = ["execute"]
