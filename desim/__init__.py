@@ -20,18 +20,13 @@ first used.
 from __future__ import annotations
 
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from desim import _source
+from desim.version import __version__
 
 _source.install(Path(__file__).resolve().parent)
-
-try:
-    __version__ = version("desim")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0+unknown"
 
 #: Public name -> the module that defines it.
 _API = {

@@ -23,27 +23,62 @@ kernels of ``agents/strike/intercept.py`` call ``_roundabout_one`` of
 ``__pycache__``). An installed release is unaffected: every file is new.
 Small helpers such as the angle wrap are therefore written out in each kernel,
 not shared across modules.
+
+**Where the cache goes.** Numba puts it in ``__pycache__`` beside the source,
+or else in ``~/.cache/numba`` (``NUMBA_CACHE_DIR`` overrides both). When
+neither is writable (a read-only install and a read-only home), the kernels
+are cached in ``<tmp>/desim-numba-<uid>`` instead, and when that cannot be
+written either they compile in memory for each process. A run works in every
+case; only the first call of each kernel in a process costs more.
 """
 
 from __future__ import annotations
 
+import os
+import tempfile
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numba
+from numba.core import config
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+_OPTIONS = {"nogil": True, "error_model": "numpy"}
+
+
+def fallback_cache_dir() -> Path:
+    """The cache folder used when Numba finds no writable place of its own."""
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    return Path(tempfile.gettempdir()) / f"desim-numba-{uid}"
+
+
+def _no_locator(exc: RuntimeError) -> bool:
+    return "no locator available" in str(exc)
 
 
 def kernel(fn: F) -> F:
     """Compile ``fn`` as a per-tick kernel.
 
-    ``nopython`` mode, cached on disk next to the source (so a process
-    compiles each kernel once per installation), NumPy's error model (a
+    ``nopython`` mode, cached on disk (so a process compiles each kernel once
+    per installation; see the module notes for where), NumPy's error model (a
     division by zero gives ``inf`` or ``nan`` as in array code, no
     exception) and no fast-math (results are the IEEE ones).
     """
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+    try:
+        return numba.njit(cache=True, **_OPTIONS)(fn)
+    except RuntimeError as exc:
+        if not _no_locator(exc):
+            raise
+    try:  # neither __pycache__ nor the home folder is writable: a temporary folder
+        folder = fallback_cache_dir()
+        folder.mkdir(mode=0o700, exist_ok=True)
+        config.CACHE_DIR = str(folder)
+        return numba.njit(cache=True, **_OPTIONS)(fn)
+    except (OSError, RuntimeError):  # nowhere to write: compile in memory, per process
+        config.CACHE_DIR = ""
+        return numba.njit(cache=False, **_OPTIONS)(fn)
 
 
 __all__ = ["kernel"]

@@ -11,9 +11,9 @@ import os
 import time
 from typing import TYPE_CHECKING, Any
 
-import desim
 from desim.runfolder import Run
 from desim.sampling import StateSampler
+from desim.version import __version__
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.scenarios.loader import Scenario
@@ -51,7 +51,7 @@ def execute(scenario: Scenario, out: str | os.PathLike[str] | None = None) -> Ru
         "scenario": scenario.name,
         "kind": scenario.kind.name,
         "seed": scenario.seed,
-        "version": desim.__version__,
+        "version": __version__,
         "vehicle_model": world.model.name,
         **metrics,
         "sim_time_s": t_end,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import copy
 import tomllib
-from pathlib import Path
 
 import desim.scenarios
 import pytest
@@ -12,6 +11,7 @@ from desim.scenarios import ScenarioError, load, load_document
 from desim.scenarios import execute as run
 
 from tests.conftest import MILE, SCENARIOS
+from tests.golden import digests, recorded, scenario_files, short
 
 TABLE = SCENARIOS / "table-2.1.toml"
 
@@ -20,23 +20,8 @@ def _doc() -> dict:
     return tomllib.loads(TABLE.read_text())
 
 
-def _short(sc_path: Path, **extra):
-    """Shorten a file's run so the smoke test stays fast, whatever its kind."""
-    sc = load(sc_path)
-    over = {}
-    if sc.kind.name == "random_flights":
-        over = {"random_flights.measure": 200.0, "random_flights.count": 10}
-    elif sc.kind.name == "streams":  # at most 100 ticks
-        over = {"scenario.duration": min(sc.si["scenario"]["duration"], 100 * sc.dt)}
-    elif sc.kind.name == "rendezvous":  # at most 300 ticks
-        over = {"scenario.duration": min(sc.si["scenario"]["duration"], 300 * sc.dt)}
-    return load(sc_path, {**over, **extra})
-
-
-def _scenario_files() -> list[Path]:
-    """Every scenario file under scenarios/files (sweep files, with a [sweep] table, aside)."""
-    return [p for p in sorted(SCENARIOS.glob("**/*.toml"))
-            if "sweep" not in tomllib.loads(p.read_text())]
+_short = short
+_scenario_files = scenario_files
 
 
 @pytest.mark.parametrize("path", _scenario_files(), ids=lambda p: p.name)
@@ -45,6 +30,8 @@ def test_every_scenario_file_smoke_runs(path, tmp_path):
     for name in ("trace.parquet", "states.parquet", "summary.json"):
         assert (tmp_path / "run" / name).stat().st_size > 0
     assert res.summary["seed"] == load(path).seed
+    # byte for byte the run recorded before the last refactor (tests/golden)
+    assert digests(res) == recorded()[path.name]
 
 
 def test_table_file_converts_to_si():

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import desim
+from desim.version import __version__
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT = 0, 1, 2
 
@@ -29,7 +29,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="desim", description="Discrete-event simulator for multi-UAV missions.")
-    p.add_argument("--version", action="version", version=f"desim {desim.__version__}")
+    p.add_argument("--version", action="version", version=f"desim {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("run", help="run one scenario and write its run folder")

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 from desim.scenarios import execute as run
 
-import desim
+from desim.version import __version__
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.sweeps.spec import Job
@@ -79,7 +79,7 @@ def run_job(job: Job) -> Outcome:
         error = f"{type(exc).__name__}: {exc}".rstrip(": ")
     row = {"sweep": job.sweep, **job.point, "seed": job.seed, **metrics,
            "wall_time_s": time.perf_counter() - t0, "error": error,
-           "version": desim.__version__}
+           "version": __version__}
     return Outcome(row, missing, available if missing else [])
 
 
@@ -94,7 +94,7 @@ def failed_outcome(job: Job, exc: BaseException) -> Outcome:
     """The outcome of a job whose worker failed before it could report (crash, lost worker)."""
     row = {"sweep": job.sweep, **job.point, "seed": job.seed, **dict.fromkeys(job.metrics),
            "wall_time_s": float("nan"), "error": f"{type(exc).__name__}: {exc}".rstrip(": "),
-           "version": desim.__version__}
+           "version": __version__}
     return Outcome(row)
 
 
