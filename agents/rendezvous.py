@@ -35,10 +35,10 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+
 from desim.agents.behaviours.homing import dubins_heading_change
 from desim.agents.behaviours.priority import PRIORITY
 from desim.agents.geometry.dubins import turn_straight_length
-
 from desim.context import TickContext
 from desim.fleet import MODE_RENDEZVOUS
 

@@ -21,6 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 import scipy
+
 from desim.agents.coalition import (
     GlobalProblem,
     evaluate,

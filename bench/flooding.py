@@ -20,11 +20,11 @@ import time
 
 import numpy as np
 import simpy
+
+from desim.fleet import Fleet
 from desim.network.dyngraph import DynamicGraph
 from desim.network.messages import Request
 from desim.network.radio import Radio
-
-from desim.fleet import Fleet
 from desim.trace import Trace
 
 

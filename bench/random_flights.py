@@ -127,7 +127,6 @@ def pairwise() -> None:
     from desim.agents.behaviours.homing import Homing
     from desim.agents.geometry.conflict import los_rate_2d, zem_tgo
     from desim.agents.vehicles import Kinematic2D
-
     from desim.world import World
 
     V, w = 500 * MILE / 3600, math.radians(5)

@@ -21,6 +21,7 @@ to the last tick, so this holds for it too.
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -34,6 +35,10 @@ from desim.rng import Streams
 from desim.trace import Trace
 
 TickHook = Callable[["World", float], None]
+
+
+class CannotTurnWarning(UserWarning):
+    """A behaviour commands a UAV whose turn-rate limit is zero."""
 
 
 class World:
@@ -105,6 +110,7 @@ class World:
         self.ticks = 0
         self.ctx: TickContext | None = None
         self._started = False
+        self._rigid = False
         self._stop = self.env.event()
         self.stopped_at: float | None = None
 
@@ -151,6 +157,8 @@ class World:
         t = self.now
         f = self.fleet
         s = f.spawn(t, **values)
+        if not f.turn_rate_max[s] > 0:
+            self._rigid = True  # checked against the commands (see _warn_rigid)
         if t != f.t_tick:
             f.pos[s] -= f.vel[s] * (t - f.t_tick)
         p = f.positions_at(t, np.array([s]))[0]
@@ -255,6 +263,8 @@ class World:
             mode[take] = b.mode
             pending = pending[~active]
         self.timers["sensing"] += ctx.sensing_wall
+        if self._rigid:
+            self._warn_rigid(slots, accel, mode)
         f.cmd[slots] = accel
         f.mode[slots] = mode
         for b in self.behaviours:
@@ -262,6 +272,19 @@ class World:
             if starts is not None and starts.uav.size:
                 self.trace.events(t, "conflict", starts.uav, starts.other,
                                   fields={"zem": starts.zem, "tgo": starts.tgo})
+
+    def _warn_rigid(self, slots: np.ndarray, accel: np.ndarray, mode: np.ndarray) -> None:
+        """Warn once when a behaviour commands a turn to a UAV that cannot turn."""
+        stuck = (self.fleet.turn_rate_max[slots] <= 0) & np.any(accel != 0.0, axis=1)
+        if not stuck.any():
+            return
+        k = int(np.flatnonzero(stuck)[0])
+        who = next((b.name for b in self.behaviours if b.mode == mode[k]), "a behaviour")
+        warnings.warn(
+            f"UAV {int(self.fleet.ids[slots[k]])} cannot turn (turn_rate_max = 0) but "
+            f"{who} commands it at t = {self.now:g} s: it flies straight; give it a "
+            "turn-rate limit", CannotTurnWarning, stacklevel=2)
+        self._rigid = False
 
     def _rows(self, n: int) -> np.ndarray:
         """``np.arange(n)``, cached (read-only): the rows of a tick's live slots."""

@@ -26,11 +26,11 @@ from typing import Any
 
 import numpy as np
 import simpy
+
 from desim.network.faults import Faults
 from desim.network.links import stays_in_range, within
 from desim.network.neighbours import NeighbourIndex
 from desim.network.timing import exact_delay
-
 from desim.trace import encode
 
 MODES = ("limited", "global")

@@ -20,10 +20,10 @@ from typing import Any
 import networkx as nx
 import numpy as np
 import pandas as pd
-from desim.network.channel import MODES
-from desim.network.links import fleet_link_keys, link_key, split_key
 
 from desim.jit import kernel
+from desim.network.channel import MODES
+from desim.network.links import fleet_link_keys, link_key, split_key
 
 _ID_LIMIT = 1 << 31
 

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 import simpy
+
 from desim.network.timing import URGENT, call_at
 
 SeedLike = int | np.random.Generator | None

@@ -37,10 +37,10 @@ from typing import Any
 
 import numpy as np
 import simpy
+
 from desim.network.channel import Channel, Reception
 from desim.network.messages import Delivery, Message
 from desim.network.relaylog import RelayLog
-
 from desim.trace import encode
 
 

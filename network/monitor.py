@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 import simpy
+
 from desim.network.timing import LATE, call_at
 
 

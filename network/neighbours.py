@@ -16,8 +16,9 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from desim.network.links import within
 from scipy.spatial import cKDTree
+
+from desim.network.links import within
 
 #: Skin of the list as a fraction of ``comm_range``.
 SKIN = 0.25

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 import simpy
+
 from desim.network.channel import Channel
 from desim.network.dyngraph import DynamicGraph
 from desim.network.faults import Faults, SeedLike

@@ -16,6 +16,7 @@ bounded by the messages whose go-ahead time is still ahead.
 from __future__ import annotations
 
 import simpy
+
 from desim.network.timing import LATE, call_at
 
 

@@ -3,6 +3,7 @@
 Importing this package registers every scenario kind.
 """
 
+from desim.errors import ScenarioError
 from desim.scenarios import broadcast as _broadcast  # noqa: F401  (registers the kind)
 from desim.scenarios import random_flights as _random_flights  # noqa: F401  (registers the kind)
 from desim.scenarios import rendezvous as _rendezvous  # noqa: F401  (registers the kind)
@@ -11,8 +12,6 @@ from desim.scenarios import streams as _streams  # noqa: F401  (registers the ki
 from desim.scenarios.execute import execute
 from desim.scenarios.kinds import KINDS, Built, Kind
 from desim.scenarios.loader import Scenario, load, load_document, parse_overrides
-
-from desim.errors import ScenarioError
 
 __all__ = ["KINDS", "Built", "Kind", "Scenario", "ScenarioError", "execute", "load",
            "load_document", "parse_overrides"]

@@ -12,7 +12,9 @@ import math
 from typing import Any
 
 import numpy as np
+
 from desim.agents.vehicles import Kinematic2D, Kinematic3D
+from desim.errors import ScenarioError
 from desim.network.messages import MESSAGE_TYPES, make_message
 from desim.network.radio import Radio
 from desim.scenarios.common import (
@@ -26,8 +28,6 @@ from desim.scenarios.common import (
 from desim.scenarios.kinds import Built, Kind, register
 from desim.scenarios.loader import Scenario
 from desim.scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
-
-from desim.errors import ScenarioError
 from desim.world import World
 
 NETWORK = Section(
@@ -56,8 +56,11 @@ SCHEMA = {
             "heading_deg": Field("angle", 0.0, doc="heading, counter-clockwise from +x"),
             "climb_deg": Field("angle", 0.0, doc="flight-path angle above the horizontal"),
             "speed": Field("speed", 0.0, nonnegative=True, doc="constant speed"),
+            "turn_rate_max_deg": Field("rate", 0.0, nonnegative=True,
+                                       doc="turn-rate limit, deg/s (0: straight whatever a "
+                                           "[[behaviours]] entry commands)"),
         },
-        doc="the UAVs, flying straight",
+        doc="the UAVs, flying straight unless a [[behaviours]] entry steers them",
         required=True,
     ),
     "broadcasts": TableArray(
@@ -124,7 +127,7 @@ def build(sc: Scenario) -> Built:
         h, g, v = u["heading"], u["climb"], u["speed"]
         vel = [v * math.cos(g) * math.cos(h), v * math.cos(g) * math.sin(h), v * math.sin(g)]
         world.spawn(id=u["id"], pos=p, heading=h, speed=v, vel=vel,
-                    turn_rate_max=0.0, sensor_range=0.0)
+                    turn_rate_max=u["turn_rate_max"], sensor_range=0.0)
     net = si["network"]
     radio = Radio(
         world.env, world.fleet, mode=net["mode"],

@@ -19,12 +19,11 @@ from desim.agents.behaviours import BEHAVIOURS
 from desim.agents.behaviours.avoidance import Avoidance
 from desim.agents.behaviours.homing import Homing
 from desim.agents.vehicles import FAMILIES, MODELS, resolve
-from desim.scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
-from desim.scenarios.units import LENGTH
-
 from desim.errors import ScenarioError
 from desim.params import si_name
 from desim.registry import Registry, UnknownNameError, is_reference
+from desim.scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
+from desim.scenarios.units import LENGTH
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.world import World

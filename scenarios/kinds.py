@@ -11,13 +11,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from desim.scenarios.schema import Checked, Schema
-
 from desim.registry import Registry
+from desim.scenarios.schema import Checked, Schema
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.scenarios.loader import Scenario
-
     from desim.world import World
 
 

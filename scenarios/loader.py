@@ -9,12 +9,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from desim.errors import ScenarioError
+from desim.registry import is_reference
 from desim.scenarios.kinds import KINDS, Kind
 from desim.scenarios.schema import Checked, Section, check
 from desim.scenarios.units import LENGTH
-
-from desim.errors import ScenarioError
-from desim.registry import is_reference
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.runfolder import Run

@@ -5,8 +5,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from desim.agents.flights import RandomFlights, UAVTemplate
 from desim.agents.vehicles import MODELS
+from desim.errors import ScenarioError
+from desim.metrics import NearMissMonitor, efficiency
 from desim.scenarios.common import (
     AVOIDANCE,
     BEHAVIOURS_SLOT,
@@ -25,9 +28,6 @@ from desim.scenarios.common import (
 from desim.scenarios.kinds import Built, Kind, register
 from desim.scenarios.loader import Scenario
 from desim.scenarios.schema import REQUIRED, Checked, Field, Section
-
-from desim.errors import ScenarioError
-from desim.metrics import NearMissMonitor, efficiency
 from desim.world import World
 
 SCHEMA = {

@@ -12,11 +12,14 @@ import math
 from typing import Any
 
 import numpy as np
+
 from desim.agents.behaviours.avoidance import Avoidance
 from desim.agents.behaviours.homing import Homing
 from desim.agents.rendezvous import PATHS, PROTOCOLS, MovingPoint, Rendezvous
 from desim.agents.traffic import CrossTraffic
 from desim.agents.vehicles import Kinematic2D
+from desim.errors import ScenarioError
+from desim.metrics import NearMissMonitor
 from desim.scenarios.common import (
     BEHAVIOURS_SLOT,
     TRACE,
@@ -32,9 +35,6 @@ from desim.scenarios.common import (
 from desim.scenarios.kinds import Built, Kind, register
 from desim.scenarios.loader import Scenario
 from desim.scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
-
-from desim.errors import ScenarioError
-from desim.metrics import NearMissMonitor
 from desim.world import World
 
 #: Members generated at random start at least this many turn radii from the point.

@@ -14,10 +14,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from desim.scenarios.units import DEG
-
 from desim.errors import ScenarioError
 from desim.params import LIST_ELEMENTS, REQUIRED, Param, si_name
+from desim.scenarios.units import DEG
 
 #: A key of a section is a declared parameter (:class:`desim.params.Param`).
 Field = Param

@@ -6,6 +6,7 @@ import math
 from typing import Any
 
 import numpy as np
+
 from desim.agents.behaviours.avoidance import Avoidance
 from desim.agents.coalition import ALGORITHMS
 from desim.agents.mission.prosecution import Prosecution
@@ -14,6 +15,8 @@ from desim.agents.mission.search import RandomSearch
 from desim.agents.mission.state import COMMITTED, HOLD, STRIKE, TRACK, attach_mission_columns
 from desim.agents.targets import MOTIONS, Region, Targets
 from desim.agents.vehicles import Kinematic2D
+from desim.errors import ScenarioError
+from desim.metrics import NearMissMonitor
 from desim.network.radio import Radio
 from desim.scenarios.common import (
     BEHAVIOURS_SLOT,
@@ -30,9 +33,6 @@ from desim.scenarios.common import (
 from desim.scenarios.kinds import Built, Kind, register
 from desim.scenarios.loader import Scenario
 from desim.scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
-
-from desim.errors import ScenarioError
-from desim.metrics import NearMissMonitor
 from desim.world import World
 
 #: ``avoidance.stand_on``: the mission phases whose UAVs keep their course.

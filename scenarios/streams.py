@@ -6,8 +6,11 @@ import math
 from typing import Any
 
 import numpy as np
+
 from desim.agents.streams import Stream, StreamFlights
 from desim.agents.vehicles import MODELS
+from desim.errors import ScenarioError
+from desim.metrics import MinSeparation, NearMissMonitor, efficiency
 from desim.scenarios.common import (
     AVOIDANCE,
     BEHAVIOURS_SLOT,
@@ -26,9 +29,6 @@ from desim.scenarios.common import (
 from desim.scenarios.kinds import Built, Kind, register
 from desim.scenarios.loader import Scenario
 from desim.scenarios.schema import REQUIRED, Checked, Field, Section, TableArray
-
-from desim.errors import ScenarioError
-from desim.metrics import MinSeparation, NearMissMonitor, efficiency
 from desim.world import World
 
 #: Collision radius when ``metrics.collision`` is not set: 300 ft (Rc of 2.4.4), m.

@@ -5,11 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from desim.agents.avoidance import METHODS
 from desim.agents.behaviours.avoidance import Avoidance
 from desim.agents.behaviours.homing import Homing
 from desim.agents.vehicles import MODELS
-
 from desim.world import World
 from tests.conftest import MILE, V500
 

@@ -7,12 +7,12 @@ import struct
 
 import pandas as pd
 import pytest
-from desim.scenarios import execute as run
-from desim.scenarios import load
 
 from desim import analysis
 from desim.cli import main
 from desim.plots.timeline import animate_run, plot_timeline
+from desim.scenarios import execute as run
+from desim.scenarios import load
 from desim.trace import Trace
 from tests.conftest import SCENARIOS
 

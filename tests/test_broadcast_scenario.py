@@ -6,9 +6,9 @@ import copy
 import tomllib
 
 import pytest
+
 from desim.scenarios import ScenarioError, load, load_document
 from desim.scenarios import execute as run
-
 from tests.conftest import SCENARIOS
 
 FLOOD = SCENARIOS / "flood.toml"

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import given, settings
+
 from desim.agents.coalition import ocfa, ptcfa
 from desim.agents.coalition.ocfa import min_size_coalition
 from desim.agents.coalition.resources import pool
-from hypothesis import given, settings
-
 from tests.test_coalition_ptcfa import (
     REQUIRED_T1,
     TABLE_4_1,

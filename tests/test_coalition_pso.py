@@ -6,10 +6,10 @@ import itertools
 
 import numpy as np
 import pytest
+
 from desim.agents.coalition import GlobalProblem, evaluate, ocfa, pso, solve_global
 from desim.agents.coalition.global_problem import greedy_particle
 from desim.agents.strike import roundabout_eta, roundabout_path
-
 from tests.test_coalition_ptcfa import REQUIRED_T1, TABLE_4_1
 
 # The example of 4.4.2 (Fig. 4.5): four UAVs, three targets.

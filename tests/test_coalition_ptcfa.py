@@ -8,11 +8,12 @@ import itertools
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from desim.agents.coalition import ocfa, ptcfa
 from desim.agents.coalition.ptcfa import min_time_coalition
 from desim.agents.coalition.resources import consumption, pool
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 #: Table 4.1: UAVs that answered, their resources and cost (ETA, s); R^T1 = (5, 3).
 TABLE_4_1 = [

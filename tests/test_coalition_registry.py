@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from desim.agents.coalition import ALGORITHMS, form_coalition
 
+from desim.agents.coalition import ALGORITHMS, form_coalition
 from tests.test_coalition_ptcfa import REQUIRED_T1, TABLE_4_1
 
 

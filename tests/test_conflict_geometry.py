@@ -6,6 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from desim.agents.geometry.conflict import (
     los_rate_2d,
     time_to_go,
@@ -14,8 +17,6 @@ from desim.agents.geometry.conflict import (
     zem,
     zem_tgo,
 )
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 finite = st.floats(-1e4, 1e4, allow_nan=False)
 

@@ -6,6 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from desim.agents.vehicles import MODELS
 from desim.agents.vehicles.airframe import Airframe, G, trim
 from desim.agents.vehicles.autopilot import Gains
@@ -20,13 +23,10 @@ from desim.agents.vehicles.flying_wing import (
     fly,
     level_state,
 )
+from desim.fleet import Fleet
 from desim.scenarios import ScenarioError, load
 from desim.scenarios import execute as run
 from desim.scenarios.common import vehicle_model
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-from desim.fleet import Fleet
 
 d = math.radians
 A = Airframe().vector()

@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from desim.agents.behaviours.homing import Homing, dubins_heading_change
-from desim.agents.vehicles import Kinematic2D, Kinematic3D
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from desim.agents.behaviours.homing import Homing, dubins_heading_change
+from desim.agents.vehicles import Kinematic2D, Kinematic3D
 from desim.world import World
 
 

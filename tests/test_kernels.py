@@ -1,6 +1,9 @@
 """Compiled tick kernels: the same results as their Python source and as array formulas."""
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from desim.agents.mission.prosecution import _prosecute
 from desim.agents.mission.protocol import _dense_sightings, _sightings
 from desim.agents.mission.search import _search_accel, _search_state
@@ -9,12 +12,9 @@ from desim.agents.strike.intercept import _intercept
 from desim.agents.strike.roundabout import _roundabout
 from desim.agents.targets import _advance
 from desim.agents.vehicles.kinematic2d import Kinematic2D, _step
+from desim.fleet import Fleet
 from desim.network.dyngraph import _sorted_diff
 from desim.network.links import _dense_pairs, link_key, unit_disk_keys, unit_disk_pairs
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-from desim.fleet import Fleet
 
 seeds = st.integers(0, 2**32 - 1)
 

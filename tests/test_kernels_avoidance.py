@@ -8,6 +8,9 @@ library's in the last bit on other machines.
 """
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from desim.agents.avoidance.rca2d import _turn_accel
 from desim.agents.avoidance.rca3d import _directions, collision_plane_normal, in_plane, out_of_plane
 from desim.agents.behaviours.homing import (
@@ -18,8 +21,6 @@ from desim.agents.behaviours.homing import (
 )
 from desim.agents.geometry.angles import wrap_pi
 from desim.agents.vehicles.kinematic3d import _step
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 seeds = st.integers(0, 2**32 - 1)
 UP = np.array([0.0, 0.0, 1.0])

@@ -8,9 +8,9 @@ import tomllib
 
 import numpy as np
 import pytest
+
 from desim.scenarios import ScenarioError, load, load_document
 from desim.scenarios import execute as run
-
 from desim.trace import decode_data
 from tests.conftest import SCENARIOS
 

@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 import pytest
+
 from desim.agents.mission.state import COMMITTED, SEARCH, STRIKE
 from desim.scenarios import ScenarioError, load
 from desim.scenarios import execute as run
-
 from tests.conftest import SCENARIOS
 
 AVOID = SCENARIOS / "search-prosecute-avoid.toml"

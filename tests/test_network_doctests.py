@@ -4,8 +4,9 @@ import doctest
 import importlib
 import pkgutil
 
-import desim.network
 import pytest
+
+import desim.network
 
 MODULES = sorted(m.name for m in pkgutil.iter_modules(desim.network.__path__, "network."))
 

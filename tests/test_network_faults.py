@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 import simpy
+
+from desim.fleet import Fleet
 from desim.network.faults import Faults, as_generator, parse_failures
 from desim.network.messages import Request
 from desim.network.radio import Radio
-
-from desim.fleet import Fleet
 from desim.trace import Trace
 
 

@@ -6,12 +6,12 @@ import networkx as nx
 import numpy as np
 import pytest
 import simpy
-from desim.network.messages import Decision, Proposal, Request
-from desim.network.radio import Radio
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from desim.fleet import Fleet
+from desim.network.messages import Decision, Proposal, Request
+from desim.network.radio import Radio
 from desim.trace import Trace
 
 

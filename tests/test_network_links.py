@@ -5,10 +5,11 @@ import math
 import numpy as np
 import pytest
 import simpy
-from desim.network.links import link_key, split_key, stays_in_range, unit_disk_pairs, within
-from desim.network.timing import LATE, URGENT, call_at, exact_delay
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from desim.network.links import link_key, split_key, stays_in_range, unit_disk_pairs, within
+from desim.network.timing import LATE, URGENT, call_at, exact_delay
 
 coord = st.floats(-1e3, 1e3, allow_nan=False)
 vec3 = st.tuples(coord, coord, coord)

@@ -3,6 +3,7 @@
 import dataclasses
 
 import pytest
+
 from desim.network import (
     MESSAGE_TYPES,
     Decision,

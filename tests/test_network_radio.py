@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 import simpy
-from desim.network import Delivery, Proposal, Radio, Request
 
 from desim.fleet import Fleet
+from desim.network import Delivery, Proposal, Radio, Request
 
 
 def line(n=4, **kw):

@@ -3,10 +3,10 @@
 import json
 
 import numpy as np
+
 from desim.agents.vehicles import Kinematic2D
 from desim.network.messages import Request
 from desim.network.radio import Radio
-
 from desim.world import World
 
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import struct
 
 import pytest
-from desim.scenarios import execute as run
-from desim.scenarios import load
 
 from desim.cli import main
 from desim.plots.runs import plot_run
+from desim.scenarios import execute as run
+from desim.scenarios import load
 from tests.conftest import SCENARIOS
 
 

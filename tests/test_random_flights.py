@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+
 from desim.scenarios import execute as run
 from desim.scenarios import load
-
 from desim.trace import COLUMNS, decode_data
 from tests.conftest import SCENARIOS
 

@@ -6,12 +6,12 @@ import math
 
 import numpy as np
 import pytest
+
 from desim.agents.avoidance.base import OwnState
 from desim.agents.avoidance.rca2d import RCA2D, turn_radius
 from desim.agents.behaviours.avoidance import Avoidance
 from desim.agents.behaviours.homing import Homing
 from desim.agents.vehicles import Kinematic2D
-
 from desim.sensing import sense
 from desim.world import World
 from tests.conftest import MILE, V500

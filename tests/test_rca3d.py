@@ -6,6 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from desim.agents.avoidance import METHODS
 from desim.agents.avoidance.base import OwnState
 from desim.agents.avoidance.rca2d import RCA2D
@@ -20,9 +23,6 @@ from desim.agents.avoidance.rca3d import (
 from desim.agents.behaviours.avoidance import Avoidance
 from desim.agents.behaviours.homing import Homing, dubins_accel_3d, dubins_heading_change
 from desim.agents.vehicles import Kinematic3D
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from desim.sensing import sense
 from desim.world import World
 from tests.conftest import MILE, V500

@@ -6,13 +6,13 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from desim.agents.geometry.dubins import turn_straight_length
 from desim.agents.rendezvous import MovingPoint, consensus_update
 from desim.scenarios import ScenarioError, load
 from desim.scenarios import execute as run
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from desim.trace import decode_data
 from tests.conftest import SCENARIOS
 

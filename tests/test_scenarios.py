@@ -5,11 +5,11 @@ from __future__ import annotations
 import copy
 import tomllib
 
-import desim.scenarios
 import pytest
+
+import desim.scenarios
 from desim.scenarios import ScenarioError, load, load_document
 from desim.scenarios import execute as run
-
 from tests.conftest import MILE, SCENARIOS
 from tests.golden import digests, recorded, scenario_files, short
 

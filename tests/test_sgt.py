@@ -7,6 +7,7 @@ import tomllib
 
 import numpy as np
 import pytest
+
 from desim.agents.avoidance import METHODS
 from desim.agents.avoidance.base import OwnState
 from desim.agents.avoidance.sgt import (
@@ -23,7 +24,6 @@ from desim.agents.avoidance.sgt import (
 from desim.agents.behaviours.homing import dubins_heading_change
 from desim.scenarios import execute as run
 from desim.scenarios import load, load_document
-
 from desim.sensing import sense
 from desim.world import World
 from tests.conftest import MILE, SCENARIOS, V500

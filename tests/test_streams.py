@@ -7,14 +7,14 @@ import doctest
 import math
 import tomllib
 
-import desim.agents.streams
 import numpy as np
 import pandas as pd
 import pytest
+
+import desim.agents.streams
 from desim.agents.streams import Stream, ideal_flight_time
 from desim.scenarios import ScenarioError, load, load_document
 from desim.scenarios import execute as run
-
 from desim.trace import decode_data
 from tests.conftest import SCENARIOS
 

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from desim.agents.strike import intercept_point, region_exit, roundabout_eta
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+
+from desim.agents.strike import intercept_point, region_exit, roundabout_eta
 
 REGION = (0.0, 0.0, 2000.0, 2000.0)
 inside = st.floats(min_value=1.0, max_value=1999.0)

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from desim.agents.strike import roundabout_eta, roundabout_path, strike_radius
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from desim.agents.strike import roundabout_eta, roundabout_path, strike_radius
 
 coord = st.floats(min_value=-2000.0, max_value=2000.0, allow_nan=False)
 angle = st.floats(min_value=-np.pi, max_value=np.pi, allow_nan=False)

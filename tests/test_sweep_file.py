@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from desim.scenarios import ScenarioError
 
 from desim.cli import main
+from desim.scenarios import ScenarioError
 from desim.sweeps.spec import load_sweep, run_folder_name
 from tests.conftest import SCENARIOS
 from tests.sweep_files import SHORT, write_sweep

@@ -11,10 +11,10 @@ import time
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
-from desim.scenarios import ScenarioError
 
 import desim.sweeps.executors
 from desim.cli import main
+from desim.scenarios import ScenarioError
 from desim.sweeps.runner import run_sweep
 from desim.sweeps.spec import load_sweep
 from desim.sweeps.store import ResultStore, failed, part_files, read_results
@@ -47,7 +47,6 @@ def test_local_processes_and_dask_give_identical_rows(tmp_path):
 def test_rows_match_single_runs(tmp_path):
     import desim.scenarios
     from desim.scenarios import execute as run
-
     from tests.sweep_files import SHORT
 
     sw = load_sweep(write_sweep(tmp_path, seeds=[3], grid={"avoidance.method": ["none"]}))

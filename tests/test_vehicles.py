@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from desim.agents.vehicles import Kinematic2D, Kinematic3D
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from desim.agents.vehicles import Kinematic2D, Kinematic3D
 from desim.fleet import Fleet
 
 

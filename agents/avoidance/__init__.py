@@ -27,7 +27,6 @@ from desim.agents.avoidance.none import NoAvoidance
 from desim.agents.avoidance.rca2d import RCA2D
 from desim.agents.avoidance.rca3d import RCA3DI, RCA3DO, RCA3DIMiss, RCA3DOMiss, RCA3DOSplit
 from desim.agents.avoidance.sgt import SGT
-
 from desim.params import Param
 from desim.registry import Registry
 

@@ -8,8 +8,8 @@ from types import MappingProxyType
 from typing import Protocol
 
 import numpy as np
-from desim.agents.geometry.conflict import zem_tgo
 
+from desim.agents.geometry.conflict import zem_tgo
 from desim.params import REQUIRED, Param
 from desim.sensing import Sensed
 

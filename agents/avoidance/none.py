@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from desim.agents.avoidance.base import AvoidanceResult, Law, OwnState
-
 from desim.sensing import Sensed
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from desim.agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
 
+from desim.agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
 from desim.jit import kernel
 from desim.sensing import Sensed
 

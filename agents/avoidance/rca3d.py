@@ -12,9 +12,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from desim.agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
 from desim.agents.avoidance.rca2d import turn_radius
-
 from desim.jit import kernel
 from desim.sensing import Sensed
 

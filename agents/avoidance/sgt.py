@@ -18,10 +18,10 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
+
 from desim.agents.avoidance.base import AvoidanceResult, Law, OwnState, most_imminent
 from desim.agents.geometry.angles import wrap_pi
 from desim.agents.geometry.conflict import time_to_go, zem_tgo
-
 from desim.params import Param
 from desim.sensing import Sensed
 

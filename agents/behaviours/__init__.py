@@ -20,7 +20,6 @@ from collections.abc import Mapping
 from typing import Any
 
 from desim.agents.behaviours.priority import PRIORITY
-
 from desim.params import Param
 from desim.registry import Registry
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from desim.agents.avoidance.base import AvoidanceLaw, AvoidanceResult, OwnState
 from desim.agents.behaviours.priority import PRIORITY
-
 from desim.context import TickContext
 from desim.fleet import MODE_AVOIDING, Fleet
 from desim.sensing import Sensed

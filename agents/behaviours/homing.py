@@ -18,8 +18,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from desim.agents.behaviours.priority import PRIORITY
 
+from desim.agents.behaviours.priority import PRIORITY
 from desim.context import TickContext
 from desim.fleet import MODE_HOMING
 from desim.jit import kernel

@@ -14,6 +14,7 @@ from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
+
 from desim.agents.coalition.global_problem import (
     Assignment,
     Evaluation,

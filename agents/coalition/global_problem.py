@@ -49,6 +49,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
+
 from desim.agents.coalition.ptcfa import min_time_coalition, prune
 from desim.agents.coalition.resources import Pool, consumption
 from desim.agents.strike.roundabout import roundabout_path

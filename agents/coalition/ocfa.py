@@ -26,9 +26,10 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 
 import numpy as np
+from scipy.optimize import LinearConstraint, milp
+
 from desim.agents.coalition.ptcfa import _result, min_time_coalition
 from desim.agents.coalition.resources import Candidate, Coalition, Pool, covers, pool
-from scipy.optimize import LinearConstraint, milp
 
 
 def min_size_coalition(p: Pool, members: np.ndarray) -> np.ndarray:

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+
 from desim.agents.coalition.global_problem import (
     Assignment,
     GlobalProblem,

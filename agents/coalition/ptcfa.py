@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Hashable, Iterable, Sequence
 
 import numpy as np
+
 from desim.agents.coalition.resources import Candidate, Coalition, Pool, covers, pool
 
 

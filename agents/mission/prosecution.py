@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from desim.agents.behaviours.priority import PRIORITY
 from desim.agents.mission.state import SEARCH, STRIKE
-
 from desim.context import TickContext
 from desim.fleet import MODE_PROSECUTE
 from desim.jit import kernel

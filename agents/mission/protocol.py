@@ -44,12 +44,15 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from scipy.spatial import cKDTree
+
 from desim.agents.coalition import consumption, form_coalition
 from desim.agents.mission.state import COMMITTED, HOLD, SEARCH, STRIKE, TRACK
 from desim.agents.strike.intercept import intercept_point, region_exit
 from desim.agents.strike.roundabout import roundabout_eta, roundabout_path
 from desim.agents.strike.simultaneous import strike_radius
 from desim.agents.targets import CONSTANT, MANOEUVRING, STATIONARY, Targets
+from desim.jit import kernel
 from desim.network.messages import (
     Decision,
     Delivery,
@@ -59,13 +62,9 @@ from desim.network.messages import (
     TargetUpdate,
 )
 from desim.network.timing import LATE, call_at, exact_delay
-from scipy.spatial import cKDTree
-
-from desim.jit import kernel
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.network.radio import Radio
-
     from desim.world import World
 
 

@@ -14,10 +14,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from desim.agents.behaviours.priority import PRIORITY
 from desim.agents.mission.state import SEARCH
 from desim.agents.targets import Region
-
 from desim.context import TickContext
 from desim.fleet import MODE_SEARCH
 from desim.jit import kernel

@@ -44,8 +44,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from desim.agents.strike.roundabout import AHEAD_TOL, _roundabout_one
 
+from desim.agents.strike.roundabout import AHEAD_TOL, _roundabout_one
 from desim.jit import kernel
 
 Region = tuple[float, float, float, float]

@@ -24,6 +24,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+
 from desim.agents.strike.roundabout import roundabout_path
 
 #: Doublings of the upper bracket before giving up (radius grows by 2**60).

@@ -26,7 +26,6 @@ from typing import Any
 from desim.agents.vehicles.flying_wing import FlyingWing, FlyingWing2D, FlyingWing3D
 from desim.agents.vehicles.kinematic2d import Kinematic2D
 from desim.agents.vehicles.kinematic3d import Kinematic3D
-
 from desim.protocols import VehicleModel
 from desim.registry import Registry
 

@@ -40,9 +40,9 @@ import math
 from dataclasses import fields
 
 import numpy as np
+
 from desim.agents.vehicles.airframe import Airframe, G, Trim, trim
 from desim.agents.vehicles.autopilot import Gains
-
 from desim.fleet import Fleet
 from desim.jit import kernel
 

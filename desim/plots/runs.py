@@ -21,9 +21,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-from desim.scenarios.units import LENGTH
 
 from desim.atomic import atomic_path
+from desim.scenarios.units import LENGTH
 from desim.trace import decode_data
 
 

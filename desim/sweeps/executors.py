@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 from desim.scenarios import execute as run
-
 from desim.version import __version__
 
 if TYPE_CHECKING:  # pragma: no cover
