@@ -7,7 +7,7 @@ The Python API in one place (docs/API.md):
 ...     "scenario": {"kind": "broadcast", "duration": 2.0},
 ...     "uavs": [{"id": 1, "pos": [0, 0]}, {"id": 2, "pos": [100, 0]}],
 ...     "network": {"comm_range": 150.0},
-...     "broadcasts": [{"t": 0.5, "uav": 1}],
+...     "broadcasts": [{"t": 0.5, "uav": 1, "go_ahead_after": 1.0}],
 ... })
 >>> run = scenario.run(seed=1)
 >>> run.trace[["t", "kind", "uav", "other"]].query("kind == 'recv'").to_dict("records")

@@ -12,7 +12,7 @@ them without this module knowing about them.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -69,6 +69,25 @@ class Fleet:
     t_spawn : ndarray, s
         Time the UAV entered.
     """
+
+    # the built-in columns (arrays set by add_column), declared for type checkers
+    pos: np.ndarray
+    vel: np.ndarray
+    heading: np.ndarray
+    speed: np.ndarray
+    turn_rate_max: np.ndarray
+    sensor_range: np.ndarray
+    dest: np.ndarray
+    cooperative: np.ndarray
+    alive: np.ndarray
+    mode: np.ndarray
+    ids: np.ndarray
+    t_spawn: np.ndarray
+
+    if TYPE_CHECKING:  # pragma: no cover
+        def __getattr__(self, name: str) -> np.ndarray:
+            """A column registered by another module (``cmd``, ``resources``, ...)."""
+            ...
 
     def __init__(self, capacity: int = 16) -> None:
         self._columns: dict[str, _Column] = {}

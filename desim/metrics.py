@@ -19,7 +19,7 @@ class NearMissMonitor:
     """Counts entries of UAV pairs into the near-miss ball (Rnm, 5 mi in Ch. 2).
 
     A pair counts once each time it comes inside the radius, not once per
-    step it stays inside (DESIGN.md). Every entry is traced as ``near_miss``
+    step it stays inside (docs/MODEL.md). Every entry is traced as ``near_miss``
     (``uav`` < ``other``; data: ``distance`` and the pair's midpoint ``x, y, z``,
     m); only entries inside the measurement
     window count in :attr:`count`.

@@ -1,4 +1,4 @@
-"""The event trace: one flat row per event, in the schema of DESIGN.md.
+"""The event trace: one flat row per event, in the schema of the README's "Trace schema".
 
 Columns: ``t, kind, uav, other, target, msg, origin, mtype, hops_left, data``.
 ``data`` is a JSON object (keys sorted) with kind-specific details. Rows are
@@ -213,7 +213,8 @@ class Trace:
 
     def to_arrow(self) -> pa.Table:
         """The trace as a :class:`pyarrow.Table` with the fixed schema."""
-        cols = list(zip(*self._rows, strict=True)) if self._rows else [[] for _ in COLUMNS]
+        cols: list[tuple[Any, ...]] = (list(zip(*self._rows, strict=True)) if self._rows
+                                       else [() for _ in COLUMNS])
         return pa.table({c: list(v) for c, v in zip(COLUMNS, cols, strict=True)}, schema=SCHEMA)
 
     def to_pandas(self) -> pd.DataFrame:

@@ -32,6 +32,8 @@ from desim.context import TickContext
 from desim.fleet import Fleet
 from desim.protocols import Behaviour, VehicleModel
 from desim.rng import Streams
+from desim.runfolder import Run
+from desim.sampling import StateSampler
 from desim.trace import Trace
 
 TickHook = Callable[["World", float], None]
@@ -109,6 +111,7 @@ class World:
         self.uav_seconds = 0.0
         self.ticks = 0
         self.ctx: TickContext | None = None
+        self.sampler: StateSampler | None = None
         self._started = False
         self._rigid = False
         self._stop = self.env.event()
@@ -140,6 +143,23 @@ class World:
             decision, when ``fleet.mode`` says who is in control (samplers).
         """
         (self.late_hooks if after_decide else self.hooks).append(hook)
+
+    def sample_states(self, every: float) -> StateSampler:
+        """Record every live UAV every ``every`` s (``states`` of :meth:`result`)."""
+        self.sampler = StateSampler(every)
+        self.add_hook(self.sampler, after_decide=True)
+        return self.sampler
+
+    def result(self, summary: dict[str, Any] | None = None) -> Run:
+        """What the world has recorded so far, as a :class:`~desim.runfolder.Run`.
+
+        ``summary`` defaults to the seed, the time reached, the ticks and the
+        UAV-seconds flown; the states are those of :meth:`sample_states`.
+        """
+        base = {"seed": self.seed, "sim_time_s": self.now, "ticks": self.ticks,
+                "uav_seconds": self.uav_seconds, "vehicle_model": self.model.name}
+        states = self.sampler.to_arrow() if self.sampler is not None else None
+        return Run({**base, **(summary or {})}, self.trace.to_arrow(), states, world=self)
 
     @property
     def now(self) -> float:

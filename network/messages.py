@@ -12,15 +12,15 @@ heard the message on stays up long enough (the invariant sub-network rule of
 Section 5.2.2) and forget the message at that time. ``hmax`` (the thesis'
 ``H_max``) is the hop limit of the flood; ``None`` uses the radio's.
 
-=================  ==========================================  ==================
-message            thesis form                                 ``mtype``
-=================  ==========================================  ==================
-:class:`Request`   ``<U_i, T_j, tau_G, H, H_max>``             ``request``
-:class:`Proposal`  ``<U_k, U_i, R_Uk, tau_Uk, tau_G, H>``      ``proposal``
-:class:`Decision`  ``<U_i, C(U_i, T_j), tau_G, H>``            ``decision``
-:class:`TargetUpdate`  tracker's periodic position (5.4.3)     ``target_update``
-:class:`DirectedSearch`  target seen by a busy UAV (5.5.2)     ``directed_search``
-=================  ==========================================  ==================
+========================  ==========================================  ===================
+message                   thesis form                                 ``mtype``
+========================  ==========================================  ===================
+:class:`Request`          ``<U_i, T_j, tau_G, H, H_max>``             ``request``
+:class:`Proposal`         ``<U_k, U_i, R_Uk, tau_Uk, tau_G, H>``      ``proposal``
+:class:`Decision`         ``<U_i, C(U_i, T_j), tau_G, H>``            ``decision``
+:class:`TargetUpdate`     tracker's periodic position (5.4.3)         ``target_update``
+:class:`DirectedSearch`   target seen by a busy UAV (5.5.2)           ``directed_search``
+========================  ==========================================  ===================
 """
 
 from __future__ import annotations

@@ -11,11 +11,10 @@ import os
 import time
 from typing import TYPE_CHECKING, Any
 
-from desim.runfolder import Run
-from desim.sampling import StateSampler
 from desim.version import __version__
 
 if TYPE_CHECKING:  # pragma: no cover
+    from desim.runfolder import Run
     from desim.scenarios.loader import Scenario
 
 
@@ -38,9 +37,8 @@ def execute(scenario: Scenario, out: str | os.PathLike[str] | None = None) -> Ru
     built = scenario.kind.build(scenario)
     world = built.world
     every = scenario.si["trace"]["sample_every"]
-    sampler = StateSampler(every) if every and every > 0 else None
-    if sampler:
-        world.add_hook(sampler, after_decide=True)
+    if every and every > 0:
+        world.sample_states(every)
     world.run(built.until)
     t_end = built.until if world.stopped_at is None else world.stopped_at
     world.trace.event(t_end, "mission_end")
@@ -64,8 +62,7 @@ def execute(scenario: Scenario, out: str | os.PathLike[str] | None = None) -> Ru
         "parameters": scenario.given,
         "overrides": scenario.overrides,
     }
-    states = sampler.to_arrow() if sampler else None
-    run = Run(summary, world.trace.to_arrow(), states, world=world)
+    run = world.result(summary)
     if out is not None:
         run.write(out)
     return run

@@ -206,8 +206,8 @@ def load(
 
     Examples
     --------
-    >>> sc = load("[scenario]\nkind = 'broadcast'\nduration = 1.0\n"
-    ...           "[network]\nmode = 'global'\n[[uavs]]\nid = 1\npos = [0, 0]\n")
+    >>> sc = load("[scenario]\\nkind = 'broadcast'\\nduration = 1.0\\n"
+    ...           "[network]\\nmode = 'global'\\n[[uavs]]\\nid = 1\\npos = [0, 0]\\n")
     >>> sc.kind.name, sc.si["scenario"]["duration"]
     ('broadcast', 1.0)
     >>> load({"scenario": {"kind": "broadcast"}})

@@ -95,7 +95,10 @@ def test_every_installed_folder_is_listed_in_pyproject():
     listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
                  ["packages"])
     packages = {m for m, p in MODULES.items() if p.name == "__init__.py"}
-    assert listed == packages
+    data = {"desim.scenarios." + ".".join(d.relative_to(ROOT / "scenarios").parts)
+            for d in [ROOT / "scenarios" / "files", *(ROOT / "scenarios" / "files").rglob("*")]
+            if d.is_dir()}
+    assert listed == packages | data
 
 
 def test_no_folder_is_left_without_an_init():

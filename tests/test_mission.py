@@ -68,7 +68,7 @@ def _line_doc(hop_delay=0.5, hmax=2, window=0.3, decide=0.2):
 
 
 def test_protocol_timeline_is_exact():
-    """DESIGN.md: go_ahead = t0 + 3 hmax hop + window + decide, proposals close at
+    """docs/MODEL.md: go_ahead = t0 + 3 hmax hop + window + decide, proposals close at
     t0 + 2 hmax hop + window, the decision leaves `decide` later."""
     h, hop, win, dec = 2, 0.5, 0.3, 0.2
     res = run(load_document(_line_doc(hop, h, win, dec), "line.toml"))

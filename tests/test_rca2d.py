@@ -48,7 +48,7 @@ def test_without_avoidance_head_on_collides():
 
 
 def test_head_on_pair_both_turn_right():
-    """DESIGN.md: Step 4's rule (clockwise when the LOS rate >= 0) turns both right."""
+    """docs/MODEL.md: Step 4's rule (clockwise when the LOS rate >= 0) turns both right."""
     r = 8 * MILE
     own = OwnState(
         pos=np.array([[0.0, 0, 0], [r, 0, 0]]),

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import doctest
 import math
 import tomllib
 
@@ -11,7 +10,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import desim.agents.streams
 from desim.agents.streams import Stream, ideal_flight_time
 from desim.scenarios import ScenarioError, load, load_document
 from desim.scenarios import execute as run
@@ -160,7 +158,6 @@ def test_ideal_flight_time_follows_the_tick_grid():
     assert ideal_flight_time(100.0, 10.0, 10.0, 1.0, 0.0) == pytest.approx(9.0)
     assert ideal_flight_time(100.0, 10.0, 10.0, 1.0, 0.5) == pytest.approx(9.5)
     assert ideal_flight_time(95.0, 10.0, 10.0, 1.0, 0.0) == pytest.approx(9.0)
-    assert doctest.testmod(desim.agents.streams).failed == 0
 
 
 def test_straight_flights_between_ticks_have_full_efficiency():

@@ -120,11 +120,3 @@ def test_metric_units():
     assert metric_unit("miss_distance_m") == "m"
     assert metric_unit("efficiency") == "%"
     assert metric_unit("near_misses") == ""
-
-
-@pytest.mark.parametrize("name", ["desim.sweeps.aggregate", "desim.plots.sweeps"])
-def test_docstring_examples(name):
-    import doctest
-    import importlib
-
-    assert doctest.testmod(importlib.import_module(name)).failed == 0

@@ -44,8 +44,7 @@ def check_law(obj: Any) -> str | None:
 
 
 #: The avoidance laws, by name.
-METHODS: Registry[type[AvoidanceLaw]] = Registry("avoidance law", "desim.avoidance",
-                                                 check=check_law)
+METHODS: Registry[type[Any]] = Registry("avoidance law", "desim.avoidance", check=check_law)
 for _law in (NoAvoidance, RCA2D, RCA3DO, RCA3DI, RCA3DOSplit, RCA3DOMiss, RCA3DIMiss, SGT):
     METHODS.register(_law.name, _law)
 

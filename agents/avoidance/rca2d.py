@@ -36,7 +36,7 @@ class RCA2D(ReactiveLaw):
     ``tgo > 0``, take the one with the least ``tgo``; turn clockwise
     (``Delta psi = -V/R dt``) when the LOS rate to it is ``>= 0`` and
     counter-clockwise otherwise, with ``R`` of Eq. (2.8). A head-on pair
-    (LOS rate 0) therefore both turn right (DESIGN.md).
+    (LOS rate 0) therefore both turn right (docs/MODEL.md).
 
     Parameters
     ----------

@@ -43,7 +43,7 @@ def dubins_heading_change(
     Within one step of the desired heading a proportional law
     ``Delta psi = gain (psi_d - psi) dt`` takes over (the thesis uses gain 1
     and a band of 1e-6 rad; a band of one step of turn avoids chattering at
-    ``dt = 1 s`` - DESIGN.md).
+    ``dt = 1 s`` - docs/MODEL.md).
 
     Parameters
     ----------

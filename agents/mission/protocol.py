@@ -8,7 +8,7 @@ event happens:
   when several appear together).
 * **Leader** (a process): S1 — it holds every required resource and is free:
   it strikes alone at once. S2 — it floods a request with the go-ahead time
-  ``tau_G = t0 + 3 hmax hop_delay + window + decide`` (DESIGN.md), collects
+  ``tau_G = t0 + 3 hmax hop_delay + window + decide`` (docs/MODEL.md), collects
   proposals until ``t0 + 2 hmax hop_delay + window``, adds itself when it can
   help, runs the coalition algorithm, and ``decide`` seconds later floods the
   decision (empty when infeasible, then it retries after ``retry`` s while it

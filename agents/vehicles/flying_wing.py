@@ -16,17 +16,17 @@ and fleet y is west: ``pos = (x_N, -y_E, h)``, ``heading = -chi``.
 
 The closed-loop state of one UAV (the fleet column ``fw_state``):
 
-====  ==========================================================
-0-2   body velocities u, v, w (m/s)
-3-5   body rates p, q, r (rad/s)
-6-8   Euler angles phi, theta, psi (rad)
-9-11  north, east, altitude (m)
-12-14 surfaces delta_e, delta_a (rad) and throttle delta_T (spatial
-      autopilot: actuator states; planar: last applied values)
-15-21 PI integrator states (altitude or flight-path angle, pitch,
-      pitch rate, airspeed, course, bank, roll rate)
-22-23 integrated flight-path angle and course demands (spatial)
-====  ==========================================================
+=====  ==========================================================
+0-2    body velocities u, v, w (m/s)
+3-5    body rates p, q, r (rad/s)
+6-8    Euler angles phi, theta, psi (rad)
+9-11   north, east, altitude (m)
+12-14  surfaces delta_e, delta_a (rad) and throttle delta_T (spatial
+       autopilot: actuator states; planar: last applied values)
+15-21  PI integrator states (altitude or flight-path angle, pitch,
+       pitch rate, airspeed, course, bank, roll rate)
+22-23  integrated flight-path angle and course demands (spatial)
+=====  ==========================================================
 
 The reference column ``fw_ref`` holds the airspeed and altitude to hold, the
 trim (angle of attack, elevator, throttle) at that airspeed, and the tick's
