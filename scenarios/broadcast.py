@@ -136,7 +136,6 @@ def build(sc: Scenario) -> Built:
         failures=[(f["uav"], f["t"]) for f in si["failures"]],
         seed=world.rng.get("network"), trace=world.trace,
     )
-    world.radio = radio  # type: ignore[attr-defined]
     world.add_hook(lambda w, t: radio.on_tick(t))
     add_behaviours(world, si, sc.source)
 

@@ -280,7 +280,6 @@ def build(sc: Scenario) -> Built:
     if si["metrics"]["near_miss"] is not None:
         near = NearMissMonitor(si["metrics"]["near_miss"], select=_other_groups)
         world.add_hook(near)
-    world.mission = mission  # type: ignore[attr-defined]
     duration = si["scenario"]["duration"]
 
     def summary() -> dict[str, Any]:

@@ -5,8 +5,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from desim.agents.mission.prosecution import _prosecute
-from desim.agents.mission.protocol import _dense_sightings, _sightings
 from desim.agents.mission.search import _search_accel, _search_state
+from desim.agents.mission.sightings import dense_sightings as _dense_sightings
+from desim.agents.mission.sightings import sightings as _sightings
 from desim.agents.mission.state import SEARCH, STRIKE
 from desim.agents.strike.intercept import _intercept
 from desim.agents.strike.roundabout import _roundabout

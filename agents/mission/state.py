@@ -38,3 +38,45 @@ def attach_mission_columns(fleet: Fleet, n_resources: int) -> None:
     fleet.add_column("waypoint", (2,), np.float64, np.nan)
     fleet.add_column("hold_until", (), np.float64, np.nan)
 
+
+
+# -- phase changes: every one the protocol makes, in one place --------------------
+
+def to_search(fleet: Fleet, s: int, *, drop_task: bool = True, straight: bool = False) -> None:
+    """Back to the search; ``drop_task`` forgets the target, ``straight`` ends a turn."""
+    fleet.phase[s] = SEARCH
+    if drop_task:
+        fleet.task[s] = -1
+    if straight:
+        fleet.turn_dir[s] = 0
+
+
+def to_hold(fleet: Fleet, s: int, target: int, until: float) -> None:
+    """Answered a request for ``target``: fly straight until the go-ahead ``until`` (s)."""
+    fleet.phase[s] = HOLD
+    fleet.hold_until[s] = until
+    fleet.task[s] = target
+
+
+def to_committed(fleet: Fleet, s: int, target: int, go_ahead: float, strike_t: float) -> None:
+    """Chosen for a coalition: straight until ``go_ahead``, strike at ``strike_t`` (s)."""
+    fleet.phase[s] = COMMITTED
+    fleet.task[s] = target
+    fleet.go_ahead[s] = go_ahead
+    fleet.strike_t[s] = strike_t
+
+
+def to_strike(fleet: Fleet, s: int, aim: np.ndarray, radius: float, turn: int) -> None:
+    """On the strike path: turn at ``radius`` (m) in ``turn``, then straight at ``aim``."""
+    fleet.aim[s] = aim
+    fleet.turn_r[s] = radius
+    fleet.turn_dir[s] = turn
+    fleet.phase[s] = STRIKE
+
+
+def to_track(fleet: Fleet, s: int, aim: np.ndarray | None = None) -> None:
+    """Follow a target (a leader's, 5.4.3 and 5.5.3): straight at ``aim``."""
+    fleet.phase[s] = TRACK
+    fleet.turn_dir[s] = 0
+    if aim is not None:
+        fleet.aim[s] = aim

@@ -32,7 +32,7 @@ html_title = f"desim {release} API"
 suppress_warnings = ["autosummary.import_cycle"]
 
 
-def _skip_foreign(app, what, name, obj, skip, options):  # noqa: ANN001, ARG001
+def _skip_foreign(app, what, name, obj, skip, options):
     """Document what desim defines: not classes it imports (cKDTree) or type aliases."""
     if isinstance(obj, types.GenericAlias):
         return True
@@ -42,5 +42,5 @@ def _skip_foreign(app, what, name, obj, skip, options):  # noqa: ANN001, ARG001
     return skip
 
 
-def setup(app):  # noqa: ANN001, ANN201
+def setup(app):
     app.connect("autodoc-skip-member", _skip_foreign)
