@@ -30,10 +30,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from flight import fly  # noqa: E402
 from random_flights import _ci, _many  # noqa: E402
 
 import desim.scenarios  # noqa: E402
-from desim.agents.vehicles.flying_wing import fly  # noqa: E402
 from desim.atomic import atomic_path  # noqa: E402
 from desim.scenarios import execute as run  # noqa: E402
 

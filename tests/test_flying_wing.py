@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from bench.flight import fly
 from desim.agents.vehicles import MODELS
 from desim.agents.vehicles.airframe import Airframe, G, trim
 from desim.agents.vehicles.autopilot import Gains
@@ -18,10 +19,9 @@ from desim.agents.vehicles.flying_wing import (
     PLANAR,
     SPATIAL,
     FlyingWing,
-    _rk4,
     derivatives,
-    fly,
     level_state,
+    rk4_step,
 )
 from desim.fleet import Fleet
 from desim.scenarios import ScenarioError, load
@@ -29,8 +29,8 @@ from desim.scenarios import execute as run
 from desim.scenarios.common import vehicle_model
 
 d = math.radians
-A = Airframe().vector()
-K = Gains().vector()
+A = Airframe().params()
+K = Gains().params()
 
 
 def _ref(speed=12.0, altitude=0.0, c1=0.0, c2=0.0):
@@ -118,7 +118,7 @@ def test_without_air_the_body_falls_and_the_velocity_is_its_rotation(seed):
     # transport terms, Eq. 3.9 the body-to-inertial rotation of (u, v, w)
     rng = np.random.default_rng(seed)
     x = _state(rng)
-    vacuum = dataclasses.replace(Airframe(), rho=0.0).vector()
+    vacuum = dataclasses.replace(Airframe(), rho=0.0).params()
     out, _ = _deriv(x, _ref(), PLANAR, airframe=vacuum)
     u, v, w, p, q, r, phi, th, psi = x[:9]
     g = G
@@ -142,7 +142,7 @@ def test_torque_free_rotation_keeps_energy_and_angular_momentum():
     # as printed puts Gamma_4 and M where Gamma_6 and N belong).
     af = Airframe()
     J = np.array([[af.Jx, 0, -af.Jxz], [0, af.Jy, 0], [-af.Jxz, 0, af.Jz]])
-    vacuum = dataclasses.replace(af, rho=0.0).vector()
+    vacuum = dataclasses.replace(af, rho=0.0).params()
     x = np.zeros(N_STATE)
     x[0] = 12.0
     x[3:6] = (2.0, -1.5, 1.0)
@@ -156,7 +156,7 @@ def test_torque_free_rotation_keeps_energy_and_angular_momentum():
 
     e0, h0 = invariants(x)
     for _ in range(2000):
-        _rk4(x, ref, PLANAR, vacuum, K, 1e-3, *k, applied)
+        rk4_step(x, ref, PLANAR, vacuum, K, 1e-3, *k, applied)
     e1, h1 = invariants(x)
     assert e1 == pytest.approx(e0, rel=1e-8)
     assert h1 == pytest.approx(h0, rel=1e-8)

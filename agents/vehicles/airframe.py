@@ -10,9 +10,9 @@ Section 3.2 (Eqs. 3.11-3.13), which are plain Python.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass, fields
 
-import numpy as np
 from scipy.optimize import brentq
 
 #: Standard gravity, m/s^2 (with 9.81 the trim angles of Table 3.8 come out
@@ -97,14 +97,18 @@ class Airframe:
             jx / g,
         )
 
-    def vector(self) -> np.ndarray:
-        """All fields in declaration order, then Gamma_1..8 and ``1/Jy`` (for the kernel)."""
+    def params(self) -> AirframeParams:
+        """Every field by name, with Gamma_1..8 (``g1`` .. ``g8``) and ``inv_jy = 1/Jy``:
+        the record the compiled model reads (a named tuple of floats)."""
         values = [float(getattr(self, f.name)) for f in fields(self)]
-        return np.array([*values, *self.gammas(), 1.0 / self.Jy], dtype=np.float64)
+        return AirframeParams(*values, *(float(g) for g in self.gammas()), 1.0 / self.Jy)
 
 
-#: Index of each field of :meth:`Airframe.vector`.
-AIRFRAME_INDEX = {f.name: k for k, f in enumerate(fields(Airframe))}
+#: The airframe as the compiled model reads it (:meth:`Airframe.params`).
+AirframeParams = namedtuple(
+    "AirframeParams",
+    [f.name for f in fields(Airframe)] + [f"g{k}" for k in range(1, 9)] + ["inv_jy"],
+)
 
 
 @dataclass(frozen=True)
@@ -200,8 +204,8 @@ def trim(speed: float, af: Airframe | None = None) -> Trim:
 
 
 __all__ = [
-    "AIRFRAME_INDEX",
     "Airframe",
+    "AirframeParams",
     "G",
     "Trim",
     "trim",

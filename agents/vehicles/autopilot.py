@@ -24,9 +24,8 @@ and are written down in docs/MODEL.md, "The flying wing".
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass, fields
-
-import numpy as np
 
 
 @dataclass(frozen=True)
@@ -122,9 +121,12 @@ class Gains:
     chi_lead_max: float = math.radians(45.0)
     turn_per_bank_speed: float = 12.0
 
-    def vector(self) -> np.ndarray:
-        """All fields in declaration order (for the compiled model)."""
-        return np.array([float(getattr(self, f.name)) for f in fields(self)], dtype=np.float64)
+    def params(self) -> GainsParams:
+        """Every gain and limit by name: the record the compiled model reads."""
+        return GainsParams(*(float(getattr(self, f.name)) for f in fields(self)))
 
 
-__all__ = ["Gains"]
+#: The gains as the compiled model reads them (:meth:`Gains.params`).
+GainsParams = namedtuple("GainsParams", [f.name for f in fields(Gains)])
+
+__all__ = ["Gains", "GainsParams"]

@@ -37,7 +37,6 @@ command: the bank angle (planar) or the flight-path and course rates
 from __future__ import annotations
 
 import math
-from dataclasses import fields
 
 import numpy as np
 
@@ -54,25 +53,6 @@ N_REF = 7
 PLANAR, SPATIAL = 0, 1
 #: RK4 step of 3.4, s.
 SUBSTEP = 0.01
-
-# The kernels unpack the parameter vectors by position; these orders are checked
-# against the dataclasses at import, so a new field cannot shift them silently.
-_AIRFRAME_ORDER = (
-    "mass", "Jx", "Jy", "Jz", "Jxz", "S", "b", "c", "S_prop", "rho", "k_motor", "C_prop",
-    "CL0", "CD0", "Cm0", "CLa", "CDa", "Cma", "CLq", "CDq", "Cmq", "CLde", "CDde", "Cmde",
-    "CY0", "Cl0", "Cn0", "CYb", "Clb", "Cnb", "CYp", "Clp", "Cnp", "CYr", "Clr", "Cnr",
-    "CYda", "Clda", "Cnda", "elevator_max", "aileron_max", "throttle_min", "throttle_max",
-)
-_GAINS_ORDER = (
-    "kp_h", "ki_h", "kp_theta", "ki_theta", "kp_q", "ki_q", "kp_v", "ki_v", "kp_phi",
-    "ki_phi", "kp_p", "ki_p", "kp_gamma", "ki_gamma", "kp_chi", "ki_chi", "kp_phi3",
-    "ki_phi3", "kp_p3", "ki_p3", "turn_per_bank", "actuator_tau", "pitch_max", "rate_max",
-    "bank_max", "gamma_max", "chi_lead_max", "turn_per_bank_speed",
-)
-if tuple(f.name for f in fields(Airframe)) != _AIRFRAME_ORDER:  # pragma: no cover
-    raise ImportError("desim.agents.vehicles.flying_wing: Airframe fields changed order")
-if tuple(f.name for f in fields(Gains)) != _GAINS_ORDER:  # pragma: no cover
-    raise ImportError("desim.agents.vehicles.flying_wing: Gains fields changed order")
 
 _G = G
 
@@ -110,10 +90,10 @@ def derivatives(x, ref, mode, A, K, out, applied):  # pragma: no cover - compile
         Airspeed and altitude to hold, trim, and the command.
     mode : int
         ``PLANAR`` or ``SPATIAL``.
-    A : ndarray
-        :meth:`Airframe.vector`.
-    K : ndarray
-        :meth:`Gains.vector`.
+    A : AirframeParams
+        :meth:`Airframe.params`: the airframe and its inertia coefficients.
+    K : GainsParams
+        :meth:`Gains.params`: the autopilot gains and limits.
     out : ndarray, shape (N_STATE,)
         Receives the derivative.
     applied : ndarray, shape (3,)
@@ -128,16 +108,19 @@ def derivatives(x, ref, mode, A, K, out, applied):  # pragma: no cover - compile
     ``G4`` / ``G6`` swapped in the q equation. Rate derivatives are scaled by
     ``c / 2V`` and ``b / 2V``.
     """
-    (mass, _jx, _jy, _jz, _jxz, S, b, c, s_prop, rho, k_motor, c_prop,
-     CL0, CD0, Cm0, CLa, CDa, Cma, CLq, CDq, Cmq, CLde, CDde, Cmde,
-     CY0, Cl0, Cn0, CYb, Clb, Cnb, CYp, Clp, Cnp, CYr, Clr, Cnr,
-     CYda, Clda, Cnda, de_max, da_max, dt_min, dt_max) = (
-        A[0], A[1], A[2], A[3], A[4], A[5], A[6], A[7], A[8], A[9], A[10], A[11],
-        A[12], A[13], A[14], A[15], A[16], A[17], A[18], A[19], A[20], A[21], A[22], A[23],
-        A[24], A[25], A[26], A[27], A[28], A[29], A[30], A[31], A[32], A[33], A[34], A[35],
-        A[36], A[37], A[38], A[39], A[40], A[41], A[42])
-    g1, g2, g3, g4, g5, g6, g7, g8, inv_jy = A[43], A[44], A[45], A[46], A[47], A[48], \
-        A[49], A[50], A[51]
+    # the airframe (Tables 3.1-3.2) and its inertia coefficients, by name
+    mass, S, b, c = A.mass, A.S, A.b, A.c
+    s_prop, rho, k_motor, c_prop = A.S_prop, A.rho, A.k_motor, A.C_prop
+    CL0, CD0, Cm0, CLa = A.CL0, A.CD0, A.Cm0, A.CLa
+    CDa, Cma, CLq, CDq = A.CDa, A.Cma, A.CLq, A.CDq
+    Cmq, CLde, CDde, Cmde = A.Cmq, A.CLde, A.CDde, A.Cmde
+    CY0, Cl0, Cn0, CYb = A.CY0, A.Cl0, A.Cn0, A.CYb
+    Clb, Cnb, CYp, Clp = A.Clb, A.Cnb, A.CYp, A.Clp
+    Cnp, CYr, Clr, Cnr = A.Cnp, A.CYr, A.Clr, A.Cnr
+    CYda, Clda, Cnda, de_max = A.CYda, A.Clda, A.Cnda, A.elevator_max
+    da_max, dt_min, dt_max = A.aileron_max, A.throttle_min, A.throttle_max
+    g1, g2, g3, g4, g5, g6, g7, g8 = A.g1, A.g2, A.g3, A.g4, A.g5, A.g6, A.g7, A.g8
+    inv_jy = A.inv_jy
     u, v, w = x[0], x[1], x[2]
     p, q, r = x[3], x[4], x[5]
     phi, theta, psi = x[6], x[7], x[8]
@@ -157,49 +140,49 @@ def derivatives(x, ref, mode, A, K, out, applied):  # pragma: no cover - compile
     vh = sth * u - sphi * cth * v - cphi * cth * w
 
     # -- autopilot ----------------------------------------------------------
-    rate_max = K[23]
+    rate_max = K.rate_max
     if mode == PLANAR:
         # altitude -> pitch -> pitch rate -> elevator (Fig. 3.2)
-        pitch_max = K[22]
-        th_c, d_ih = _pi(K[0], K[1], h_ref - x[11], x[15], -pitch_max, pitch_max)
+        pitch_max = K.pitch_max
+        th_c, d_ih = _pi(K.kp_h, K.ki_h, h_ref - x[11], x[15], -pitch_max, pitch_max)
         th_c += a_trim
-        q_c, d_ith = _pi(K[2], K[3], th_c - theta, x[16], -rate_max, rate_max)
-        d_e, d_iq = _pi(K[4], K[5], q_c - q, x[17], -de_max - de_trim, de_max - de_trim)
+        q_c, d_ith = _pi(K.kp_theta, K.ki_theta, th_c - theta, x[16], -rate_max, rate_max)
+        d_e, d_iq = _pi(K.kp_q, K.ki_q, q_c - q, x[17], -de_max - de_trim, de_max - de_trim)
         d_e += de_trim
         # bank -> roll rate -> aileron (Fig. 3.4); the bank command is ref[5]
-        p_c, d_iphi = _pi(K[8], K[9], ref[5] - phi, x[20], -rate_max, rate_max)
-        d_a, d_ip = _pi(K[10], K[11], p_c - p, x[21], -da_max, da_max)
+        p_c, d_iphi = _pi(K.kp_phi, K.ki_phi, ref[5] - phi, x[20], -rate_max, rate_max)
+        d_a, d_ip = _pi(K.kp_p, K.ki_p, p_c - p, x[21], -da_max, da_max)
         d_ichi = 0.0
         d_gref = 0.0
         d_cref = 0.0
     else:
         # flight-path angle -> pitch rate -> elevator (Fig. 3.11), gamma = theta - alpha
-        q_c, d_ih = _pi(K[12], K[13], x[22] - (theta - alpha), x[15], -rate_max, rate_max)
+        q_c, d_ih = _pi(K.kp_gamma, K.ki_gamma, x[22] - (theta - alpha), x[15], -rate_max, rate_max)
         d_ith = 0.0
-        d_e, d_iq = _pi(K[4], K[5], q_c - q, x[17], -de_max - de_trim, de_max - de_trim)
+        d_e, d_iq = _pi(K.kp_q, K.ki_q, q_c - q, x[17], -de_max - de_trim, de_max - de_trim)
         d_e += de_trim
         # course -> bank -> roll rate -> aileron (Fig. 3.12)
         chi = math.atan2(ve, vn)
-        bank_max = K[24]
-        phi_c, d_ichi = _pi(K[14], K[15], _wrap(x[23] - chi), x[19], -bank_max, bank_max)
-        p_c, d_iphi = _pi(K[16], K[17], phi_c - phi, x[20], -rate_max, rate_max)
-        d_a, d_ip = _pi(K[18], K[19], p_c - p, x[21], -da_max, da_max)
+        bank_max = K.bank_max
+        phi_c, d_ichi = _pi(K.kp_chi, K.ki_chi, _wrap(x[23] - chi), x[19], -bank_max, bank_max)
+        p_c, d_iphi = _pi(K.kp_phi3, K.ki_phi3, phi_c - phi, x[20], -rate_max, rate_max)
+        d_a, d_ip = _pi(K.kp_p3, K.ki_p3, p_c - p, x[21], -da_max, da_max)
         # integrated demands: flight-path angle within +-gamma_max, course within
         # chi_lead_max of the course
         d_gref = ref[5]
-        gmax = K[25]
+        gmax = K.gamma_max
         if (x[22] >= gmax and d_gref > 0.0) or (x[22] <= -gmax and d_gref < 0.0):
             d_gref = 0.0
         d_cref = ref[6]
         lead = _wrap(x[23] - chi)
-        lmax = K[26]
+        lmax = K.chi_lead_max
         if (lead >= lmax and d_cref > 0.0) or (lead <= -lmax and d_cref < 0.0):
             d_cref = 0.0
     # airspeed -> throttle (Fig. 3.3)
-    d_t, d_iv = _pi(K[6], K[7], v_ref - V, x[18], dt_min - dt_trim, dt_max - dt_trim)
+    d_t, d_iv = _pi(K.kp_v, K.ki_v, v_ref - V, x[18], dt_min - dt_trim, dt_max - dt_trim)
     d_t += dt_trim
 
-    tau = K[21]
+    tau = K.actuator_tau
     if mode == SPATIAL and tau > 0.0:
         out[12] = (d_e - x[12]) / tau
         out[13] = (d_a - x[13]) / tau
@@ -248,7 +231,7 @@ def derivatives(x, ref, mode, A, K, out, applied):  # pragma: no cover - compile
 
 
 @kernel
-def _rk4(x, ref, mode, A, K, h, k1, k2, k3, k4, tmp, applied):  # pragma: no cover
+def rk4_step(x, ref, mode, A, K, h, k1, k2, k3, k4, tmp, applied):  # pragma: no cover
     """One classical fourth-order Runge-Kutta step of ``h`` s, in place (compiled)."""
     n = x.size
     derivatives(x, ref, mode, A, K, k1, applied)
@@ -300,8 +283,8 @@ def _advance(state, ref, pos, vel, heading, wmax, slots, accel, mode, A, K, dt,
             rate = min(max(rate, -wmax[s]), wmax[s])
             # Eq. 3.14 at the held airspeed; the fleet's turn rate is counter-clockwise,
             # the bank is NED
-            bank = -rate / (K[20] * K[27] / rf[0])
-            rf[5] = min(max(bank, -K[24]), K[24])
+            bank = -rate / (K.turn_per_bank * K.turn_per_bank_speed / rf[0])
+            rf[5] = min(max(bank, -K.bank_max), K.bank_max)
             rf[6] = 0.0
         else:
             amax = V * wmax[s]
@@ -318,9 +301,9 @@ def _advance(state, ref, pos, vel, heading, wmax, slots, accel, mode, A, K, dt,
             rf[5] = g_rate
             rf[6] = -c_rate  # NED course rate
         for _ in range(n_sub):
-            _rk4(x, rf, mode, A, K, h, k1, k2, k3, k4, tmp, applied)
+            rk4_step(x, rf, mode, A, K, h, k1, k2, k3, k4, tmp, applied)
         derivatives(x, rf, mode, A, K, k1, applied)
-        if not (mode == SPATIAL and K[21] > 0.0):
+        if not (mode == SPATIAL and K.actuator_tau > 0.0):
             x[12], x[13], x[14] = applied[0], applied[1], applied[2]  # for the record
         pos[s, 0] = x[9]
         pos[s, 1] = -x[10]
@@ -329,59 +312,6 @@ def _advance(state, ref, pos, vel, heading, wmax, slots, accel, mode, A, K, dt,
         vel[s, 1] = -k1[10]
         vel[s, 2] = k1[11]
         heading[s] = math.atan2(-k1[10], k1[9])
-
-
-def fly(autopilot: str, command, duration: float, *, speed: float = 12.0,
-        altitude: float = 0.0, airframe: Airframe | None = None, gains: Gains | None = None,
-        substep: float = SUBSTEP) -> dict[str, np.ndarray]:
-    """Fly one UAV from trimmed level flight under direct autopilot demands.
-
-    For the response studies of 3.3.4 and 3.5.4 (Figs. 3.5, 3.6, 3.13, 3.14),
-    which command the autopilot rather than the guidance.
-
-    Parameters
-    ----------
-    autopilot : {"planar", "spatial"}
-    command : callable
-        ``command(t) -> (c1, c2)`` at time ``t`` (s). Planar: ``c1`` is the bank
-        angle (rad, positive right wing down), ``c2`` is ignored. Spatial:
-        ``c1`` is the flight-path angle rate and ``c2`` the course rate (rad/s,
-        positive clockwise seen from above, as the thesis' psi).
-    duration : float, s
-    speed, altitude : float, m/s and m
-        The trimmed flight to start from and hold.
-
-    Returns
-    -------
-    dict of ndarray
-        At every RK4 step from 0: ``t`` (s); ``phi``, ``theta``, ``psi``,
-        ``alpha``, ``beta``, ``gamma`` (``theta - alpha``) and ``chi`` (course)
-        in rad; ``turn_rate`` (psi', rad/s); ``V`` (m/s); ``north``, ``east``,
-        ``h`` (m); ``elevator``, ``aileron`` (rad) and ``throttle`` applied.
-    """
-    model = FlyingWing(autopilot, airframe=airframe, gains=gains, substep=substep)
-    tr = model.trim(speed)
-    x = level_state(speed, np.array([0.0, 0.0, altitude]), 0.0, tr)
-    ref = np.array([speed, altitude, tr.alpha, tr.elevator, tr.throttle, 0.0, 0.0])
-    n = max(1, math.ceil(duration / substep - 1e-9))
-    h = duration / n
-    k1, k2, k3, k4, tmp = (np.empty(N_STATE) for _ in range(5))
-    applied = np.empty(3)
-    rows = np.empty((n + 1, 16))
-    for i in range(n + 1):
-        t = i * h
-        c1, c2 = command(t)
-        ref[5], ref[6] = c1, c2
-        derivatives(x, ref, model._mode, model._A, model._K, k1, applied)
-        V = math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2)
-        alpha = math.atan2(x[2], x[0])
-        rows[i] = (t, x[6], x[7], x[8], alpha, math.asin(x[1] / V), x[7] - alpha,
-                   math.atan2(k1[10], k1[9]), k1[8], V, x[9], x[10], x[11], *applied)
-        if i < n:
-            _rk4(x, ref, model._mode, model._A, model._K, h, k1, k2, k3, k4, tmp, applied)
-    names = ("t", "phi", "theta", "psi", "alpha", "beta", "gamma", "chi", "turn_rate", "V",
-             "north", "east", "h", "elevator", "aileron", "throttle")
-    return {k: rows[:, j].copy() for j, k in enumerate(names)}
 
 
 def level_state(speed: float, pos: np.ndarray, heading: float, t: Trim,
@@ -453,9 +383,9 @@ class FlyingWing:
         self.airframe = airframe or Airframe()
         self.gains = gains or Gains()
         self.substep = float(substep)
-        self._A = self.airframe.vector()
-        self._K = self.gains.vector()
-        self._mode = PLANAR if autopilot == "planar" else SPATIAL
+        self.airframe_params = self.airframe.params()
+        self.gains_params = self.gains.params()
+        self.code = PLANAR if autopilot == "planar" else SPATIAL  # the kernel's autopilot code
         self._trims: dict[float, Trim] = {}
 
     def trim(self, speed: float) -> Trim:
@@ -509,7 +439,7 @@ class FlyingWing:
         n_sub = max(1, math.ceil(dt / self.substep - 1e-9))
         _advance(fleet.fw_state, fleet.fw_ref, fleet.pos, fleet.vel, fleet.heading,
                  fleet.turn_rate_max, slots, np.ascontiguousarray(accel, dtype=np.float64),
-                 self._mode, self._A, self._K, float(dt), n_sub)
+                 self.code, self.airframe_params, self.gains_params, float(dt), n_sub)
 
 
 class FlyingWing2D(FlyingWing):
@@ -531,4 +461,4 @@ class FlyingWing3D(FlyingWing):
 
 
 __all__ = ["N_REF", "N_STATE", "PLANAR", "SPATIAL", "SUBSTEP", "FlyingWing", "FlyingWing2D",
-           "FlyingWing3D", "derivatives", "fly", "level_state"]
+           "FlyingWing3D", "derivatives", "level_state", "rk4_step"]
