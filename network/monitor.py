@@ -41,9 +41,6 @@ class Violation:
         self.t_used = t_used
         self.go_ahead = flood.go_ahead
 
-    def as_dict(self) -> dict[str, Any]:
-        return {k: getattr(self, k) for k in self.__slots__}
-
 
 class InvarianceMonitor:
     """Watches the links of running floods until their go-ahead times.

@@ -60,8 +60,3 @@ KINDS: Registry[Kind] = Registry("scenario kind", "desim.kinds", check=_check_ki
 def register(kind: Kind) -> Kind:
     """Add ``kind`` to :data:`KINDS`."""
     return KINDS.register(kind.name, kind)
-
-
-def kind_names() -> tuple[str, ...]:
-    """Names of all registered kinds (import :mod:`desim.scenarios` first)."""
-    return KINDS.names()

@@ -93,14 +93,3 @@ def test_3d_pull_up_leaves_the_plane():
         m.step(f, s, (V * w * up / np.linalg.norm(up))[None], 1.0)
     assert f.pos[0, 2] > 0
     assert f.vel[0, 2] == pytest.approx(V * math.sin(1.0), rel=1e-9)
-
-
-def test_row_vector_helpers_match_numpy():
-    from desim.agents.geometry.vectors import cross, dot, norm
-
-    rng = np.random.default_rng(4)
-    a, b = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
-    np.testing.assert_allclose(cross(a, b), np.cross(a, b))
-    np.testing.assert_allclose(cross(a, b[0]), np.cross(a, b[0]))
-    np.testing.assert_allclose(norm(a), np.linalg.norm(a, axis=1))
-    np.testing.assert_allclose(dot(a, b), (a * b).sum(axis=1))

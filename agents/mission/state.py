@@ -13,8 +13,6 @@ HOLD = 1  # answered a request: fly straight to the go-ahead location (5.2.2)
 COMMITTED = 2  # chosen for a coalition, before its go-ahead time: still straight
 STRIKE = 3  # on the strike path after the go-ahead time (4.3, 5.4)
 TRACK = 4  # a leader following a manoeuvring target until a member sees it (5.4.3)
-PHASE_NAMES = {SEARCH: "search", HOLD: "hold", COMMITTED: "committed", STRIKE: "strike",
-               TRACK: "track"}
 
 
 def attach_mission_columns(fleet: Fleet, n_resources: int) -> None:

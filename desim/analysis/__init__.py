@@ -30,14 +30,12 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from desim.trace import read_trace
+from desim.runfolder import Run, is_run_folder
 
 NETWORK_KINDS = ("send", "recv", "relay", "drop")
 
@@ -50,59 +48,21 @@ COALITION_COLUMNS = (
 )
 
 
-@dataclass(frozen=True)
-class Run:
-    """A run folder's contents.
-
-    Attributes
-    ----------
-    path : Path
-        The run folder.
-    trace : DataFrame
-        ``trace.parquet``, one row per event.
-    states : DataFrame
-        ``states.parquet`` (fleet samples); empty when sampling was off.
-    summary : dict
-        ``summary.json`` (metrics and the scenario's ``parameters``).
-    """
-
-    path: Path
-    trace: pd.DataFrame
-    states: pd.DataFrame
-    summary: dict[str, Any]
-
-
 def is_run_dir(path: str | os.PathLike[str]) -> bool:
     """Whether ``path`` is a run folder (it has ``trace.parquet`` and ``summary.json``)."""
-    p = Path(path)
-    return (p / "trace.parquet").is_file() and (p / "summary.json").is_file()
+    return is_run_folder(path)
 
 
 def load(run_dir: str | os.PathLike[str]) -> Run:
-    """Read a run folder.
-
-    Parameters
-    ----------
-    run_dir : path-like
-        A folder written by ``desim run``.
-
-    Returns
-    -------
-    Run
-        Its trace, fleet samples and summary.
+    """Read a run folder (:meth:`desim.runfolder.Run.read`): ``.trace``, ``.states``
+    (None when the run sampled nothing), ``.summary``, ``.path``.
 
     Raises
     ------
-    FileNotFoundError
-        When ``run_dir`` has no ``trace.parquet`` or ``summary.json``.
+    RunFolderError
+        When a file is missing, unreadable, or from another run than the summary.
     """
-    p = Path(run_dir)
-    if not is_run_dir(p):
-        raise FileNotFoundError(f"{p} is not a run folder (no trace.parquet and summary.json)")
-    states_path = p / "states.parquet"
-    states = pd.read_parquet(states_path) if states_path.is_file() else pd.DataFrame()
-    return Run(p, read_trace(p / "trace.parquet"), states,
-               json.loads((p / "summary.json").read_text()))
+    return Run.read(run_dir)
 
 
 def _data(rows: pd.DataFrame) -> list[dict[str, Any]]:

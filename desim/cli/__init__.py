@@ -241,11 +241,11 @@ COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "plot-run": _cmd_plot_ru
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``desim`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
-    from desim.errors import ScenarioError
+    from desim.errors import InputError
 
     try:
         return COMMANDS[args.command](args)
-    except ScenarioError as exc:
+    except InputError as exc:
         print(f"desim: {exc}", file=sys.stderr)
         return EXIT_INPUT
     except BrokenPipeError:  # output piped into `head` and the like: not an error

@@ -10,7 +10,6 @@ airspeed and control surfaces (Fig. 3.8).
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
@@ -23,18 +22,25 @@ import numpy as np
 import pandas as pd
 
 from desim.atomic import atomic_path
+from desim.runfolder import Run
 from desim.scenarios.units import LENGTH
 from desim.trace import decode_data
 
 
-def _unit(run_dir: Path) -> tuple[str, float]:
+def _unit(run: Run) -> tuple[str, float]:
     """The run's length unit (as its scenario file gave it) and metres per unit."""
     try:
-        summary = json.loads((run_dir / "summary.json").read_text())
-        unit = summary["parameters"]["units"]["length"]
+        unit = run.summary["parameters"]["units"]["length"]
         return unit, LENGTH[unit]
-    except (OSError, KeyError, ValueError):
+    except (KeyError, TypeError):
         return "m", 1.0
+
+
+def _states(run: Run) -> pd.DataFrame:
+    if run.states is None:
+        raise FileNotFoundError(
+            f"{run.path / 'states.parquet'} has no samples (was trace.sample_every 0?)")
+    return run.states
 
 
 def plot_run(
@@ -62,13 +68,10 @@ def plot_run(
         When the folder has no ``states.parquet`` (sampling was off).
     """
     run_dir = Path(run_dir)
-    states = pd.read_parquet(run_dir / "states.parquet")
-    if states.empty:
-        raise FileNotFoundError(
-            f"{run_dir / 'states.parquet'} has no samples (was trace.sample_every 0?)"
-        )
-    trace = pd.read_parquet(run_dir / "trace.parquet")
-    unit, scale = _unit(run_dir)
+    run = Run.read(run_dir)
+    states = _states(run)
+    trace = run.trace
+    unit, scale = _unit(run)
     near = trace[trace["kind"] == "near_miss"]
     near = decode_data(near) if len(near) else near
     three_d = float(np.ptp(states["z"].to_numpy())) > 1e-6
@@ -150,13 +153,14 @@ def plot_uav(
         When the run has no samples of that UAV.
     """
     run_dir = Path(run_dir)
-    states = pd.read_parquet(run_dir / "states.parquet")
+    run = Run.read(run_dir)
+    states = _states(run)
     track = states[states["uav"] == uav].sort_values("t")
     if track.empty:
         have = sorted(states["uav"].unique().tolist())
         shown = ", ".join(map(str, have[:10])) + (", ..." if len(have) > 10 else "")
         raise KeyError(f"no samples of UAV {uav} (sampled: {shown or 'none'})")
-    unit, scale = _unit(run_dir)
+    unit, scale = _unit(run)
     panels = _UAV_PANELS["bank" in track]
     cols = 2 if len(panels) > 3 else 1
     rows = -(-len(panels) // cols)

@@ -160,7 +160,7 @@ def animate_run(
     """
     run = load(run_dir)
     st = run.states
-    if st.empty:
+    if st is None:
         raise FileNotFoundError(f"{run.path / 'states.parquet'} has no samples")
     times = np.sort(st["t"].unique())
     pick = times[np.unique(np.linspace(0, len(times) - 1, min(frames, len(times))).astype(int))]
