@@ -39,6 +39,7 @@ import desim.scenarios  # noqa: E402
 from desim.agents.avoidance import METHODS  # noqa: E402
 from desim.agents.geometry.conflict import zem_tgo  # noqa: E402
 from desim.scenarios import execute as run  # noqa: E402
+from desim.sweeps.aggregate import ci_half_width  # noqa: E402
 
 TABLE = ROOT / "scenarios" / "files" / "table-2.1.toml"
 MILE = 1609.344
@@ -72,7 +73,8 @@ def _many(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:
 
 
 def _ci(xs: list[float]) -> float:
-    return 1.96 * statistics.stdev(xs) / math.sqrt(len(xs)) if len(xs) > 1 else float("nan")
+    """95 % CI half-width of the mean, Student's t (as ``desim results``)."""
+    return ci_half_width(xs)
 
 
 def table(seeds: int, workers: int, arrival_radius: float | None = None) -> None:
@@ -364,16 +366,20 @@ def sign(seeds: int, n: int = 60, path: Path = TABLE,
         cls = METHODS[m]
         audits: list[_Audit] = []
 
-        def audited(cls: Any = cls, audits: list[_Audit] = audits, **params: Any) -> _Audit:
-            audits.append(_Audit(cls(**params)))
-            return audits[-1]
+        class Audited(cls):  # type: ignore[misc, valid-type]
+            # the law's declared properties (params, three_d, ...) are inherited;
+            # building one gives the wrapped law
+            def __new__(klass, cls: Any = cls, audits: list[_Audit] = audits,
+                        **params: Any) -> Any:
+                audits.append(_Audit(cls(**params)))
+                return audits[-1]
 
-        METHODS[m] = audited  # type: ignore[assignment]
+        METHODS.register(m, Audited)
         try:
             nm = [_one({"file": path, "random_flights.count": n, "avoidance.method": m,
                         "scenario.seed": s})["near_misses"] for s in range(1, seeds + 1)]
         finally:
-            METHODS[m] = cls
+            METHODS.register(m, cls)
         c, k = sum(x.commands for x in audits), sum(x.shrink for x in audits)
         opened = sum(x.opened for x in audits) / c
         against = 100 * sum(x.against for x in audits) / c

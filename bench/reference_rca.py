@@ -56,7 +56,8 @@ import argparse
 import time
 
 import numpy as np
-from scipy import stats
+
+from desim.sweeps.aggregate import ci_half_width  # the statistics only, not the model
 
 # --- parameters (Section 2.5.1 and table-2.1) -----------------------------------------
 V = 500.0 / 3600.0  # mi/s (500 mph)
@@ -351,9 +352,8 @@ def validate() -> None:
 
 # --- sweep ---------------------------------------------------------------------------
 def _ci95(x: np.ndarray) -> float:
-    if len(x) < 2:
-        return float("nan")
-    return float(stats.t.ppf(0.975, len(x) - 1) * np.std(x, ddof=1) / np.sqrt(len(x)))
+    """95 % CI half-width of the mean, Student's t (as ``desim results``)."""
+    return ci_half_width(x)
 
 
 def main() -> None:

@@ -64,11 +64,11 @@ def ref_accel_3d(pos, vel, dest, r_min, wmax, dt, gain):
     along = (d * u).sum(axis=1)
     perp = d - along[:, None] * u
     pn = _norm(perp)
+    psi = np.arctan2(pn, along)  # the angle between v and d (Step 7 of 2.4.2)
     behind = pn <= 1e-9 * np.maximum(dist, 1.0)
     alt = np.cross(UP, u[behind])
     alt[_norm(alt) <= 1e-12] = [1.0, 0.0, 0.0]
     perp[behind], pn[behind] = alt, _norm(alt)
-    psi = np.arccos(np.clip(along / np.where(dist > 0, dist, 1.0), -1.0, 1.0))
     xc, yc = r_min * np.sin(psi), -r_min * np.cos(psi)
     rate = np.where(np.hypot(xc - dist, yc) <= r_min, -wmax, wmax)
     near = (psi <= wmax * dt) & (along > 0)

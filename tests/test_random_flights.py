@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -211,3 +214,16 @@ def test_spawn_clearance_must_not_be_negative(tmp_path):
 
     with pytest.raises(ScenarioError, match="spawn_clearance"):
         load(TABLE, {"random_flights.spawn_clearance": -1.0})
+
+
+def test_the_sign_audit_of_the_bench_runs():
+    """``bench/random_flights.py sign`` swaps a law in the registry for an audited
+    one and back (docs/RESULTS.md, "Why the printed sign fails")."""
+    bench = Path(__file__).resolve().parents[1] / "bench" / "random_flights.py"
+    out = subprocess.run([sys.executable, str(bench), "sign", "--seeds", "1", "--count", "12",
+                          "--laws", "rca2d"], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    row = [ln for ln in out.stdout.splitlines() if ln.startswith("| rca2d |")]
+    assert len(row) == 1
+    steps, against = row[0].split("|")[2:4]
+    assert int(steps) > 0 and float(against) == 0.0  # RCA-2D never pulls against the miss

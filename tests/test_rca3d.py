@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from desim.agents.avoidance import METHODS
@@ -139,6 +139,7 @@ def test_planar_pairs_keep_separation_in_3d(method, theta2):
 
 @settings(max_examples=100, deadline=None)
 @given(angle, st.floats(-3000, 3000), st.floats(-3000, 3000))
+@example(0.0, 3.0, 5.96e-08)  # nearly dead ahead: acos(v . d / |v||d|) lost half the digits
 def test_3d_homing_equals_2d_homing_in_the_plane(h, x, y):
     if math.hypot(x, y) < 1.0:
         return

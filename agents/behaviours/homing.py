@@ -92,7 +92,8 @@ def dubins_accel_3d(
 
     Step 7 of 2.4.2: in the plane through the UAV, its velocity and the
     destination, with x along ``d = p_t - p``, the heading is
-    ``psi = arccos(v . d / (|v| |d|))`` and C+ is centred at
+    ``psi = arccos(v . d / (|v| |d|))`` (computed as ``atan2(|d_perp|, v . d / |v|)``,
+    which keeps its precision near dead ahead) and C+ is centred at
     ``(Rmin sin psi, -Rmin cos psi)``. The UAV turns at ``V^2 / Rmin`` toward the
     destination (along ``d_perp``, the part of ``d`` normal to ``v``) unless the
     destination lies strictly inside C+, when it turns away (C-). Within one
@@ -211,6 +212,9 @@ def _home_3d(pos, vel, dest, r_min, wmax, slots, dt, gain, accel, active,
         p1 = d1 - along * u1
         p2 = d2 - along * u2
         pn = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+        # the angle between v and d: atan2 of the normal and along parts keeps every
+        # digit near dead ahead and behind, where acos(along / dist) keeps half of them
+        psi = math.atan2(pn, along)
         if pn <= 1e-9 * max(dist, 1.0):
             # destination dead ahead or behind: the horizontal normal z x u
             p0 = -u1
@@ -221,8 +225,6 @@ def _home_3d(pos, vel, dest, r_min, wmax, slots, dt, gain, accel, active,
                 p0 = 1.0
                 p1 = 0.0
                 pn = 1.0
-        ratio = along / dist if dist > 0.0 else along
-        psi = math.acos(min(max(ratio, -1.0), 1.0))
         w = wmax[s]
         rm = r_min[s]
         xc = rm * math.sin(psi)
