@@ -60,7 +60,7 @@ def main() -> None:
     load0 = _load()
     with tempfile.TemporaryDirectory() as tmp:
         sw = load_sweep(_sweep_file(Path(tmp), args.seeds, args.measure))
-        n = len(sw.jobs())
+        n = sw.n_jobs
         settings = [("local", 1), ("local", 2)] + ([("dask", 2)] if args.dask else [])
         times, busy, rows = {}, {}, []
         for where, workers in settings:

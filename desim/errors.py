@@ -43,6 +43,23 @@ class InputError(ValueError):
         else:
             msg = f"{where} = {_show(value)}: expected {expected}"
         super().__init__(msg)
+        self.message = msg
+        # the constructor's arguments, so that the error can be made again from them
+        # (SimPy re-raises a process's exception as type(exc)(*exc.args))
+        self.args = (source, key, expected, value)
+
+    def __str__(self) -> str:
+        return self.message
+
+    def __reduce__(self) -> tuple[Any, ...]:  # pickles to sweep workers and back
+        missing = self.value is InputError._MISSING
+        return (_rebuild, (type(self), self.source, self.key, self.expected,
+                           None if missing else self.value, missing))
+
+
+def _rebuild(cls: type[InputError], source: str, key: str, expected: str, value: Any,
+             missing: bool) -> InputError:
+    return cls(source, key, expected, InputError._MISSING if missing else value)
 
 
 def _show(value: Any) -> str:

@@ -158,6 +158,37 @@ class Run:
         return cls(summary, trace, states, path)
 
 
+def check_writable(out: str | os.PathLike[str]) -> Path:
+    """Refuse a run folder that cannot be written, before the run: a file in the way,
+    a parent that cannot be created, a folder without write access.
+
+    Raises
+    ------
+    RunFolderError
+    """
+    dest = Path(out)
+    try:
+        if dest.exists() and not dest.is_dir():
+            raise RunFolderError(str(dest), "", "a folder, or a path that does not exist yet "
+                                 "(a file is in the way)")
+        parent = dest.parent
+        for p in [parent, *parent.parents]:
+            if p.exists():
+                if not p.is_dir():
+                    raise RunFolderError(str(dest), "", f"a path whose parent {p} is a folder "
+                                         "(it is a file)")
+                break
+        parent.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".probe", dir=parent)
+        os.rmdir(probe)
+    except RunFolderError:
+        raise
+    except (OSError, ValueError) as exc:
+        raise RunFolderError(str(dest), "", f"a folder this process can write "
+                             f"({getattr(exc, 'strerror', None) or exc})") from None
+    return dest
+
+
 def is_run_folder(path: str | os.PathLike[str]) -> bool:
     """True when ``path`` has a trace and a summary (not checked further)."""
     p = Path(path)
@@ -225,4 +256,4 @@ def _empty_states() -> pa.Table:
     return StateSampler(1.0).to_arrow()  # no rows, the schema of every states file
 
 
-__all__ = ["Run", "is_run_folder", "read_summary"]
+__all__ = ["Run", "check_writable", "is_run_folder", "read_summary"]

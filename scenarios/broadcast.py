@@ -17,6 +17,7 @@ from desim.agents.vehicles import Kinematic2D, Kinematic3D
 from desim.errors import ScenarioError
 from desim.network.messages import MESSAGE_TYPES, make_message
 from desim.network.radio import Radio
+from desim.scenarios import budget
 from desim.scenarios.common import (
     BEHAVIOURS_SLOT,
     TRACE,
@@ -89,6 +90,8 @@ SCHEMA = {
 
 def _validate(c: Checked, src: str) -> None:
     check_behaviours(c, src)
+    if not c.given["uavs"]:
+        raise ScenarioError(src, "uavs", "at least one [[uavs]] table", c.given["uavs"])
     net = c.given["network"]
     if net["mode"] == "limited" and net["comm_range"] is None:
         raise ScenarioError(src, "network.comm_range",
@@ -170,5 +173,23 @@ def build(sc: Scenario) -> Built:
     return Built(world=world, until=si["scenario"]["duration"], summary=summary)
 
 
+def _estimate(sc: Scenario) -> budget.Estimate:
+    """UAV-ticks and memory of a broadcast run (:mod:`desim.scenarios.budget`)."""
+    n = len(sc.si["uavs"])
+    duration, dt = sc.si["scenario"]["duration"], sc.dt
+    n_ticks = budget.ticks(duration, dt)
+    floods = len(sc.si["broadcasts"])
+    copies = floods * n * min(n, 16)  # every UAV relays to its neighbours, once per flood
+    every = sc.si["trace"]["sample_every"]
+    state_rows = budget.samples(n, duration, every)
+    return budget.Estimate(
+        work=n * n_ticks + copies,
+        memory=budget.memory(n, 3 * copies, state_rows),
+        work_key=budget.driver(n, n_ticks, "uavs", "scenario.duration", dt),
+        memory_key="broadcasts" if 3 * copies * budget.TRACE_ROW_BYTES > state_rows
+        * budget.STATE_ROW_BYTES else budget.memory_driver(n, "uavs", "scenario.duration", every))
+
+
 KIND = register(Kind("broadcast", SCHEMA, build, _validate,
-                     doc="flooding over the radio without a mission (5.2)"))
+                     doc="flooding over the radio without a mission (5.2)",
+                     estimate=_estimate))

@@ -29,6 +29,20 @@ if TYPE_CHECKING:  # pragma: no cover
     from desim.world import World
 
 
+def check_run_name(name: str | None, src: str) -> None:
+    """A ``scenario.name`` names a folder beside the others (``runs/<name>-<seed>``): a
+    plain, visible file name, no path."""
+    if name is None:
+        return
+    bad = (not name or name in (".", "..") or name.startswith(".") or len(name) > 200
+           or any(c in name for c in "/\\") or any(ord(c) < 32 or ord(c) == 127 for c in name))
+    if bad:
+        shown = name.encode("unicode_escape").decode("ascii")
+        raise ScenarioError(src, "scenario.name", "a plain file name of at most 200 "
+                            "characters (no path separator, no control character, not "
+                            "starting with a dot)", shown)
+
+
 def scenario_section(*, dt: float = 1.0, duration: bool = False) -> Section:
     """The [scenario] table; ``duration`` adds a required run length.
 

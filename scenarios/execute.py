@@ -11,6 +11,9 @@ import os
 import time
 from typing import TYPE_CHECKING, Any
 
+from desim.runfolder import check_writable
+from desim.scenarios import budget
+from desim.scenarios.budget import Limits
 from desim.version import __version__
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -18,7 +21,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from desim.scenarios.loader import Scenario
 
 
-def execute(scenario: Scenario, out: str | os.PathLike[str] | None = None) -> Run:
+def execute(scenario: Scenario, out: str | os.PathLike[str] | None = None, *,
+            limits: Limits | None = None) -> Run:
     """Build, run and (optionally) write one scenario.
 
     Parameters
@@ -28,14 +32,32 @@ def execute(scenario: Scenario, out: str | os.PathLike[str] | None = None) -> Ru
     out : path-like, optional
         Run folder, written as a whole, atomically
         (:meth:`desim.runfolder.Run.write`). Nothing is written when omitted.
+        Checked before anything runs: it must be a folder or a path that can
+        be created.
+    limits : Limits, optional
+        Memory and work the run may plan for (:mod:`desim.scenarios.budget`;
+        default: a quarter of the machine's memory, 1e10 UAV-ticks).
 
     Returns
     -------
     Run
+
+    Raises
+    ------
+    PlanError
+        When the estimate exceeds the limits (before running), or a mission
+        outgrows them while it runs.
+    RunFolderError
+        When ``out`` cannot be written.
     """
     wall0 = time.perf_counter()
+    estimate = budget.check(scenario, limits)
+    if out is not None:
+        check_writable(out)
     built = scenario.kind.build(scenario)
     world = built.world
+    if estimate.bounded:
+        budget.guard(world, scenario, limits)
     every = scenario.si["trace"]["sample_every"]
     if every and every > 0:
         world.sample_states(every)

@@ -46,6 +46,8 @@ class Kind:
     build: Callable[[Scenario], Built]
     validate: Callable[[Checked, str], None] | None = None
     doc: str = ""
+    #: ``estimate(scenario) -> desim.scenarios.budget.Estimate``: the cost of a run.
+    estimate: Callable[[Scenario], Any] | None = None
 
 
 def _check_kind(obj: Any) -> str | None:

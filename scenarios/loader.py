@@ -17,6 +17,7 @@ from desim.scenarios.units import LENGTH
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.runfolder import Run
+    from desim.scenarios.budget import Limits
 
 
 @dataclass
@@ -62,7 +63,8 @@ class Scenario:
         """Fleet tick, s."""
         return float(self.si["scenario"]["dt"])
 
-    def run(self, seed: int | None = None, out: str | os.PathLike[str] | None = None) -> Run:
+    def run(self, seed: int | None = None, out: str | os.PathLike[str] | None = None, *,
+            limits: Limits | None = None) -> Run:
         """Run this scenario (with another ``seed`` if given); write ``out`` if given.
 
         Parameters
@@ -71,6 +73,9 @@ class Scenario:
             Run seed instead of ``scenario.seed`` (validated like the file's).
         out : path-like, optional
             Run folder to write (atomically, as a whole).
+        limits : desim.scenarios.budget.Limits, optional
+            Memory and work the run may plan for (default: a quarter of the
+            machine's memory, 1e10 UAV-ticks); over them, a ``PlanError``.
 
         Returns
         -------
@@ -80,7 +85,7 @@ class Scenario:
         from desim.scenarios.execute import execute
 
         sc = self if seed is None else self.with_seed(seed)
-        return execute(sc, out)
+        return execute(sc, out, limits=limits)
 
     def with_seed(self, seed: int) -> Scenario:
         """A copy with another seed (validated like the file's)."""
@@ -170,6 +175,9 @@ def load_document(
             source, "units.length", "one of " + ", ".join(f'"{u}"' for u in LENGTH), unit
         )
     checked: Checked = check(doc, kind.schema, source, LENGTH[unit])
+    from desim.scenarios.common import check_run_name
+
+    check_run_name(checked.given["scenario"]["name"], source)
     if kind.validate:
         kind.validate(checked, source)
     sc = Scenario(path, source, kind, checked.given, checked.si, overrides)

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
 from desim.agents.flights import RandomFlights, UAVTemplate
 from desim.agents.vehicles import MODELS
+from desim.agents.vehicles.flying_wing import SUBSTEP
 from desim.errors import ScenarioError
 from desim.metrics import NearMissMonitor, efficiency
+from desim.scenarios import budget
 from desim.scenarios.common import (
     AVOIDANCE,
     BEHAVIOURS_SLOT,
@@ -169,5 +172,26 @@ def build(sc: Scenario) -> Built:
     return Built(world=world, until=flights.t_end, summary=summary)
 
 
+def _estimate(sc: Scenario) -> budget.Estimate:
+    """UAV-ticks and memory of a random-flights run (:mod:`desim.scenarios.budget`)."""
+    rf, uav = sc.si["random_flights"], sc.si["uav"]
+    n, dt = rf["count"], sc.dt
+    t_end = (n - 1) * rf["spawn_interval"] + rf["measure"]
+    n_ticks = budget.ticks(t_end, dt)
+    v = min(uav["speeds"]) if uav["speeds"] else uav["speed"]
+    flights = n * (1.0 + t_end * v / (rf["r_outer"] + rf["r_inner"]))  # entries over the run
+    sub = math.ceil(dt / SUBSTEP) if _model(sc).startswith("flying_wing") else 1
+    rows = flights * 4  # spawn, arrive, conflicts and near misses, roughly
+    every = sc.si["trace"]["sample_every"]
+    return budget.Estimate(
+        work=n * n_ticks * sub,
+        memory=budget.memory(n, rows, budget.samples(n, t_end, every)),
+        work_key=budget.driver(n, n_ticks, "random_flights.count", "random_flights.measure",
+                               dt),
+        memory_key=budget.memory_driver(n, "random_flights.count", "random_flights.measure",
+                                        every))
+
+
 KIND = register(Kind("random_flights", SCHEMA, build, _validate,
-                     doc="UAVs fly from an outer to an inner circle (2.5.1)"))
+                     doc="UAVs fly from an outer to an inner circle (2.5.1)",
+                     estimate=_estimate))

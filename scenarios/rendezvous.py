@@ -20,6 +20,7 @@ from desim.agents.traffic import CrossTraffic
 from desim.agents.vehicles import Kinematic2D
 from desim.errors import ScenarioError
 from desim.metrics import NearMissMonitor
+from desim.scenarios import budget
 from desim.scenarios.common import (
     BEHAVIOURS_SLOT,
     TRACE,
@@ -178,6 +179,18 @@ def _starts(sc: Scenario, rng: np.random.Generator) -> list[tuple[int | None, np
     return out
 
 
+def _member_ids(given: list[int | None]) -> list[int]:
+    """The ids as given, and for members without one the lowest positive ids no
+    member was given, in order.
+
+    >>> _member_ids([None, 1, None])
+    [2, 1, 3]
+    """
+    taken = {u for u in given if u is not None}
+    free = (k for k in range(1, len(given) + len(taken) + 1) if k not in taken)
+    return [u if u is not None else next(free) for u in given]
+
+
 def build(sc: Scenario) -> Built:
     """Assemble the world of a rendezvous scenario."""
     si = sc.si
@@ -185,10 +198,11 @@ def build(sc: Scenario) -> Built:
     world = World(dt=sc.dt, seed=sc.seed, model=Kinematic2D())
     sensor = si["uav"]["sensor_range"] or 1.0
     members = []
-    for uid, p, psi, v in _starts(sc, world.rng.get("members")):
-        values = {"id": uid} if uid is not None else {}
-        s = world.spawn(pos=np.array([p[0], p[1], 0.0]), heading=psi, speed=v,
-                        turn_rate_max=v / rv["r_min"], sensor_range=sensor, **values)
+    starts = _starts(sc, world.rng.get("members"))
+    ids = _member_ids([u for u, *_ in starts])
+    for uid, (_, p, psi, v) in zip(ids, starts, strict=True):
+        s = world.spawn(id=uid, pos=np.array([p[0], p[1], 0.0]), heading=psi, speed=v,
+                        turn_rate_max=v / rv["r_min"], sensor_range=sensor)
         members.append(int(world.fleet.ids[s]))
     point = MovingPoint(np.asarray(rv["point"], dtype=float), rv["point_speed"],
                         rv["point_heading"], rv["point_turn_rate"])
@@ -247,5 +261,23 @@ def build(sc: Scenario) -> Built:
     return Built(world=world, until=si["scenario"]["duration"], summary=summary)
 
 
+def _estimate(sc: Scenario) -> budget.Estimate:
+    """UAV-ticks and memory of a rendezvous run (:mod:`desim.scenarios.budget`)."""
+    rv, tr = sc.si["rendezvous"], sc.si["traffic"]
+    members = len(sc.si["members"]) + rv["random_members"] + 4 * bool(rv["edge_members"])
+    n = members + tr["count"]
+    duration, dt = sc.si["scenario"]["duration"], sc.dt
+    n_ticks = budget.ticks(duration, dt)
+    every = sc.si["trace"]["sample_every"]
+    eta_rows = budget.samples(members, duration, every)  # one eta row per member sample
+    key = "traffic.count" if tr["count"] > members else "rendezvous.random_members"
+    return budget.Estimate(
+        work=n * n_ticks * (1 + members),  # the consensus: every member hears every member
+        memory=budget.memory(n, eta_rows + 4 * n, budget.samples(n, duration, every)),
+        work_key=budget.driver(n, n_ticks, key, "scenario.duration", dt),
+        memory_key=budget.memory_driver(n, key, "scenario.duration", every))
+
+
 KIND = register(Kind("rendezvous", SCHEMA, build, _validate,
-                     doc="a group meeting at a point by ETA consensus (Ch. 6)"))
+                     doc="a group meeting at a point by ETA consensus (Ch. 6)",
+                     estimate=_estimate))

@@ -21,6 +21,11 @@ from desim.scenarios.units import DEG
 #: A key of a section is a declared parameter (:class:`desim.params.Param`).
 Field = Param
 
+#: Largest magnitude of a value of these kinds, in SI (m, m/s): beyond any vehicle
+#: or region this simulator models, and far from where squares of positions and
+#: speeds overflow or lose all precision. ``README``, "Reliability".
+SI_LIMITS = {"length": 1e9, "speed": 1e5}
+
 
 #: ``extra(given, checked, src, key) -> fields``: the keys a table may hold
 #: beyond its fixed ones, from the fixed ones' values (``given``, file units)
@@ -121,6 +126,11 @@ def _convert(f: Field, v: Any, length_unit: float, src: str, key: str) -> Any:
         return v
     if not math.isfinite(out):  # finite as written, not once in SI (1e306 nmi)
         raise bad
+    limit = SI_LIMITS.get(k)
+    if limit is not None and abs(out) > limit:
+        scale = length_unit if k in ("length", "speed") else 1.0
+        raise ScenarioError(src, key, f"{f.expectation()} of magnitude at most "
+                            f"{limit / scale:.6g}", v)
     return out
 
 

@@ -9,8 +9,10 @@ import numpy as np
 
 from desim.agents.streams import Stream, StreamFlights
 from desim.agents.vehicles import MODELS
+from desim.agents.vehicles.flying_wing import SUBSTEP
 from desim.errors import ScenarioError
 from desim.metrics import MinSeparation, NearMissMonitor, efficiency
+from desim.scenarios import budget
 from desim.scenarios.common import (
     AVOIDANCE,
     BEHAVIOURS_SLOT,
@@ -178,5 +180,20 @@ def build(sc: Scenario) -> Built:
     return Built(world=world, until=si["scenario"]["duration"], summary=summary)
 
 
+def _estimate(sc: Scenario) -> budget.Estimate:
+    """UAV-ticks and memory of a streams run (:mod:`desim.scenarios.budget`)."""
+    n = sum(st["count"] * st["abreast"] for st in sc.si["streams"])
+    duration, dt = sc.si["scenario"]["duration"], sc.dt
+    n_ticks = budget.ticks(duration, dt)
+    sub = math.ceil(dt / SUBSTEP) if _model(sc).startswith("flying_wing") else 1
+    every = sc.si["trace"]["sample_every"]
+    # every UAV is in the air at most from its entry to the end
+    return budget.Estimate(
+        work=n * n_ticks * sub, memory=budget.memory(n, 4 * n, budget.samples(n, duration, every)),
+        work_key=budget.driver(n, n_ticks, "streams", "scenario.duration", dt),
+        memory_key=budget.memory_driver(n, "streams", "scenario.duration", every))
+
+
 KIND = register(Kind("streams", SCHEMA, build, _validate,
-                     doc="streams of UAVs crossing or meeting head-on (2.5.2, 3.6.3-3.6.4)"))
+                     doc="streams of UAVs crossing or meeting head-on (2.5.2, 3.6.3-3.6.4)",
+                     estimate=_estimate))

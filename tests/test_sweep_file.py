@@ -15,14 +15,14 @@ from tests.sweep_files import SHORT, write_sweep
 
 def test_grid_is_a_cartesian_product_with_seeds(tmp_path):
     sw = load_sweep(write_sweep(tmp_path, seeds=3))
-    assert sw.name == "short" and sw.seeds == (1, 2, 3)
-    assert sw.points() == [
+    assert sw.name == "short" and tuple(sw.seeds) == (1, 2, 3)
+    assert list(sw.points()) == [
         {"random_flights.count": 4, "avoidance.method": "none"},
         {"random_flights.count": 4, "avoidance.method": "rca2d"},
         {"random_flights.count": 6, "avoidance.method": "none"},
         {"random_flights.count": 6, "avoidance.method": "rca2d"},
     ]
-    jobs = sw.jobs()
+    jobs = list(sw.jobs())
     assert len(jobs) == 12
     assert len({j.key for j in jobs}) == 12
     assert jobs[0].key == (4, "none", 1)
@@ -40,7 +40,7 @@ def test_seed_list_name_default_and_units(tmp_path):
 
 def test_no_grid_is_one_point(tmp_path):
     sw = load_sweep(write_sweep(tmp_path, grid={}))
-    assert sw.points() == [{}] and len(sw.jobs()) == 2
+    assert list(sw.points()) == [{}] and sw.n_jobs == len(list(sw.jobs())) == 2
 
 
 def test_scenario_path_is_relative_to_the_sweep_file(tmp_path):
@@ -60,7 +60,7 @@ def test_the_example_sweep_file_validates():
     path = SCENARIOS / "sweeps" / "table-2.1-sweep.toml"
     sw = load_sweep(path)
     assert sw.keys == ("random_flights.count", "avoidance.method")
-    assert len(sw.jobs()) == 3 * 2 * 20
+    assert sw.n_jobs == len(list(sw.jobs())) == 3 * 2 * 20
 
 
 def _error(path: Path) -> str:

@@ -39,11 +39,13 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE", help="override a scenario value (repeatable)")
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
+    _limit_options(r)
 
     v = sub.add_parser("validate", help="check a scenario file and print its values in SI")
     v.add_argument("scenario", type=Path)
     v.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE")
+    _limit_options(v)
     pr = sub.add_parser("plot-run", help="draw a run's trajectories and near misses as PNG")
     pr.add_argument("run_dir", type=Path, help="a run folder")
     pr.add_argument("--out", type=Path, help="file to write (default RUN_DIR/trajectories.png, "
@@ -58,8 +60,27 @@ def _parser() -> argparse.ArgumentParser:
                            "altitude, airspeed and surfaces, as Fig. 3.8)")
     tr = sub.add_parser("trace", help="print a run's coalitions, messages and relay depths")
     tr.add_argument("run_dir", type=Path, help="a run folder")
+    tr.add_argument("--msg", type=int, metavar="N",
+                    help="print message N's flood as a tree (hop, time, sender -> receiver, "
+                         "relayed or why not)")
     _sweep_parsers(sub)
     return p
+
+
+def _limit_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--max-memory", metavar="SIZE",
+                   help="memory a run may plan for, e.g. 8G (default: a quarter of this "
+                        "machine's)")
+    p.add_argument("--max-work", metavar="UAV_TICKS",
+                   help="work a run may plan for, in UAV-ticks (default 1e10)")
+
+
+def _limits(args: argparse.Namespace):
+    from desim.scenarios.budget import Limits, parse_size, parse_work
+
+    mem = parse_size(args.max_memory, "--max-memory") if args.max_memory else 0.0
+    work = parse_work(args.max_work, "--max-work") if args.max_work else 0.0
+    return Limits(memory=mem, work=work)
 
 
 def _sweep_parsers(sub: Any) -> None:
@@ -69,13 +90,19 @@ def _sweep_parsers(sub: Any) -> None:
     where.add_argument("--workers", type=int, metavar="N",
                        help="local worker processes (default: CPU count; 0: in this process)")
     where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run on a Dask cluster, e.g. tcp://127.0.0.1:8786")
+                       help="run on a Dask cluster, e.g. tcp://127.0.0.1:8786 or tls://host:port "
+                            "(it runs whatever it is sent: connect only to schedulers you "
+                            "trust)")
+    s.add_argument("--tls-ca-file", metavar="FILE", help="CA certificate for a tls:// scheduler")
+    s.add_argument("--tls-cert", metavar="FILE", help="client certificate for a tls:// scheduler")
+    s.add_argument("--tls-key", metavar="FILE", help="client key for a tls:// scheduler")
     s.add_argument("--out", type=Path, default=Path("results"),
                    help="results root (default results/); rows go to OUT/<sweep name>/")
     s.add_argument("--keep-runs", action="store_true",
                    help="also write every run folder under OUT/<sweep name>/runs/")
     s.add_argument("--flush-every", type=float, default=2.0, metavar="SECONDS",
                    help="write finished rows at least this often (default 2; 0: every run)")
+    _limit_options(s)
     rs = sub.add_parser("results", help="print a sweep's mean, std and 95%% CI per grid point")
     rs.add_argument("dir", type=Path, help="results folder (results/<sweep name>/)")
     rs.add_argument("--metric", dest="metrics", action="append", metavar="NAME",
@@ -101,6 +128,8 @@ def _load(args: argparse.Namespace):
 
 
 def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
     if isinstance(v, float):
         return f"{v:.6g}"
     return str(v)
@@ -111,7 +140,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     sc = _load(args)
     out = args.out or Path("runs") / f"{sc.name}-{sc.seed}"
-    res = run(sc, out)
+    res = run(sc, out, limits=_limits(args))
     if not args.quiet:
         rows = [(k, v) for k, v in res.summary.items()
                 if not isinstance(v, dict) and k not in ("parameters", "overrides")]
@@ -123,8 +152,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    from desim.scenarios import budget
+
     sc = _load(args)
+    est = budget.check(sc, _limits(args))
     print(f"{args.scenario}: valid {sc.kind.name} scenario (values in SI units)")
+    work = (f"up to {est.work:.3g} UAV-ticks" if not est.bounded
+            else "bounded while it runs (scenario.duration is an upper bound)")
+    print(f"  plan: about {budget.human_bytes(est.memory)} of memory, {work}")
     for sec, vals in sc.si.items():
         if isinstance(vals, list):
             print(f"  [[{sec}]] x {len(vals)}")
@@ -170,26 +205,37 @@ def _cmd_plot_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_trace(args: argparse.Namespace) -> int:
-    from desim.analysis import is_run_dir, load, report
-    from desim.errors import ScenarioError
+    from desim.analysis import flood_tree, is_run_dir, load, report
+    from desim.errors import RunFolderError
 
     if not is_run_dir(args.run_dir):
-        raise ScenarioError(str(args.run_dir), "", "a run folder with trace.parquet and "
-                            "summary.json")
-    print(report(load(args.run_dir)))
+        raise RunFolderError(str(args.run_dir), "", "a run folder with trace.parquet and "
+                             "summary.json")
+    run = load(args.run_dir)
+    print(report(run) if args.msg is None else flood_tree(run.trace, args.msg))
     return EXIT_OK
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from desim.errors import ScenarioError
+    from desim.runfolder import check_writable
+    from desim.sweeps.executors import check_address, tls_security
     from desim.sweeps.runner import run_sweep
     from desim.sweeps.spec import load_sweep
 
     if args.workers is not None and args.workers < 0:
         raise ScenarioError("--workers", "", "a number of processes >= 0", args.workers)
-    report = run_sweep(load_sweep(args.sweep), args.out, workers=args.workers,
+    security = tls_security(args.tls_ca_file, args.tls_cert, args.tls_key)
+    if args.scheduler is not None:
+        check_address(args.scheduler)
+        if args.scheduler.startswith("tls://") and security is None:
+            raise ScenarioError("--scheduler", "", "--tls-ca-file, --tls-cert and --tls-key "
+                                "with a tls:// address", args.scheduler)
+    sweep = load_sweep(args.sweep, _limits(args))
+    check_writable(args.out / sweep.name)
+    report = run_sweep(sweep, args.out, workers=args.workers,
                        scheduler=args.scheduler, keep_runs=args.keep_runs,
-                       flush_every=max(0.0, args.flush_every))
+                       flush_every=max(0.0, args.flush_every), security=security)
     print(report.line())
     for err, n in report.errors.most_common(5):
         print(f"  {n} run{'s' if n > 1 else ''} failed: {err}", file=sys.stderr)

@@ -146,8 +146,44 @@ class _Inline:
         self.result: Outcome | None = None
 
 
+def _die_with_parent(parent: int) -> None:
+    """Worker initialiser: end this worker when the sweep process that started it ends,
+    however it ends (``kill -9`` and the OOM killer included).
+
+    On Linux the kernel delivers SIGKILL when the parent exits (``prctl
+    PR_SET_PDEATHSIG``); everywhere a daemon thread also checks once a second
+    that the parent is still the one that started the worker.
+    """
+    import ctypes
+    import signal
+    import sys
+    import threading
+
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - no prctl: the thread remains
+            pass
+    if os.getppid() != parent:  # the parent died before the request took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="desim-parent-watch", daemon=True).start()
+
+
 class LocalExecutor:
     """Local worker processes (:class:`concurrent.futures.ProcessPoolExecutor`).
+
+    Workers are started fresh (the ``spawn`` method), so they inherit no open file
+    of the sweep process (not the results store's lock), and they die with the
+    sweep process (:func:`_die_with_parent`): a killed sweep leaves no worker
+    behind, and running it again resumes at once.
 
     Parameters
     ----------
@@ -156,9 +192,13 @@ class LocalExecutor:
     """
 
     def __init__(self, workers: int | None = None) -> None:
+        import multiprocessing
+
         self.workers = workers or os.cpu_count() or 1
         self.description = f"{self.workers} local process{'es' if self.workers > 1 else ''}"
-        self._pool = cf.ProcessPoolExecutor(self.workers)
+        self._pool = cf.ProcessPoolExecutor(
+            self.workers, mp_context=multiprocessing.get_context("spawn"),
+            initializer=_die_with_parent, initargs=(os.getpid(),))
 
     def submit(self, job: Job) -> cf.Future[Outcome]:
         return self._pool.submit(run_job, job)
@@ -174,24 +214,57 @@ class LocalExecutor:
         self._pool.shutdown(wait=True, cancel_futures=cancel)
 
 
+#: Address schemes a scheduler may be given with.
+SCHEMES = ("tcp", "tls")
+
+
+def check_address(address: str) -> str:
+    """A Dask scheduler address ``tcp://host:port`` or ``tls://host:port``, checked.
+
+    >>> check_address("tcp://127.0.0.1:8786")
+    'tcp://127.0.0.1:8786'
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``--scheduler`` and what was expected.
+    """
+    from desim.errors import ScenarioError
+
+    scheme, sep, rest = str(address).partition("://")
+    host, colon, port = rest.rpartition(":")
+    ok = (sep and scheme in SCHEMES and colon and host and port.isdigit()
+          and 0 < int(port) < 65536 and not any(c.isspace() for c in rest))
+    if not ok:
+        raise ScenarioError("--scheduler", "", "an address tcp://HOST:PORT or "
+                            "tls://HOST:PORT (with --tls-ca-file, --tls-cert, --tls-key)",
+                            address)
+    return address
+
+
 class DaskExecutor:
     """Jobs on a Dask distributed cluster.
 
-    Workers import ``desim`` and ``scenarios`` themselves: start them from an
-    environment where this package is installed (or on ``PYTHONPATH``).
+    Workers import ``desim`` themselves: start them from an environment where
+    this package is installed (or on ``PYTHONPATH``). A scheduler runs whatever
+    it is sent (the jobs travel pickled): connect only to schedulers you trust,
+    and across machines use ``tls://`` with a security configuration.
 
     Parameters
     ----------
     scheduler : str or dask.distributed.Client
-        A scheduler address (``tcp://host:port``) to connect to, or a client
-        to use (left open on close).
+        A scheduler address (``tcp://host:port`` or ``tls://host:port``) to
+        connect to, or a client to use (left open on close).
+    security : dask.distributed.Security, optional
+        TLS certificates for a ``tls://`` address.
     """
 
-    def __init__(self, scheduler: Any) -> None:
+    def __init__(self, scheduler: Any, security: Any = None) -> None:
         from dask.distributed import Client
 
         if isinstance(scheduler, str):
-            self.client = Client(scheduler, timeout=10)
+            check_address(scheduler)
+            self.client = Client(scheduler, timeout=10, security=security)
             self._own = True
         else:
             self.client = scheduler
@@ -222,7 +295,25 @@ class DaskExecutor:
             self.client.close()
 
 
-def make_executor(workers: int | None = None, scheduler: Any = None) -> Executor:
+def tls_security(ca_file: str | None, cert: str | None, key: str | None) -> Any:
+    """A :class:`dask.distributed.Security` for ``tls://`` from certificate files
+    (None when none is given)."""
+    if not (ca_file or cert or key):
+        return None
+    from dask.distributed import Security
+
+    from desim.errors import ScenarioError
+
+    for opt, path in (("--tls-ca-file", ca_file), ("--tls-cert", cert), ("--tls-key", key)):
+        if path is None or not Path(path).is_file():
+            raise ScenarioError(opt, "", "a readable certificate file (TLS needs "
+                                "--tls-ca-file, --tls-cert and --tls-key)", path or "missing")
+    return Security(tls_ca_file=ca_file, tls_client_cert=cert, tls_client_key=key,
+                    require_encryption=True)
+
+
+def make_executor(workers: int | None = None, scheduler: Any = None,
+                  security: Any = None) -> Executor:
     """The executor for ``--workers`` / ``--scheduler``.
 
     Parameters
@@ -231,9 +322,11 @@ def make_executor(workers: int | None = None, scheduler: Any = None) -> Executor
         Local processes (default CPU count); 0 runs the jobs in this process.
     scheduler : str or dask.distributed.Client, optional
         Run on Dask instead.
+    security : dask.distributed.Security, optional
+        For a ``tls://`` scheduler (:func:`tls_security`).
     """
     if scheduler is not None:
-        return DaskExecutor(scheduler)
+        return DaskExecutor(scheduler, security)
     if workers == 0:
         return InlineExecutor()
     return LocalExecutor(workers)

@@ -8,6 +8,7 @@ row has no error are skipped, failed runs are retried.
 
 from __future__ import annotations
 
+import itertools
 import os
 import sys
 import time
@@ -71,6 +72,7 @@ def run_sweep(
     keep_runs: bool = False,
     flush_every: float = 2.0,
     progress: bool | None = None,
+    security: Any = None,
 ) -> SweepReport:
     """Run the jobs of ``sweep`` that the results store does not hold yet.
 
@@ -93,6 +95,8 @@ def run_sweep(
         written (0: one part file per finished run).
     progress : bool, optional
         Show a progress bar on stderr (default: when stderr is a terminal).
+    security : dask.distributed.Security, optional
+        TLS for a ``tls://`` scheduler.
 
     Returns
     -------
@@ -109,21 +113,31 @@ def run_sweep(
     types = {k: arrow_type(v) for k, v in sweep.grid.items()}
     with ResultStore.open(folder, sweep.manifest(), types) as store:
         done = store.finished()
-        all_jobs = sweep.jobs(folder / "runs" if keep_runs else None)
-        jobs = [j for j in all_jobs if j.key not in done]
-        report = SweepReport(sweep.name, folder, len(all_jobs), len(all_jobs) - len(jobs))
-        if not jobs:
+        skipped = sum(1 for key in done if _in_sweep(sweep, key))
+        todo = (j for j in sweep.jobs(folder / "runs" if keep_runs else None)
+                if j.key not in done)
+        report = SweepReport(sweep.name, folder, sweep.n_jobs, skipped)
+        left = sweep.n_jobs - skipped
+        if left <= 0:
             return report
-        exe = executor or _connect(workers, scheduler)
+        exe = executor or _connect(workers, scheduler, security)
         report.executor = exe.description
-        bar = _Progress(sys.stderr.isatty() if progress is None else progress, len(jobs),
+        bar = _Progress(sys.stderr.isatty() if progress is None else progress, left,
                         f"{sweep.name} ({exe.description})")
-        handles = {exe.submit(j): j for j in jobs}
-        pending = set(handles)
+        handles: dict[Any, Any] = {}
+        pending: set[Any] = set()
+
+        def refill() -> None:  # jobs are made and submitted as others finish
+            for job in itertools.islice(todo, max(0, IN_FLIGHT - len(pending))):
+                h = exe.submit(job)
+                handles[h] = job
+                pending.add(h)
+
         buffer: list[dict[str, Any]] = []
         last = time.monotonic()
         seen_ok = False
         try:
+            refill()
             while pending:
                 timeout = max(0.0, flush_every - (time.monotonic() - last)) if buffer else None
                 for h in exe.wait(pending, timeout):
@@ -148,6 +162,7 @@ def run_sweep(
                         report.errors[row["error"]] += 1
                     buffer.append(row)
                     bar.advance(row["error"] is not None)
+                refill()
                 if buffer and time.monotonic() - last >= flush_every:
                     store.append(buffer)
                     buffer, last = [], time.monotonic()
@@ -159,9 +174,21 @@ def run_sweep(
     return report
 
 
-def _connect(workers: int | None, scheduler: Any) -> Executor:
+#: Jobs submitted ahead of the ones running: enough to keep every worker busy, few
+#: enough that a sweep of a million runs holds only these in memory.
+IN_FLIGHT = 256
+
+
+def _in_sweep(sweep: Sweep, key: tuple[Any, ...]) -> bool:
+    """Whether a stored run's key (grid values..., seed) is one of this sweep's runs."""
+    *values, seed = key
+    return seed in sweep.seeds and len(values) == len(sweep.grid) and all(
+        v in allowed for v, allowed in zip(values, sweep.grid.values(), strict=True))
+
+
+def _connect(workers: int | None, scheduler: Any, security: Any = None) -> Executor:
     try:
-        return make_executor(workers, scheduler)
+        return make_executor(workers, scheduler, security)
     except (OSError, TimeoutError) as exc:
         raise ScenarioError("--scheduler", "", f"a reachable Dask scheduler ({exc})",
                             scheduler) from None

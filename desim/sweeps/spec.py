@@ -25,11 +25,15 @@ from __future__ import annotations
 import itertools
 import math
 import tomllib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from desim.errors import ScenarioError
+from desim.errors import PlanError, ScenarioError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from desim.scenarios.budget import Limits
 
 #: Store columns that are not grid keys or metrics; a metric may not take these names.
 RESERVED = ("sweep", "seed", "wall_time_s", "error", "version")
@@ -81,7 +85,8 @@ class Sweep:
         The scenario file (resolved against the sweep file's folder).
     document : dict
         The scenario file, parsed.
-    seeds : tuple of int
+    seeds : sequence of int
+        A ``range`` for ``seeds = N``, else the tuple given.
     metrics : tuple of str
     grid : dict of str to tuple
         Override key -> values, in file order.
@@ -94,7 +99,7 @@ class Sweep:
     name: str
     scenario_path: Path
     document: dict[str, Any] = field(repr=False)
-    seeds: tuple[int, ...]
+    seeds: range | tuple[int, ...]
     metrics: tuple[str, ...]
     grid: dict[str, tuple[Any, ...]]
     units: dict[str, str]
@@ -104,28 +109,37 @@ class Sweep:
         """The grid keys (store columns), in file order."""
         return tuple(self.grid)
 
-    def points(self) -> list[dict[str, Any]]:
-        """Every grid point (one ``{key: value}`` dict each); ``[{}]`` without a grid."""
-        return [dict(zip(self.grid, values, strict=True))
-                for values in itertools.product(*self.grid.values())]
+    @property
+    def n_points(self) -> int:
+        """Number of grid points (1 without a grid)."""
+        return math.prod(len(v) for v in self.grid.values())
 
-    def jobs(self, runs_dir: str | Path | None = None) -> list[Job]:
-        """Every (grid point, seed) job, points outermost.
+    @property
+    def n_jobs(self) -> int:
+        """Number of (grid point, seed) runs."""
+        return self.n_points * len(self.seeds)
+
+    def points(self) -> Iterator[dict[str, Any]]:
+        """Every grid point (one ``{key: value}`` dict each; one ``{}`` without a grid),
+        generated as needed."""
+        for values in itertools.product(*self.grid.values()):
+            yield dict(zip(self.grid, values, strict=True))
+
+    def jobs(self, runs_dir: str | Path | None = None) -> Iterator[Job]:
+        """Every (grid point, seed) job, points outermost, generated as needed.
 
         Parameters
         ----------
         runs_dir : path-like, optional
             When given, each job writes its run folder under it.
         """
-        out = []
         for point in self.points():
             for seed in self.seeds:
                 run_dir = None
                 if runs_dir is not None:
                     run_dir = str(Path(runs_dir) / run_folder_name(point, seed))
-                out.append(Job(self.name, point, seed, self.document, str(self.scenario_path),
-                               str(self.scenario_path), self.metrics, run_dir))
-        return out
+                yield Job(self.name, point, seed, self.document, str(self.scenario_path),
+                          str(self.scenario_path), self.metrics, run_dir)
 
     def manifest(self) -> dict[str, Any]:
         """What the results folder records about the sweep (``sweep.json``)."""
@@ -140,13 +154,21 @@ def run_folder_name(point: dict[str, Any], seed: int) -> str:
     return ",".join(parts).replace("/", "_").replace("\\", "_")
 
 
-def load_sweep(path: str | Path) -> Sweep:
+#: Most runs one sweep may hold (``sweep.seeds`` times the grid points).
+MAX_RUNS = 1_000_000
+#: Most grid points (each is loaded and validated before anything runs).
+MAX_POINTS = 10_000
+
+
+def load_sweep(path: str | Path, limits: Limits | None = None) -> Sweep:
     """Read and validate a sweep file, including every grid point.
 
     Parameters
     ----------
     path : path-like
         A TOML sweep file.
+    limits : desim.scenarios.budget.Limits, optional
+        What one run, and the whole sweep, may plan for (default limits).
 
     Returns
     -------
@@ -157,6 +179,10 @@ def load_sweep(path: str | Path) -> Sweep:
     ScenarioError
         On an unreadable file, an unknown or mistyped ``[sweep]`` key, an empty
         or duplicated list, or a grid value that the scenario refuses.
+    PlanError
+        When the sweep holds more than :data:`MAX_RUNS` runs or
+        :data:`MAX_POINTS` grid points, or a run or the sweep as a whole plans
+        for more memory or work than ``limits``.
     """
     p = Path(path)
     src = str(path)
@@ -187,9 +213,18 @@ def load_sweep(path: str | Path) -> Sweep:
     seeds = _seeds(head.get("seeds", ScenarioError._MISSING), src)
     grid = _grid(doc.get("grid", {}), src)
     metrics = _metrics(head.get("metrics", ScenarioError._MISSING), src, grid)
+    n_points = math.prod(len(v) for v in grid.values())
+    if n_points > MAX_POINTS:
+        raise PlanError(src, "grid", f"at most {MAX_POINTS} grid points (this grid has "
+                        f"{n_points:.3g}: every point is validated before a run)",
+                        ScenarioError._MISSING)
+    if n_points * len(seeds) > MAX_RUNS:
+        raise PlanError(src, "sweep.seeds", f"at most {MAX_RUNS} runs in one sweep (this one "
+                        f"has {n_points * len(seeds):.3g}: {n_points} grid points x "
+                        f"{len(seeds)} seeds)", head.get("seeds"))
     scenario_path = p.parent / scen
     document = _scenario(scenario_path, scen, src)
-    units = _check_points(document, scenario_path, grid, seeds, src)
+    units = _check_points(document, scenario_path, grid, seeds, src, limits)
     return Sweep(p, src, name, scenario_path, document, seeds, metrics, grid, units)
 
 
@@ -201,7 +236,7 @@ def _name(head: dict[str, Any], src: str, p: Path) -> str:
     return name
 
 
-def _seeds(v: Any, src: str) -> tuple[int, ...]:
+def _seeds(v: Any, src: str) -> range | tuple[int, ...]:
     key = "sweep.seeds"
     expect = "a positive integer N (seeds 1..N) or a non-empty list of distinct integers >= 0"
     if v is ScenarioError._MISSING:
@@ -209,7 +244,7 @@ def _seeds(v: Any, src: str) -> tuple[int, ...]:
     if _is_int(v):
         if v < 1:
             raise ScenarioError(src, key, expect, v)
-        return tuple(range(1, v + 1))
+        return range(1, v + 1)  # lazy: len(), min(), max() and iteration, no list
     if not isinstance(v, list) or not v or not all(_is_int(s) and s >= 0 for s in v):
         raise ScenarioError(src, key, expect, v)
     dup = _first_duplicate(v)
@@ -277,18 +312,29 @@ def _scenario(path: Path, given: str, src: str) -> dict[str, Any]:
 
 
 def _check_points(document: dict[str, Any], path: Path, grid: dict[str, tuple[Any, ...]],
-                  seeds: tuple[int, ...], src: str) -> dict[str, str]:
+                  seeds: range | tuple[int, ...], src: str,
+                  limits: Limits | None = None) -> dict[str, str]:
     """Load every grid point (with the first seed, and the first point with every
-    seed's extremes) so a bad value stops the sweep before any run; return the units."""
+    seed's extremes) so a bad value stops the sweep before any run, check each run's
+    and the sweep's plan against ``limits``; return the units."""
+    from desim.scenarios import budget
     from desim.scenarios.loader import load_document
 
-    points = [dict(zip(grid, vs, strict=True)) for vs in itertools.product(*grid.values())]
-    checks = [(pt, seeds[0]) for pt in points] + [(points[0], min(seeds)), (points[0], max(seeds))]
+    limits = limits or budget.Limits()
+    points = (dict(zip(grid, vs, strict=True)) for vs in itertools.product(*grid.values()))
+    first = dict(zip(grid, (v[0] for v in grid.values()), strict=True))
+    checks = itertools.chain(((pt, seeds[0]) for pt in points),
+                             [(first, min(seeds)), (first, max(seeds))])
     sc = None
+    total = 0.0
     for point, seed in checks:
         try:
             sc = load_document(document, str(path), path=path,
                                overrides={**point, "scenario.seed": seed})
+            est = budget.check(sc, limits)
+        except PlanError as exc:
+            raise PlanError(src, f"grid.{exc.key}" if exc.key in point else exc.key,
+                            exc.expected, point.get(exc.key, exc.value)) from None
         except ScenarioError as exc:
             if exc.key in point:
                 raise ScenarioError(src, f"grid.{exc.key}", exc.expected,
@@ -296,13 +342,19 @@ def _check_points(document: dict[str, Any], path: Path, grid: dict[str, tuple[An
             shown = ", ".join(f"{k} = {v!r}" for k, v in point.items())
             raise ScenarioError(src, "", f"[grid] points that make valid scenarios; at "
                                 f"{shown or 'the scenario as written'}: {exc}") from None
+        if seed == seeds[0]:
+            total += est.work * len(seeds)
+    if total > limits.work:
+        raise PlanError(src, "sweep.seeds", f"a sweep of bounded work: its runs would take "
+                        f"about {total:.3g} UAV-ticks, the limit is {limits.work:.3g} "
+                        "(--max-work raises it)", len(seeds))
     assert sc is not None
     unit = sc.given.get("units", {}).get("length", "m")
     units = {}
     for k in grid:
         sec, _, name = k.partition(".")
-        f = sc.kind.schema[sec].fields[name]
-        units[k] = _FIELD_UNITS.get(f.kind, "").format(unit)
+        f = sc.kind.schema[sec].fields.get(name)  # None: a strategy's declared parameter
+        units[k] = _FIELD_UNITS.get(f.kind, "").format(unit) if f is not None else ""
     return units
 
 

@@ -60,10 +60,16 @@ def read_manifest(folder: str | os.PathLike[str]) -> dict[str, Any]:
     """
     path = Path(folder) / MANIFEST
     try:
-        return json.loads(path.read_text())
+        manifest = json.loads(path.read_text())
     except (OSError, ValueError):
         raise ScenarioError(str(folder), "", f"a sweep results folder (with {MANIFEST}; "
                             "made by desim sweep)") from None
+    ok = (isinstance(manifest, dict) and isinstance(manifest.get("sweep"), str)
+          and all(isinstance(manifest.get(k), list) for k in ("grid", "metrics")))
+    if not ok:
+        raise ScenarioError(str(path), "", "the manifest desim sweep writes (sweep, grid, "
+                            "metrics)")
+    return manifest
 
 
 def read_results(folder: str | os.PathLike[str], *, history: bool = False) -> pd.DataFrame:
