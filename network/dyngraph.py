@@ -1,4 +1,5 @@
-"""The time-varying radio graph, kept as a change log (Section 5.1.1, 5.2).
+"""The time-varying radio graph: a networkx graph kept current, and its change log
+(Section 5.1.1, 5.2).
 
 At every fleet tick :meth:`DynamicGraph.update` computes the link set of the
 UAVs whose radio works (flying, not failed) -- the unit-disk graph of the
@@ -6,11 +7,16 @@ tick's positions, found with :func:`desim.network.links.fleet_link_keys` -- and
 appends only the differences to the previous tick: one record ``(t, link,
 up)`` per link that came up or went down, and one ``(t, uav, up)`` per UAV
 that joined or left. Memory grows with the number of changes, not of ticks.
-The graph between two ticks is the one of the earlier tick.
+The same events keep :attr:`DynamicGraph.now`, a :class:`networkx.Graph` of
+the current links, up to date (``add_edges_from`` / ``remove_edges_from`` of
+the changes, which are few), and the invariance monitor checks each flood's
+relay tree on it (:mod:`desim.network.monitor`). The graph between two ticks
+is the one of the earlier tick.
 
-:meth:`DynamicGraph.graph_at` replays the log to give the
-:class:`networkx.Graph` at any time. In global mode every pair of nodes is
-linked: only node changes are logged and edges are implied.
+:meth:`DynamicGraph.graph_at` replays the log to give the graph at any time.
+In global mode every pair of nodes is linked: only node changes are logged,
+and :attr:`DynamicGraph.now` holds the nodes with their edges implied
+(:meth:`DynamicGraph.linked`).
 """
 
 from __future__ import annotations
@@ -146,6 +152,8 @@ class DynamicGraph:
         self._ids = np.empty(0, dtype=np.int64)
         self._keys = np.empty(0, dtype=np.int64)
         self._nodes: tuple[Any, np.ndarray, np.ndarray] | None = None
+        #: The links now (nodes: UAV ids with a working radio), kept from the changes.
+        self.now = nx.Graph()
 
     def _radio_nodes(self) -> tuple[np.ndarray, np.ndarray]:
         """Slots and ids of the UAVs whose radio works, in ascending id order."""
@@ -188,6 +196,10 @@ class DynamicGraph:
             left = np.setdiff1d(old_ids, ids, assume_unique=True)
         self.nodes.append(t, left, False)
         self.nodes.append(t, joined, True)
+        if len(left):
+            self.now.remove_nodes_from(left.tolist())  # and their links
+        if len(joined):
+            self.now.add_nodes_from(joined.tolist())
         if self.limited:
             f = self.fleet
             keys = fleet_link_keys(f.pos, f.vel, t - f.t_tick, live, ids, self.comm_range)
@@ -198,6 +210,11 @@ class DynamicGraph:
             self.edges.append(t, down, False)
             self.edges.append(t, up, True)
             self._keys = keys
+            if len(down):
+                self.now.remove_edges_from(zip(*(a.tolist() for a in split_key(down)),
+                                               strict=True))
+            if len(up):
+                self.now.add_edges_from(zip(*(a.tolist() for a in split_key(up)), strict=True))
         else:
             up = np.empty(0, dtype=np.int64)
             if len(left):
@@ -212,6 +229,12 @@ class DynamicGraph:
         return up, down
 
     # -- queries -----------------------------------------------------------
+    def linked(self, u: int, v: int) -> bool:
+        """Whether ``u`` and ``v`` are linked now (at the last update)."""
+        if self.limited:
+            return self.now.has_edge(u, v)
+        return u != v and self.now.has_node(u) and self.now.has_node(v)
+
     def nodes_at(self, t: float) -> np.ndarray:
         """UAV ids with a working radio at time ``t`` (s), ascending."""
         return self.nodes.state_at(t)

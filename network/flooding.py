@@ -2,7 +2,8 @@
 
 Section 5.2.1 and 5.2.2. A UAV broadcasts a message at ``t0``; each copy
 reaches the transmitter's neighbours ``hop_delay`` s later, so the copy that
-has made ``h`` hops arrives at exactly ``t0 + h * hop_delay``. A copy carries
+has made ``h`` hops arrives at exactly ``t0 + h * hop_delay`` (on the 1 ns grid of
+:func:`desim.network.timing.on_grid`, as is the go-ahead time it is compared with). A copy carries
 ``hops_left``, the hops it may still make after this transmission: the
 origin's copy has ``hmax - 1`` (the thesis' counter ``H`` starts at
 ``H_max`` and a copy heard with ``H = 0`` is not re-broadcast; here the
@@ -41,6 +42,7 @@ import simpy
 from desim.network.channel import Channel, Reception
 from desim.network.messages import Delivery, Message
 from desim.network.relaylog import RelayLog
+from desim.network.timing import arrival, deadline
 from desim.trace import encode
 
 
@@ -56,7 +58,7 @@ class Flood:
         self.mtype = message.mtype
         self.t0 = t0
         self.hmax = hmax
-        self.go_ahead = float(message.go_ahead)
+        self.go_ahead = deadline(float(message.go_ahead))  # on the time grid
 
 
 _LATE = encode({"reason": "ttl", "after_go_ahead": True})
@@ -186,7 +188,7 @@ class Flooding:
             raise ValueError(f"UAV {uav} cannot broadcast a message of UAV {message.origin}")
         slot = self.fleet.slot(uav)
         go_ahead = float(message.go_ahead)
-        if not math.isfinite(go_ahead) or go_ahead < t:
+        if not math.isfinite(go_ahead) or deadline(go_ahead) < t:
             raise ValueError(f"go_ahead must be finite and >= now ({t} s), got {go_ahead}")
         h = int(hmax if hmax is not None else message.hmax if message.hmax is not None
                 else self.hmax)
@@ -198,10 +200,10 @@ class Flooding:
         self._next_msg += 1
         self.n_messages += 1
         flood = Flood(msg, message, t, h)
-        self.log.open(msg, go_ahead).add(uav)
+        self.log.open(msg, flood.go_ahead).add(uav)
         if self.monitor is not None:
             self.monitor.open(flood)
-        self.channel.transmit(slot, Copy(flood, uav, 1), t + 1 * self.hop_delay)
+        self.channel.transmit(slot, Copy(flood, uav, 1), arrival(t, t + 1 * self.hop_delay))
         return msg
 
     # -- relay decisions -----------------------------------------------------
@@ -253,7 +255,7 @@ class Flooding:
                 hop = copy.hop + 1
                 relays.append(slot)
                 relay_copies.append(Copy(flood, uid, hop))
-                arrivals.append(flood.t0 + hop * self.hop_delay)
+                arrivals.append(arrival(t, flood.t0 + hop * self.hop_delay))
             else:
                 add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _TTL))
                 drops["ttl"] += 1

@@ -20,6 +20,9 @@ message                   thesis form                                 ``mtype``
 :class:`Decision`         ``<U_i, C(U_i, T_j), tau_G, H>``            ``decision``
 :class:`TargetUpdate`     tracker's periodic position (5.4.3)         ``target_update``
 :class:`DirectedSearch`   target seen by a busy UAV (5.5.2)           ``directed_search``
+:class:`Ack`              a member acknowledges a decision (not in    ``ack``
+                          the thesis: ``coalition.confirm``)
+:class:`Confirm`          the leader confirms or cancels (idem)       ``confirm``
 ========================  ==========================================  ===================
 """
 
@@ -107,6 +110,8 @@ class Proposal(Message):
     eta : float, s
         ``tau_Uk``: earliest time of arrival at the target from the member's
         go-ahead location (Section 5.3).
+    request : int
+        The ``msg`` id of the request this answers (-1: none given).
     """
 
     mtype: ClassVar[str] = "proposal"
@@ -114,6 +119,7 @@ class Proposal(Message):
     target: int
     resources: Vector = ()
     eta: float = float("inf")
+    request: int = -1
 
     @property
     def member(self) -> int:
@@ -136,12 +142,15 @@ class Decision(Message):
         The coalition ``C(U_i, T_j)``.
     coalition_time : float, s, optional
         Strike time for a simultaneous strike, when one is planned.
+    request : int
+        The ``msg`` id of the request it decides (-1: none given).
     """
 
     mtype: ClassVar[str] = "decision"
     target: int
     members: tuple[int, ...] = ()
     coalition_time: float | None = None
+    request: int = -1
 
     @property
     def leader(self) -> int:
@@ -186,9 +195,53 @@ class DirectedSearch(Message):
     t_obs: float = 0.0
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Ack(Message):
+    """A member's acknowledgement of a decision that names it (``coalition.confirm``).
+
+    ``origin`` is the member. Not in the thesis: the confirmation round of
+    docs/COALITION.md, "Confirmed coalitions".
+
+    Parameters
+    ----------
+    leader : int
+    target : int
+    request : int
+        The ``msg`` id of the request the decision answered.
+    """
+
+    mtype: ClassVar[str] = "ack"
+    leader: int
+    target: int
+    request: int = -1
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Confirm(Message):
+    """The leader's final word after the acknowledgements (``coalition.confirm``).
+
+    ``members`` is the coalition that strikes (every member acknowledged);
+    empty: the coalition is cancelled.
+
+    Parameters
+    ----------
+    target : int
+    members : tuple of int
+    coalition_time : float, s, optional
+    request : int
+    """
+
+    mtype: ClassVar[str] = "confirm"
+    target: int
+    members: tuple[int, ...] = ()
+    coalition_time: float | None = None
+    request: int = -1
+
+
 #: Message classes by ``mtype``.
 MESSAGE_TYPES: dict[str, type[Message]] = {
-    cls.mtype: cls for cls in (Request, Proposal, Decision, TargetUpdate, DirectedSearch)
+    cls.mtype: cls for cls in (Request, Proposal, Decision, TargetUpdate, DirectedSearch, Ack,
+                               Confirm)
 }
 
 
@@ -241,6 +294,8 @@ class Delivery:
 
 __all__ = [
     "MESSAGE_TYPES",
+    "Ack",
+    "Confirm",
     "Decision",
     "Delivery",
     "DirectedSearch",

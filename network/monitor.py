@@ -3,26 +3,32 @@
 Section 5.2.2 forms coalitions over a sub-network predicted to be invariant
 until the go-ahead time ``tau_G``: a UAV accepts a message only from a UAV it
 expects to stay within range of. The prediction extrapolates straight-line
-motion; a UAV that turns, or fails, can break it. The monitor records, per
-flood, every link a copy was accepted over (the flood's sub-network) and, at
-each fleet tick, compares them with the links the dynamic graph saw go down:
-a watched link that goes down between its use and the go-ahead time is traced
-as ``invariance_violation`` (``uav`` = receiver, ``other`` = the UAV it heard
-the message from), once per flood and link. No copy crosses a link that is
-down (the channel drops it, reason ``out_of_range``), so the message is lost
-on that link from then on.
+motion; a UAV that turns, or fails, can break it.
 
-Watches are forgotten at the go-ahead time, so memory is bounded by the
-floods still in progress.
+The monitor keeps, per flood, its relay tree as a :class:`networkx.Graph`:
+an edge ``sender - receiver`` for every copy accepted (attributes ``sender``,
+``receiver``, ``t_used``). At each fleet tick the dynamic graph
+(:class:`~desim.network.dyngraph.DynamicGraph`) applies the link changes to
+its current :class:`networkx.Graph` and hands over the links that went down;
+every tree edge among them that the current graph no longer holds, used
+before and broken by the go-ahead time, is traced as ``invariance_violation``
+(``uav`` = receiver, ``other`` = the UAV it heard the message from), once per
+flood and link. No copy crosses a link that is down (the channel drops it,
+reason ``out_of_range``), so the message is lost on that link from then on.
+
+Trees are forgotten at the go-ahead time, so memory is bounded by the floods
+still in progress.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+import networkx as nx
 import numpy as np
 import simpy
 
+from desim.network.links import split_key
 from desim.network.timing import LATE, call_at
 
 
@@ -43,88 +49,104 @@ class Violation:
 
 
 class InvarianceMonitor:
-    """Watches the links of running floods until their go-ahead times.
+    """Watches the relay trees of running floods until their go-ahead times.
 
     Parameters
     ----------
     env : simpy.Environment
+    graph : desim.network.dyngraph.DynamicGraph, optional
+        Whose current graph (``graph.linked``) confirms that a link is down;
+        without it, the links reported down are taken as they are.
     trace : desim.trace.Trace, optional
     """
 
-    def __init__(self, env: simpy.Environment, trace: Any = None) -> None:
+    def __init__(self, env: simpy.Environment, graph: Any = None, trace: Any = None) -> None:
         self.env = env
+        self.graph = graph
         self.trace = trace
-        # link key -> [(flood, sender, receiver, t_used)]
-        self._links: dict[int, list[tuple[Any, int, int, float]]] = {}
-        # msg -> link keys it uses
-        self._by_msg: dict[int, list[int]] = {}
+        #: msg -> (flood, relay tree)
+        self.trees: dict[int, tuple[Any, nx.Graph]] = {}
+        # link (u < v) -> floods whose trees hold it, in the order of use
+        self._floods_of: dict[tuple[int, int], list[int]] = {}
         #: Every violation seen, in order.
         self.violations: list[Violation] = []
 
     def open(self, flood: Any) -> None:
         """Start watching ``flood`` (needs ``msg``, ``origin``, ``mtype``, ``go_ahead``)."""
         msg = flood.msg
-        self._by_msg[msg] = []
+        self.trees[msg] = (flood, nx.Graph())
         call_at(self.env, flood.go_ahead, lambda _ev: self._close(msg), priority=LATE)
 
     def watch(self, flood: Any, sender: int, receiver: int, t: float) -> None:
         """Record that ``receiver`` accepted ``flood`` from ``sender`` at ``t`` (s)."""
-        keys = self._by_msg.get(flood.msg)
-        if keys is None:
+        entry = self.trees.get(flood.msg)
+        if entry is None:
             return
-        key = (sender << 32) | receiver if sender < receiver else (receiver << 32) | sender
-        self._links.setdefault(key, []).append((flood, sender, receiver, t))
-        keys.append(key)
+        entry[1].add_edge(sender, receiver, sender=sender, receiver=receiver, t_used=t)
+        self._floods_of.setdefault(_link(sender, receiver), []).append(flood.msg)
+
+    def tree(self, msg: int) -> nx.Graph | None:
+        """The relay tree of a running flood (None once its go-ahead time has passed)."""
+        entry = self.trees.get(msg)
+        return None if entry is None else entry[1]
 
     def _close(self, msg: int) -> None:
-        for key in self._by_msg.pop(msg, ()):
-            entries = self._links.get(key)
-            if entries is None:
+        entry = self.trees.pop(msg, None)
+        if entry is None:
+            return
+        for u, v in entry[1].edges:
+            link = _link(u, v)
+            floods = self._floods_of.get(link)
+            if floods is None:
                 continue
-            entries = [e for e in entries if e[0].msg != msg]
-            if entries:
-                self._links[key] = entries
+            floods = [m for m in floods if m != msg]
+            if floods:
+                self._floods_of[link] = floods
             else:
-                del self._links[key]
+                del self._floods_of[link]
 
     def check(self, t: float, down: np.ndarray) -> list[Violation]:
-        """Report the watched links among ``down`` (link keys that went down at ``t``).
-
-        Parameters
-        ----------
-        t : float, s
-            Tick time.
-        down : ndarray of int64
-            Keys (:func:`desim.network.links.link_key`) of links down since the last tick.
+        """Report the tree edges among the links ``down`` (keys of
+        :func:`desim.network.links.link_key`, down since the last tick) that the
+        current graph no longer holds.
 
         Returns
         -------
         list of Violation
-            New violations, ordered by link key, then by use.
+            New violations, ordered by link, then by use.
         """
         found: list[Violation] = []
-        if not self._links:
+        if not self._floods_of or len(down) == 0:
             return found
-        for key in np.sort(np.asarray(down, dtype=np.int64)).tolist():
-            entries = self._links.pop(key, None)
-            if entries is None:
+        us, vs = split_key(np.sort(np.asarray(down, dtype=np.int64)))
+        graph = self.graph
+        for u, v in zip(us.tolist(), vs.tolist(), strict=True):
+            floods = self._floods_of.pop((u, v), None)
+            if floods is None or (graph is not None and graph.linked(u, v)):
                 continue
-            for flood, sender, receiver, t_used in entries:
-                if t_used <= t <= flood.go_ahead:
-                    found.append(Violation(t, flood, sender, receiver, t_used))
+            for msg in floods:
+                flood, tree = self.trees[msg]
+                edge = tree.edges[u, v]
+                if edge["t_used"] <= t <= flood.go_ahead:
+                    found.append(Violation(t, flood, edge["sender"], edge["receiver"],
+                                           edge["t_used"]))
         tr = self.trace
         if tr is not None:
-            for v in found:
-                tr.event(t, "invariance_violation", uav=v.receiver, other=v.sender, msg=v.msg,
-                         origin=v.origin, mtype=v.mtype,
-                         data={"t_used": v.t_used, "go_ahead": v.go_ahead})
+            for x in found:
+                tr.event(t, "invariance_violation", uav=x.receiver, other=x.sender, msg=x.msg,
+                         origin=x.origin, mtype=x.mtype,
+                         data={"t_used": x.t_used, "go_ahead": x.go_ahead})
         self.violations.extend(found)
         return found
 
     @property
     def n_watched(self) -> int:
         """Number of (flood, link) pairs being watched."""
-        return sum(len(e) for e in self._links.values())
+        return sum(len(f) for f in self._floods_of.values())
+
+
+def _link(u: int, v: int) -> tuple[int, int]:
+    return (u, v) if u < v else (v, u)
 
 
 __all__ = ["InvarianceMonitor", "Violation"]

@@ -102,7 +102,7 @@ class Radio:
         self.channel = Channel(env, fleet, comm_range=comm_range, mode=mode, faults=self.faults,
                                trace=copies)
         self.graph = DynamicGraph(fleet, comm_range=comm_range, mode=mode)
-        self.monitor = InvarianceMonitor(env, trace=trace)
+        self.monitor = InvarianceMonitor(env, graph=self.graph, trace=trace)
         self.log = RelayLog(env)
         self.flooding = Flooding(env, self.channel, hmax=hmax, hop_delay=hop_delay, log=self.log,
                                  monitor=self.monitor, trace=copies)

@@ -6,9 +6,19 @@ point), so the network computes every arrival time from the flood's start
 (``t0 + h * hop_delay``, Section 5.2.1) and asks for the delay that lands on
 exactly that float.
 
+Deadlines and arrivals are also put on a grid of :data:`GRID` (1 ns) with
+:func:`on_grid`, so that two times that are equal as sums of the protocol's
+delays are equal as floats. Without it a decision sent at
+``(t0 + 2 hmax hop_delay + window) + decide`` and arriving ``hmax`` hops later
+lands one ulp after ``tau_G = t0 + 3 hmax hop_delay + window + decide``, and
+the farthest member, due to hear it exactly at its go-ahead time, finds it
+stale (a coalition then strikes without it).
+
 Events scheduled with priority :data:`LATE` run after every ordinary event of
 the same instant; the network uses it to forget relay-log entries *at* the
 go-ahead time, after all copies arriving at that instant were handled.
+:data:`LAST` runs after those, and after the ordinary events they schedule for
+the same instant.
 """
 
 from __future__ import annotations
@@ -22,6 +32,28 @@ from simpy.events import URGENT, Event, EventPriority
 
 #: Priority of bookkeeping that must follow every ordinary event of an instant.
 LATE: EventPriority = EventPriority(2)
+
+#: Priority of what must follow even the :data:`LATE` events of an instant, and the
+#: ordinary events these schedule for the same instant (a message sent by a
+#: :data:`LATE` event over links with no hop delay).
+LAST: EventPriority = EventPriority(3)
+
+#: Resolution of protocol times, s.
+GRID = 1e-9
+_PER_S = 1e9  # 1 / GRID, exact in binary
+
+
+def on_grid(t: float) -> float:
+    """``t`` rounded to the nearest multiple of :data:`GRID` (1 ns).
+
+    Examples
+    --------
+    >>> 0.1 + 0.2 == 0.3, on_grid(0.1 + 0.2) == on_grid(0.3)
+    (False, True)
+    """
+    if not math.isfinite(t):
+        return t
+    return round(t * _PER_S) / _PER_S
 
 
 def exact_delay(now: float, t: float) -> float:
@@ -68,6 +100,19 @@ class _Scheduled(Event):
         env.schedule(self, priority, delay)
 
 
+def deadline(t: float) -> float:
+    """A deadline ``t`` (s): its grid point plus 0.4 of a grid step, never earlier
+    than ``t``. Every time that equals ``t`` up to rounding -- an arrival on the grid
+    (:func:`arrival`), or a sum of the same delays taken in another order, a few ulps
+    off -- is at or before it; no time half a step later is."""
+    return max(t, on_grid(t) + 0.4 * GRID)
+
+
+def arrival(now: float, t: float) -> float:
+    """An arrival due at ``t`` (s) on the grid, never before ``now``."""
+    return max(now, on_grid(t))
+
+
 def call_at(
     env: simpy.Environment,
     t: float,
@@ -88,7 +133,8 @@ def call_at(
     value : object, optional
     priority : EventPriority, optional
         ``None`` for an ordinary timeout; :data:`LATE` to run after all ordinary
-        events of that instant; ``simpy.events.URGENT`` to run before them.
+        events of that instant; :data:`LAST` after those too;
+        ``simpy.events.URGENT`` to run before them.
 
     Returns
     -------
@@ -100,4 +146,6 @@ def call_at(
     return ev
 
 
-__all__ = ["LATE", "URGENT", "call_at", "exact_delay"]
+__all__ = [
+    "GRID", "LAST", "LATE", "URGENT", "arrival", "call_at", "deadline", "exact_delay", "on_grid",
+]

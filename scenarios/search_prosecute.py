@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 from typing import Any
 
 import numpy as np
 
 from desim.agents.behaviours.avoidance import Avoidance
-from desim.agents.coalition import ALGORITHMS
+from desim.agents.coalition import ALGORITHMS, solve_global
 from desim.agents.mission.prosecution import Prosecution
 from desim.agents.mission.protocol import Mission, Timing
 from desim.agents.mission.search import RandomSearch
@@ -18,6 +19,7 @@ from desim.agents.vehicles import Kinematic2D
 from desim.errors import ScenarioError
 from desim.metrics import NearMissMonitor
 from desim.network.radio import Radio
+from desim.scenarios import budget
 from desim.scenarios.common import (
     BEHAVIOURS_SLOT,
     TRACE,
@@ -73,6 +75,11 @@ SCHEMA = {
                                "targets plans the whole mission at once (4.4)"),
         "pso_iterations": Field("int", 5000, positive=True,
                                 doc="iterations of the global PSO (Algorithm 4.4)"),
+        "confirm": Field("bool", False,
+                         doc="members acknowledge the decision and the leader confirms, "
+                             "re-plans or cancels before the go-ahead, and members strike "
+                             "only when the coalition is assembled (not the thesis' "
+                             "protocol; docs/COALITION.md)"),
     }),
     "uav": Section(
         {
@@ -183,6 +190,30 @@ def _validate(c: Checked, src: str) -> None:
                 raise ScenarioError(src, f"{name}[{k}].id",
                                     f"an id not used by {name}[{seen[item['id']]}]", item["id"])
             seen[item["id"]] = k
+    if not random_mode:  # one resource type count for every vector (4.1)
+        lengths = [(f"uavs[{k}].resources", u["resources"]) for k, u in enumerate(g["uavs"])]
+        lengths += [(f"targets[{k}].requires", t["requires"])
+                    for k, t in enumerate(g["targets"])]
+        key0, first = lengths[0]
+        for key, vec in lengths:
+            if not vec:
+                raise ScenarioError(src, key, "a list of at least one quantity per resource "
+                                    "type", vec)
+            if len(vec) != len(first):
+                raise ScenarioError(src, key, f"{len(first)} quantities, one per resource type "
+                                    f"(as {key0})", vec)
+        for k, t in enumerate(g["targets"]):
+            if not sum(t["requires"]) > 0:
+                raise ScenarioError(src, f"targets[{k}].requires",
+                                    "a requirement with some quantity above 0", t["requires"])
+    if (rnd["speed_min"] is not None and rnd["speed_max"] is not None
+            and rnd["speed_min"] > rnd["speed_max"]):
+        raise ScenarioError(src, "random.speed_min", f"at most random.speed_max "
+                            f"({rnd['speed_max']:g})", rnd["speed_min"])
+    if (rnd["target_speed_max"] is not None
+            and rnd["target_speed"] > rnd["target_speed_max"]):
+        raise ScenarioError(src, "random.target_speed", f"at most random.target_speed_max "
+                            f"({rnd['target_speed_max']:g})", rnd["target_speed"])
     w, h = g["region"]["size"]
     for name in ("uavs", "targets"):
         for k, item in enumerate(g[name]):
@@ -259,7 +290,7 @@ def build(sc: Scenario) -> Built:
         world.add_hook(lambda wd, t: radio.on_tick(t))
     timing = Timing(hmax=1 if glob else net["hmax"], hop_delay=net["hop_delay"],
                     window=net["window"], decide=net["decide"], retry=net["retry"],
-                    update_every=net["update_every"])
+                    update_every=net["update_every"], confirm=si["coalition"]["confirm"])
     mission = Mission(world, radio, targets, si["coalition"]["algorithm"], timing,
                       world.rng.get("coalition"), margin=si["region"]["margin"])
     mission.attach()
@@ -281,9 +312,11 @@ def build(sc: Scenario) -> Built:
         near = NearMissMonitor(si["metrics"]["near_miss"], select=_other_groups)
         world.add_hook(near)
     duration = si["scenario"]["duration"]
+    instance = _instance(uavs, tgts, u, net, glob, (w, h))
 
     def summary() -> dict[str, Any]:
         out = mission.summary(duration)
+        out["instance"] = instance
         stats, drops = radio.stats(), radio.drops()
         # the counters equal the counts of the trace's rows (tested), trace or not
         out["messages_sent"] = stats["origin_transmissions"]
@@ -298,6 +331,27 @@ def build(sc: Scenario) -> Built:
 
     return Built(world=world, until=duration, summary=summary)
 
+
+
+def _instance(uavs: list, tgts: list, u: dict, net: dict, glob: bool,
+              size: tuple[float, float]) -> dict[str, Any]:
+    """What the run was given, drawn or not (SI): ``summary.json``'s ``instance``."""
+    def speed(spec: dict) -> float:
+        return float(spec["speed"] or u["speed"])
+
+    return {
+        "region": [float(size[0]), float(size[1])],
+        "uavs": [{"id": int(x["id"]), "pos": [float(v) for v in x["pos"]],
+                  "heading": float(x["heading"]), "speed": speed(x),
+                  "resources": [float(v) for v in x["resources"]]} for x in uavs],
+        "targets": [{"id": int(t["id"]), "pos": [float(v) for v in t["pos"]],
+                     "motion": t["motion"], "speed": float(t["speed"]),
+                     "heading": float(t["heading"]),
+                     "requires": [float(v) for v in t["requires"]]} for t in tgts],
+        "radio": {"mode": net["mode"], "comm_range": None if glob else net["comm_range"],
+                  "hmax": 1 if glob else net["hmax"], "hop_delay": net["hop_delay"],
+                  "loss": net["loss"]},
+    }
 
 
 def _strike_groups(world: World, t: float) -> None:
@@ -323,5 +377,24 @@ def _other_groups(world: World, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (g_a < 0) | (g_a != g_b)
 
 
+def _estimate(sc: Scenario) -> budget.Estimate:
+    """Memory of the fleet and, for the global PSO, its work; the duration is an upper
+    bound, watched while the mission runs (:func:`desim.scenarios.budget.guard`)."""
+    rnd = sc.si["random"]
+    n = rnd["uavs"] if rnd["uavs"] is not None else len(sc.si["uavs"])
+    m = rnd["targets"] if rnd["targets"] is not None else len(sc.si["targets"])
+    co = sc.si["coalition"]
+    work = 0.0
+    if co["algorithm"] == "pso":
+        swarm = inspect.signature(solve_global).parameters["swarm"].default
+        work = co["pso_iterations"] * swarm * m * n  # particle evaluations, each O(m n)
+    key = "random.uavs" if rnd["uavs"] is not None else "uavs"
+    return budget.Estimate(
+        work=work, memory=budget.memory(n + m, 100 * (n + m), 0.0),
+        work_key="coalition.pso_iterations" if work else "scenario.duration",
+        memory_key=key, bounded=not work)
+
+
 KIND = register(Kind("search_prosecute", SCHEMA, build, _validate,
-                     doc="search and prosecute with coalitions (Ch. 4-5)"))
+                     doc="search and prosecute with coalitions (Ch. 4-5)",
+                     estimate=_estimate))

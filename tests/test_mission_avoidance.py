@@ -10,6 +10,7 @@ import pytest
 from desim.agents.mission.state import COMMITTED, SEARCH, STRIKE
 from desim.scenarios import ScenarioError, load
 from desim.scenarios import execute as run
+from desim.trace import decode_data
 from tests.conftest import SCENARIOS
 
 AVOID = SCENARIOS / "search-prosecute-avoid.toml"
@@ -73,16 +74,17 @@ def test_busy_uavs_stand_on():
     tr = res.to_pandas()
     conflicts = tr[tr["kind"] == "conflict"]
     assert len(conflicts) > 0  # the searchers still avoid
-    # a UAV that answered a request (hold) keeps its course until its go-ahead or release:
-    # none of its conflicts start between its proposal and its go-ahead
-    proposals = tr[tr["kind"] == "proposal"]
-    go = tr[tr["kind"] == "go_ahead"]
-    for uav, g in go.groupby("uav"):
-        for t_go in g["t"]:
-            t_prop = proposals[(proposals["uav"] == uav) & (proposals["t"] <= t_go)]["t"].max()
-            mine = conflicts[(conflicts["uav"] == uav) & (conflicts["t"] > t_prop + 0.2)
-                             & (conflicts["t"] < t_go)]
-            assert mine.empty
+    # a UAV that answered a request (hold) or joined a coalition keeps its course until
+    # its go-ahead: none of its conflicts start between its proposal (or, for a leader,
+    # its joining) for that coalition's request and its go-ahead
+    rows = decode_data(tr[tr["kind"].isin(["proposal", "join", "go_ahead"])])
+    for _, g in rows[rows["kind"] == "go_ahead"].iterrows():
+        mine = rows[(rows["uav"] == g["uav"]) & (rows["data.request"] == g["data.request"])
+                    & (rows["data.coalition"].isna() | (rows["kind"] == "join"))]
+        start = mine[mine["kind"].isin(["proposal", "join"])]["t"].min()
+        held = conflicts[(conflicts["uav"] == g["uav"]) & (conflicts["t"] > start + 0.2)
+                         & (conflicts["t"] < g["t"])]
+        assert held.empty
     assert res.summary["percent_completed"] == 100.0
 
 

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from desim.fleet import Fleet
 from desim.network.messages import Decision, Proposal, Request
 from desim.network.radio import Radio
+from desim.network.timing import on_grid
 from desim.trace import Trace
 
 
@@ -73,7 +74,7 @@ def check_bfs_timing(positions, origin, t0, hop_delay, hmax, r=1.0, vel=(0.0, 0.
         if uav == origin:
             continue
         if h is not None and h <= hmax:
-            assert got.get(uav) == t0 + h * hop_delay, (uav, h)
+            assert got.get(uav) == on_grid(t0 + h * hop_delay), (uav, h)  # the 1 ns grid
         else:
             assert uav not in got, (uav, h)
     df = trace.to_pandas()
@@ -191,7 +192,7 @@ def test_link_lasting_until_go_ahead_is_used():
     env.run()
     assert (3, "not_invariant") not in reasons(trace)
     # 4 is reached at exactly the go-ahead time: accepted (a decision may arrive at tau_G)
-    assert got == [(2, 0.1), (3, 0.2), (4, 3 * 0.1)]
+    assert got == [(2, 0.1), (3, 0.2), (4, on_grid(3 * 0.1))]
 
 
 def test_copy_arriving_exactly_at_go_ahead_is_accepted_later_ones_are_stale():

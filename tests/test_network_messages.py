@@ -17,7 +17,7 @@ from desim.network import (
 
 def test_message_types_and_thesis_fields():
     assert sorted(MESSAGE_TYPES) == [
-        "decision", "directed_search", "proposal", "request", "target_update",
+        "ack", "confirm", "decision", "directed_search", "proposal", "request", "target_update",
     ]
     req = Request(origin=3, target=7, go_ahead=12.5, hmax=4, target_pos=(1.0, 2.0, 0.0))
     assert (req.leader, req.target, req.go_ahead, req.hmax, req.mtype) == (3, 7, 12.5, 4, "request")

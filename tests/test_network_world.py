@@ -7,6 +7,7 @@ import numpy as np
 from desim.agents.vehicles import Kinematic2D
 from desim.network.messages import Request
 from desim.network.radio import Radio
+from desim.network.timing import on_grid
 from desim.world import World
 
 
@@ -31,7 +32,8 @@ def test_flood_on_the_world_clock():
 
     w.env.process(leader())
     w.run(until=5.0)
-    assert got == [(2, 1.05 + 1 * 0.1), (3, 1.05 + 2 * 0.1), (4, 1.05 + 3 * 0.1)]
+    assert got == [(2, on_grid(1.05 + 1 * 0.1)), (3, on_grid(1.05 + 2 * 0.1)),
+                   (4, on_grid(1.05 + 3 * 0.1))]  # arrivals on the 1 ns grid
     assert radio.graph.n_ticks == 51
     assert radio.graph.n_changes == 5  # the chain's links, once: everyone flies in formation
     df = w.trace.to_pandas()

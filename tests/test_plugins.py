@@ -258,3 +258,23 @@ def test_the_example_plugin_installs_and_runs_by_name(tmp_path):
     assert run.summary["parameters"]["avoidance"] == {"method": "veer", "r_des": 6.0,
                                                       "horizon": 120.0}
     assert run.summary["conflicts"] > 0  # the law that flew avoided
+
+
+def test_a_scenario_kind_by_reference(tmp_path, monkeypatch):
+    (tmp_path / "my_kinds.py").write_text(textwrap.dedent('''
+        from dataclasses import replace
+        from desim.scenarios.kinds import KINDS
+        KIND = replace(KINDS["broadcast"], name="my_broadcast", doc="a flood, by another name")
+        NOT_A_KIND = 3
+    '''))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    doc = tomllib.loads((SCENARIOS / "flood.toml").read_text())
+    doc["scenario"]["kind"] = "my_kinds:KIND"
+    run = desim.load(doc).run()
+    assert run.summary["kind"] == "my_broadcast"
+    assert (run.trace.kind == "recv").any()
+    doc["scenario"]["kind"] = "my_kinds:NOT_A_KIND"
+    expected = (r"scenario\.kind = \"my_kinds:NOT_A_KIND\": expected "
+                r"an importable scenario kind .*desim\.scenarios\.Kind")
+    with pytest.raises(ScenarioError, match=expected):
+        desim.load(doc)

@@ -57,5 +57,8 @@ class Detection:
             if uid in leading:
                 continue
             leading[uid] = tid
-            m.trace("detect", uav=uid, target=tid)
+            k = live_t[col]
+            m.trace("detect", uav=uid, target=tid,
+                    data={"x": float(tg.pos[k, 0]), "y": float(tg.pos[k, 1]),
+                          "requires": tg.remaining[k].tolist()})
             m.world.env.process(m.leader.lead(uid, tid))

@@ -17,8 +17,11 @@ if TYPE_CHECKING:  # pragma: no cover
 
 
 def eta(world: World, targets: Targets, uid: int, tid: int, t_start: float,
-        target_pos: np.ndarray, target_vel: np.ndarray) -> float:
+        target_pos: np.ndarray, target_vel: np.ndarray, t_obs: float) -> float:
     """ETA of ``uid`` to target ``tid`` from its pose extrapolated to ``t_start`` (s).
+
+    ``target_pos`` and ``target_vel`` are what was seen at ``t_obs`` (s); a
+    constant-velocity target is extrapolated from then.
 
     Stationary target: the roundabout path at the minimum radius (4.3);
     constant velocity: the interception of Algorithm 5.1; manoeuvring: the
@@ -31,7 +34,7 @@ def eta(world: World, targets: Targets, uid: int, tid: int, t_start: float,
     psi, v, rmin = float(f.heading[s]), float(f.speed[s]), float(f.r_min[s])
     k = targets.index(tid)
     if targets.motion[k] == CONSTANT:
-        lead = target_pos + target_vel * (t_start - world.now)
+        lead = target_pos + target_vel * (t_start - t_obs)
         hit = intercept_point(g, psi, v, rmin, lead, target_vel, targets.region.bounds)
         return math.inf if hit is None else float(hit.time)
     return float(roundabout_eta(g, psi, v, rmin, target_pos))

@@ -45,14 +45,16 @@ def plan_globally(m: Mission, *, max_iter: int = 5000) -> None:
         for i, x in enumerate(members):
             left[x] = left[x] - spend[i]
         plan = Plan(int(a.target), members[0], 0.0, float(a.coalition_time),
-                    {x: spend[i] for i, x in enumerate(members)}, tuple(members))
-        m.plans[(plan.target, float(a.sequence))] = plan
+                    {x: spend[i] for i, x in enumerate(members)}, tuple(members),
+                    id=m.new_plan_id(),
+                    committed=set(members))  # assigned by the plan itself, no message
         m.formed += 1
         for x in members:
             m.queue.setdefault(x, []).append(plan)
         m.trace("coalition_decision", target=plan.target,
                 data={"members": members, "coalition_time": plan.strike_t,
-                      "strike_t": plan.strike_t, "sequence": int(a.sequence), "global": True})
+                      "strike_t": plan.strike_t, "sequence": int(a.sequence), "global": True,
+                      **plan.ids})
     m.global_plan = True
     for x, queue in m.queue.items():
         m.member.commit(x, queue.pop(0))

@@ -34,6 +34,10 @@ class TakenTargets:
         """``uid`` learnt of a coalition for ``tid`` striking at ``strike_t`` (s)."""
         self.extend(uid, tid, strike_t + self.grace)
 
+    def forget(self, uid: int, tid: int) -> None:
+        """``uid`` learnt that the coalition for ``tid`` was cancelled."""
+        self.until[uid].pop(tid, None)
+
     def extend(self, uid: int, tid: int, until: float) -> None:
         """``tid`` counts as taken for ``uid`` at least until ``until`` (s)."""
         self.until[uid][tid] = max(self.until[uid].get(tid, -math.inf), until)

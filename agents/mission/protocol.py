@@ -51,6 +51,8 @@ from desim.agents.mission.timing import Timing
 from desim.agents.mission.tracking import Tracker
 from desim.agents.targets import Targets
 from desim.network.messages import (
+    Ack,
+    Confirm,
     Decision,
     Delivery,
     DirectedSearch,
@@ -90,15 +92,19 @@ class Mission:
         self.algorithm, self.timing, self.rng = algorithm, timing, rng
         self.knowledge = TakenTargets(grace=timing.retry)
         self.leading: dict[int, int] = {}  # leader id -> target id
-        self.plans: dict[tuple[int, float], Plan] = {}  # (target, go_ahead) -> plan
+        # leaders that offered themselves to their own coalition, until its decision
+        self.offered: set[int] = set()
+        self.plans: dict[int, Plan] = {}  # request id -> plan
         self.member_plan: dict[int, Plan] = {}
         self.tracking: dict[int, Plan] = {}  # leader id -> plan of the target it follows
         self.watching: dict[int, int] = {}  # leader id -> target near the boundary
-        self.proposals: dict[tuple[int, int, float], list[Proposal]] = {}
+        self.proposals: dict[int, list[Proposal]] = {}  # request id -> proposals heard
         self.last_seen: dict[int, np.ndarray] = {}  # target id -> last reported position
         self.queue: dict[int, list[Plan]] = {}  # the global solution's later assignments
         self.attempts = 0
         self.formed = 0
+        self.cancelled = 0
+        self._plan_ids = 0
         self.compute_s: list[float] = []
         self.mission_time: float | None = None
         self.global_plan = False
@@ -114,6 +120,8 @@ class Mission:
             Decision: self.member.heard_decision,
             TargetUpdate: self._heard_update,
             DirectedSearch: self._heard_directed_search,
+            Ack: self.member.heard_ack,
+            Confirm: self.member.heard_confirm,
         }
 
     # -- wiring ----------------------------------------------------------------
@@ -126,6 +134,11 @@ class Mission:
         """Assign every known stationary target at once (4.4); see
         :func:`~desim.agents.mission.global_plan.plan_globally`."""
         plan_globally(self, max_iter=max_iter)
+
+    def new_plan_id(self) -> int:
+        """The next coalition id (1, 2, ...)."""
+        self._plan_ids += 1
+        return self._plan_ids
 
     def trace(self, kind: str, **kw: Any) -> None:
         """Add a trace row at the current time."""
@@ -170,9 +183,10 @@ class Mission:
         return math.hypot(tx - x, ty - y) <= float(f.sensor_range[s])
 
     def eta(self, uid: int, tid: int, t_start: float, target_pos: np.ndarray,
-            target_vel: np.ndarray) -> float:
-        """ETA of ``uid`` to ``tid`` from its pose at ``t_start`` (:func:`~.eta.eta`)."""
-        return eta(self.world, self.targets, uid, tid, t_start, target_pos, target_vel)
+            target_vel: np.ndarray, t_obs: float) -> float:
+        """ETA of ``uid`` to ``tid`` from its pose at ``t_start``, the target seen at
+        ``t_obs`` (:func:`~.eta.eta`)."""
+        return eta(self.world, self.targets, uid, tid, t_start, target_pos, target_vel, t_obs)
 
     # -- messages ------------------------------------------------------------------
     def _on_delivery(self, d: Delivery) -> None:
@@ -214,6 +228,9 @@ class Mission:
             else float("nan"),
             "strikes": tr.count("strike"),
             "aborts": tr.count("abort"),
+            "incomplete_strikes": self.striker.incomplete,
+            "coalitions_cancelled": self.cancelled,
+            "declines": tr.count("decline"),
         }
 
 

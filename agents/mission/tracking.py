@@ -31,7 +31,7 @@ class Tracker:
         m = self.m
         env, tg, tm = m.world.env, m.targets, m.timing
         k = tg.index(plan.target)
-        while tg.alive[k] and len(plan.struck) < len(plan.members):
+        while tg.alive[k] and len(plan.struck) < len(plan.members) and not plan.cancelled:
             if m.sees(leader, plan.target) or self.member_sees(plan):
                 p, v = tg.pos[k], tg.vel[k]
                 m.last_seen[plan.target] = p.copy()

@@ -169,8 +169,8 @@ def animate_run(
     params = run.summary.get("parameters", {})
     net = params.get("network", {})
     comm = net.get("comm_range") if net.get("mode") == "limited" else None
-    targets = [(int(t["id"]), *map(float, t["pos"][:2])) for t in params.get("targets", [])
-               if "pos" in t]
+    placed = (run.summary.get("instance") or {}).get("targets") or params.get("targets", [])
+    targets = [(int(t["id"]), *map(float, t["pos"][:2])) for t in placed if "pos" in t]
     dead = run.trace[run.trace["kind"] == "target_destroyed"]
     t_dead = dict(zip(dead["target"].astype(int), dead["t"], strict=True))
 

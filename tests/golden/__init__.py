@@ -84,9 +84,3 @@ def update() -> None:
         out[p.name] = digests(run)
         print(p.name, file=sys.stderr)
     RECORD.write_text(json.dumps(out, indent=1, sort_keys=True) + "\n")
-
-
-if __name__ == "__main__":  # pragma: no cover
-    if sys.argv[1:] != ["--update"]:
-        sys.exit("usage: python -m tests.golden --update")
-    update()

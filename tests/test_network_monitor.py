@@ -1,0 +1,78 @@
+"""The invariance check on the networkx graph reports exactly what the key-based
+monitor it replaced reports (tests/reference_monitor.py), on every scenario file."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import pytest
+
+import desim.network.radio as radio_module
+from desim.network.monitor import InvarianceMonitor
+from desim.scenarios import load
+from tests.golden import scenario_files, short
+from tests.reference_monitor import InvarianceMonitor as KeyMonitor
+
+
+class _Both:
+    """Feeds the networkx monitor and the reference one the same events."""
+
+    made: ClassVar[list[_Both]] = []
+
+    def __init__(self, env, graph=None, trace=None) -> None:
+        self.new = InvarianceMonitor(env, graph=graph, trace=trace)
+        self.old = KeyMonitor(env)
+        _Both.made.append(self)
+
+    def open(self, flood):
+        self.new.open(flood)
+        self.old.open(flood)
+
+    def watch(self, flood, sender, receiver, t):
+        self.new.watch(flood, sender, receiver, t)
+        self.old.watch(flood, sender, receiver, t)
+
+    def check(self, t, down):
+        a = self.new.check(t, down)
+        b = self.old.check(t, down)
+        assert _rows(a) == _rows(b)
+        return a
+
+    @property
+    def violations(self):
+        return self.new.violations
+
+
+def _rows(vs):
+    return [(v.t, v.msg, v.origin, v.mtype, v.sender, v.receiver, v.t_used, v.go_ahead)
+            for v in vs]
+
+
+def _runs():
+    files = [p for p in scenario_files() if load(p).kind.name in ("broadcast", "search_prosecute")]
+    cases = [(p, {}) for p in files]
+    # longer and lossier limited missions, where links of running floods do break
+    ten = next(p for p in files if p.name == "search-prosecute-10x10.toml")
+    cases += [(ten, {"scenario.duration": 300.0, "scenario.seed": s}) for s in (7, 9, 10)]
+    cases += [(ten, {"scenario.duration": 300.0, "network.loss": 0.3, "scenario.seed": 9})]
+    return cases
+
+
+@pytest.mark.parametrize(("path", "over"), _runs(), ids=lambda x: getattr(x, "name", str(x)))
+def test_the_graph_check_reports_what_the_key_monitor_reports(path, over, monkeypatch):
+    monkeypatch.setattr(radio_module, "InvarianceMonitor", _Both)
+    _Both.made.clear()
+    run = short(path, **over).run()
+    assert _Both.made, "the scenario made no radio"
+    both = _Both.made[0]
+    assert _rows(both.new.violations) == _rows(both.old.violations)
+    kinds = run.trace["kind"]
+    assert (kinds == "invariance_violation").sum() == len(both.new.violations)
+
+
+def test_some_of_those_runs_do_break_links():
+    """The comparison is not vacuous: the longer missions have violations."""
+    total = 0
+    for path, over in _runs()[-4:]:
+        total += (short(path, **over).run().trace["kind"] == "invariance_violation").sum()
+    assert total > 0
