@@ -38,6 +38,21 @@ def test_validate(capsys):
     assert "random_flights.r_outer = 193121" in capsys.readouterr().out
 
 
+def test_validate_a_sweep_file_checks_every_point(tmp_path, capsys):
+    sweep = SCENARIOS / "sweeps" / "fig-5.17.toml"
+    assert main(["validate", str(sweep)]) == 0
+    out = capsys.readouterr().out
+    assert "15 grid points x 100 seeds = 1500 runs" in out
+    assert "network.hop_delay [s] = 0.1, 0.5, 1" in out
+    bad = tmp_path / "bad.toml"
+    bad.write_text(sweep.read_text().replace('"network.hmax" = [1, 2, 3, 4, 5]',
+                                             '"network.hmax" = [1, 2, -3]')
+                   .replace('scenario = "../', f'scenario = "{SCENARIOS}/'))
+    assert main(["validate", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "grid.network.hmax = -3" in err[0]
+
+
 def test_bad_set_value_exits_2_with_one_line(capsys):
     assert main(["validate", TABLE, "--set", "uav.speed=-1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()

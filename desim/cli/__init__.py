@@ -41,8 +41,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
     _limit_options(r)
 
-    v = sub.add_parser("validate", help="check a scenario file and print its values in SI")
-    v.add_argument("scenario", type=Path)
+    v = sub.add_parser("validate", help="check a scenario file and print its values in SI, "
+                       "or a sweep file and every point of its grid")
+    v.add_argument("scenario", type=Path, help="a scenario or sweep file (TOML)")
     v.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE")
     _limit_options(v)
@@ -151,9 +152,40 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _is_sweep_file(path: Path) -> bool:
+    """Whether ``path`` reads as TOML with a ``[sweep]`` table (anything else goes to the
+    scenario loader, which reports what is wrong with it)."""
+    import tomllib
+
+    try:
+        return isinstance(tomllib.loads(path.read_bytes().decode("utf-8")).get("sweep"), dict)
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return False
+
+
+def _validate_sweep(args: argparse.Namespace) -> int:
+    from desim.errors import ScenarioError
+    from desim.sweeps.spec import load_sweep
+
+    if args.overrides:
+        raise ScenarioError(str(args.scenario), "--set", "no --set with a sweep file (its "
+                            "[grid] says what varies)", args.overrides[0])
+    sw = load_sweep(args.scenario, _limits(args))
+    print(f"{args.scenario}: valid sweep {sw.name!r} of {sw.scenario_path.name}: "
+          f"{sw.n_points} grid points x {len(sw.seeds)} seeds = {sw.n_jobs} runs, "
+          "every point checked")
+    for k, vals in sw.grid.items():
+        unit = f" [{sw.units[k]}]" if sw.units.get(k) else ""
+        print(f"  {k}{unit} = {', '.join(_fmt(v) for v in vals)}")
+    print(f"  metrics = {', '.join(sw.metrics)}")
+    return EXIT_OK
+
+
 def _cmd_validate(args: argparse.Namespace) -> int:
     from desim.scenarios import budget
 
+    if _is_sweep_file(args.scenario):
+        return _validate_sweep(args)
     sc = _load(args)
     est = budget.check(sc, _limits(args))
     print(f"{args.scenario}: valid {sc.kind.name} scenario (values in SI units)")
