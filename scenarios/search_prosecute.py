@@ -125,6 +125,10 @@ SCHEMA = {
                                   doc="target speed (the lower end with target_speed_max)"),
             "target_speed_max": Field("speed", None, nonnegative=True,
                                       doc="target speeds uniform up to this (5.5.3)"),
+            "top_up": Field("bool", True,
+                            doc="add the fleet's shortfall of each resource type to a random "
+                                "UAV, so that its totals cover every target (ours: 4.5.2 has "
+                                "no top-up and scores such a mission incomplete)"),
         },
         doc="a random instance (4.5.2, 5.5.3) drawn from the seed",
     ),
@@ -225,7 +229,9 @@ def _validate(c: Checked, src: str) -> None:
 
 def _random_instance(sc: Scenario, rng: np.random.Generator) -> tuple[list, list]:
     """UAVs and targets of 4.5.2: requirements uniform in 0..3 per type, UAV resources
-    uniform in 0..targets/2 per type, then topped up so the fleet covers every target."""
+    uniform in 0..targets/2 per type, then (``random.top_up``, ours) topped up so that the
+    fleet's totals cover every target. The draws are the same either way, so a seed gives
+    the same positions with and without the top-up."""
     si = sc.si
     rnd, w, h = si["random"], *si["region"]["size"]
     n_u, n_t, m = rnd["uavs"], rnd["targets"], rnd["resource_types"]
@@ -234,8 +240,10 @@ def _random_instance(sc: Scenario, rng: np.random.Generator) -> tuple[list, list
     req[empty, rng.integers(0, m, size=int(empty.sum()))] = 1.0
     res = rng.integers(0, n_t // 2 + 1, size=(n_u, m)).astype(float)
     short = np.maximum(req.sum(axis=0) - res.sum(axis=0), 0.0)
-    for p in np.flatnonzero(short):  # top-up: the mission must be feasible
-        res[rng.integers(0, n_u), p] += short[p]
+    for p in np.flatnonzero(short):  # top-up: the totals must cover the targets
+        who = rng.integers(0, n_u)
+        if rnd["top_up"]:
+            res[who, p] += short[p]
     v_max = rnd["speed_max"] or si["uav"]["speed"]
     v_min = rnd["speed_min"] or v_max
     uavs = [{"id": i + 1, "pos": [float(rng.uniform(0, w)), float(rng.uniform(0, h))],

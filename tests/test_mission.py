@@ -289,3 +289,44 @@ def test_network_trace_off_keeps_the_mission_and_its_message_counts(name, over):
     for reason in ("duplicate", "ttl", "not_invariant", "out_of_range", "lost", "failed"):
         assert on.summary[f"dropped_{reason}"] == reasons.count(reason)
     assert on.summary["dropped_lost"] > 0 or "loss" not in str(over)
+
+
+GLOBAL = SCENARIOS / "search-prosecute-global.toml"
+
+
+def _short_of_resources(over: dict) -> bool:
+    inst = run(load(GLOBAL, {**over, "scenario.duration": 0.1})).summary["instance"]
+    have = np.sum([u["resources"] for u in inst["uavs"]], axis=0)
+    need = np.sum([t["requires"] for t in inst["targets"]], axis=0)
+    return bool((have < need).any())
+
+
+def test_the_top_up_changes_only_the_resources():
+    """``random.top_up = false`` (4.5.2 as printed) draws the same instance, less the top-up."""
+    over = {"random.uavs": 5, "random.targets": 10, "scenario.seed": 1, "scenario.duration": 0.1}
+    on = run(load(GLOBAL, over)).summary["instance"]
+    off = run(load(GLOBAL, {**over, "random.top_up": False})).summary["instance"]
+    assert [u["pos"] for u in on["uavs"]] == [u["pos"] for u in off["uavs"]]
+    assert on["targets"] == off["targets"]
+    added = np.array([u["resources"] for u in on["uavs"]]) - \
+        np.array([u["resources"] for u in off["uavs"]])
+    assert (added >= 0).all() and added.sum() > 0
+    need = np.sum([t["requires"] for t in on["targets"]], axis=0)
+    assert (np.sum([u["resources"] for u in on["uavs"]], axis=0) >= need).all()
+
+
+def test_pso_without_a_feasible_assignment_abandons_the_mission():
+    """4.5.2: when the fleet cannot cover the targets PSO has no solution, and the mission
+    counts as 0 % completed at the full duration."""
+    seed = next(s for s in range(1, 30) if _short_of_resources(
+        {"random.uavs": 5, "random.targets": 10, "random.top_up": False, "scenario.seed": s}))
+    over = {"random.uavs": 5, "random.targets": 10, "random.top_up": False,
+            "scenario.seed": seed, "coalition.algorithm": "pso",
+            "coalition.pso_iterations": 50, "scenario.duration": 50.0}
+    s = run(load(GLOBAL, over)).summary
+    assert s["percent_completed"] == 0 and s["strikes"] == 0
+    assert s["mission_time"] == 50.0 and s["coalition_attempts"] == 0
+    # the two-stage algorithms search on and destroy what the resources allow
+    two = run(load(GLOBAL, {**over, "coalition.algorithm": "ptcfa",
+                            "scenario.duration": 1000.0})).summary
+    assert 0 < two["percent_completed"] < 100

@@ -22,6 +22,11 @@ def plan_globally(m: Mission, *, max_iter: int = 5000) -> None:
     next target right after its strike. No detection or request is needed, so
     none is traced; each coalition is traced as a ``coalition_decision`` with
     ``data.global = true`` at t = 0.
+
+    When no feasible assignment exists (the fleet's resources cannot cover the
+    targets), the mission is abandoned as 4.5.2 scores it: one empty
+    ``coalition_decision`` is traced, no target is struck, and the mission runs
+    to its duration with 0 % completed.
     """
     f, tg = m.world.fleet, m.targets
     slots = f.live()
@@ -33,9 +38,10 @@ def plan_globally(m: Mission, *, max_iter: int = 5000) -> None:
     c0 = time.perf_counter()
     sol = solve_global(problem, seed=m.rng, max_iter=max_iter)
     m.compute_s.append(time.perf_counter() - c0)
-    if not sol.feasible:
+    if not sol.feasible:  # 4.5.2: "the percentage mission accomplished is 0%"
         m.trace("coalition_decision", data={"members": [], "global": True,
                                             "coalition_time": None})
+        m.global_plan = True
         return
     left = {u: f.resources[f.slot(u)].copy() for u in ids}
     for a in sol.assignments:  # in strike order
