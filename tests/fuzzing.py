@@ -6,7 +6,10 @@ string or list, a key dropped, a key given twice, an array emptied, a list one
 element longer or shorter. :func:`outcome` writes it to a folder and runs the
 command line on it as a user would (``desim validate``, then ``desim run`` or
 ``desim sweep`` with small limits on memory and work, so that every run is
-short): the contract is exit 0 or 2, never 1.
+short): the contract is exit 0 or 2, never 1. A valid sweep of more than
+:data:`SWEEP_RUNS` runs is validated (every grid point) but not run: its missions
+are bounded while they run, not before, and a shipped sweep of 1800 missions
+would take one mutant ten minutes.
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ ROOT = Path(__file__).resolve().parent.parent
 FILES = sorted((ROOT / "scenarios" / "files").glob("**/*.toml"))
 #: Limits of every fuzzed run: whatever the mutation, a run stays this small.
 LIMITS = ["--max-work", "3e5", "--max-memory", "256M"]
+#: A valid sweep mutant with more runs than this is validated, not run.
+SWEEP_RUNS = 8
 
 REPLACEMENTS = [
     math.nan, math.inf, -math.inf, 1e308, -1e308, 1e300, 10**30, -(10**30), 0, -1, -0.5,
@@ -128,13 +133,28 @@ def outcome(original: Path, text: str, folder: Path) -> tuple[int, str]:
         except tomllib.TOMLDecodeError:
             is_sweep = False
         if is_sweep:
-            code = main(["sweep", str(f), "--workers", "0", "--out", str(folder / "results"),
-                         *LIMITS])
+            code = main(["validate", str(f), *LIMITS])
+            if code == 0 and _runs(f) <= SWEEP_RUNS:
+                code = main(["sweep", str(f), "--workers", "0", "--out",
+                             str(folder / "results"), *LIMITS])
         else:
             code = main(["validate", str(f), *LIMITS])
             if code == 0:
                 code = main(["run", str(f), "--quiet", "--out", str(folder / "run"), *LIMITS])
     return code, err.getvalue()
+
+
+def _runs(sweep_file: Path) -> int:
+    """How many runs a (valid) sweep file holds."""
+    from desim.sweeps.spec import load_sweep
+
+    return load_sweep(sweep_file, _limits()).n_jobs
+
+
+def _limits():
+    from desim.scenarios.budget import Limits
+
+    return Limits(memory=256 * 2**20, work=3e5)
 
 
 # -- a TOML writer for the mutants (tomllib reads only) ------------------------------
