@@ -8,6 +8,7 @@ The subclasses say where the input came from.
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 
@@ -63,8 +64,9 @@ def _rebuild(cls: type[InputError], source: str, key: str, expected: str, value:
 
 
 def _show(value: Any) -> str:
-    if isinstance(value, str):
-        return '"' + value + '"'
+    if isinstance(value, str):  # quoted, control characters escaped: the message stays one line
+        return "".join(c if c.isprintable() else f"\\u{ord(c):04x}"
+                       for c in json.dumps(value, ensure_ascii=False))
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, dict):

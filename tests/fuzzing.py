@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import io
+import json
 import math
 import tomllib
 from contextlib import redirect_stderr, redirect_stdout
@@ -113,7 +114,7 @@ def mutant(draw: Any, files: list[Path] | None = None) -> tuple[Path, str, str]:
     if "sweep" in doc and isinstance(doc["sweep"], dict) and isinstance(
             doc["sweep"].get("scenario"), str):
         scen = doc["sweep"]["scenario"]
-        if not scen.startswith("../../"):
+        if not scen.startswith("../../") and "\0" not in scen:  # keep the hostile ones
             doc["sweep"]["scenario"] = str((path.parent / scen).resolve())
     text = dumps(doc)
     if dup_line is not None:
@@ -171,7 +172,7 @@ def _scalar(v: Any) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
-        return '"' + v.encode("unicode_escape").decode("ascii").replace('"', '\\"') + '"'
+        return json.dumps(v)  # a TOML basic string: \\, \", \n, \uXXXX escapes as JSON's
     if isinstance(v, list):
         return "[" + ", ".join(_scalar(x) for x in v) + "]"
     if isinstance(v, dict):

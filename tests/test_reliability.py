@@ -223,3 +223,10 @@ def test_tls_needs_its_certificates(tmp_path, capsys):
     _refused(capsys, "sweep", str(_sweep(tmp_path, "2")), "--out", str(tmp_path),
              "--scheduler", "tls://127.0.0.1:8786", "--tls-ca-file", str(tmp_path / "none"),
              names=("--tls-ca-file",))
+
+
+@pytest.mark.parametrize("value", ["rca\nsgt", "rca\u0000", "rca\r2d", "ab\u2028cd"])
+def test_a_value_with_control_characters_stays_on_one_line(tmp_path, capsys, value):
+    f = _file(tmp_path, TABLE, lambda d: d["avoidance"].update(method=value))
+    err = _refused(capsys, "validate", str(f), names=("avoidance.method",))
+    assert len(err.splitlines()) == 1 and "\u0000" not in err

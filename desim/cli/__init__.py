@@ -323,8 +323,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         return COMMANDS[args.command](args)
-    except InputError as exc:
-        print(f"desim: {exc}", file=sys.stderr)
+    except InputError as exc:  # one line, whatever characters the input held
+        line = "".join(c if c.isprintable() else f"\\u{ord(c):04x}" for c in str(exc))
+        print(f"desim: {line}", file=sys.stderr)
         return EXIT_INPUT
     except BrokenPipeError:  # output piped into `head` and the like: not an error
         import os
