@@ -51,9 +51,10 @@ def on_grid(t: float) -> float:
     >>> 0.1 + 0.2 == 0.3, on_grid(0.1 + 0.2) == on_grid(0.3)
     (False, True)
     """
-    if not math.isfinite(t):
+    ns = t * _PER_S
+    if not math.isfinite(ns):  # beyond any grid (|t| > 1.8e299 s): left as it is
         return t
-    return round(t * _PER_S) / _PER_S
+    return round(ns) / _PER_S
 
 
 def exact_delay(now: float, t: float) -> float:

@@ -274,6 +274,28 @@ def check_model(c: Checked, src: str, three_d_geometry: bool, why_3d: str) -> No
                             c.given["uav"]["model"])
 
 
+def check_trim(c: Checked, src: str, three_d_geometry: bool,
+               speeds: list[tuple[str, Any, float]]) -> None:
+    """Refuse a speed the 6-DoF flying wing cannot trim at in level flight (3.2).
+
+    ``speeds`` holds ``(key, value as written, value in m/s)`` for every airspeed
+    a UAV of the scenario may fly; checked only when the model is a flying wing.
+    """
+    from desim.agents.vehicles.airframe import trim
+    from desim.agents.vehicles.flying_wing import FlyingWing
+
+    model = model_class(c, src, three_d_geometry)
+    if not (isinstance(model, type) and issubclass(model, FlyingWing)):
+        return
+    for key, given, v in speeds:
+        try:
+            trim(v)
+        except ValueError:
+            raise ScenarioError(src, key, "an airspeed the flying wing can trim at in level "
+                                "flight (Section 3.2; the Table 3.2 airframe trims from "
+                                "about 7 to 38 m/s)", given) from None
+
+
 def vehicle_model(given: Mapping[str, Any], three_d_geometry: bool) -> str:
     """``uav.model`` as set; for a family ("auto": kinematic, "flying_wing": 6-DoF),
     its 3-D member when the law or the geometry needs it."""

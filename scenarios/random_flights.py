@@ -25,6 +25,7 @@ from desim.scenarios.common import (
     check_avoidance,
     check_behaviours,
     check_model,
+    check_trim,
     scenario_section,
     vehicle_model,
 )
@@ -110,6 +111,11 @@ def _validate(c: Checked, src: str) -> None:
                             u["turn_rates_max_deg"])
     key = "random_flights.h" if rf["h"] != 0 else "random_flights.altitude_band"
     check_model(c, src, rf["altitude_band"] > 0 or rf["h"] != 0, f"{key} is not zero")
+    si_u = c.si["uav"]
+    speeds = ([("uav.speed", u["speed"], si_u["speed"])] if u["speed"] is not None else
+              [(f"uav.speeds[{i}]", g, v) for i, (g, v) in
+               enumerate(zip(u["speeds"], si_u["speeds"], strict=True))])
+    check_trim(c, src, rf["altitude_band"] > 0 or rf["h"] != 0, speeds)
     check_avoidance(c, src)
     check_behaviours(c, src)
 

@@ -21,10 +21,13 @@ from desim.scenarios.units import DEG
 #: A key of a section is a declared parameter (:class:`desim.params.Param`).
 Field = Param
 
-#: Largest magnitude of a value of these kinds, in SI (m, m/s): beyond any vehicle
-#: or region this simulator models, and far from where squares of positions and
-#: speeds overflow or lose all precision. ``README``, "Reliability".
-SI_LIMITS = {"length": 1e9, "speed": 1e5}
+#: Largest magnitude of a value of these kinds, in SI (m, m/s, s): beyond any vehicle,
+#: region or mission this simulator models, and far from where squares of positions
+#: and speeds, or times on the 1 ns protocol grid, overflow or lose all precision.
+#: ``README``, "Reliability".
+SI_LIMITS = {"length": 1e9, "speed": 1e5, "time": 1e13}
+#: Largest magnitude of an integer value (ids, counts): what a 64-bit integer holds.
+INT_LIMIT = 2**63 - 1
 
 
 #: ``extra(given, checked, src, key) -> fields``: the keys a table may hold
@@ -108,6 +111,9 @@ def _convert(f: Field, v: Any, length_unit: float, src: str, key: str) -> Any:
     if k == "int":
         if not isinstance(v, int) or isinstance(v, bool):
             raise bad
+        if abs(v) > INT_LIMIT:
+            raise ScenarioError(src, key, f"{f.expectation()} of magnitude at most 2**63 - 1",
+                                v)
     elif not _is_number(v) or not math.isfinite(v):
         raise bad
     if f.positive and not v > 0:

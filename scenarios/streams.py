@@ -25,6 +25,7 @@ from desim.scenarios.common import (
     check_avoidance,
     check_behaviours,
     check_model,
+    check_trim,
     scenario_section,
     vehicle_model,
 )
@@ -107,6 +108,11 @@ def _validate(c: Checked, src: str) -> None:
     z = _altitudes(c.given)
     k = next((i for i, v in enumerate(z) if v != z[0]), 0)
     check_model(c, src, len(set(z)) > 1, f"streams[{k}].origin is at another altitude")
+    speeds = [("uav.speed", c.given["uav"]["speed"], c.si["uav"]["speed"])]
+    speeds += [(f"streams[{i}].speed", g["speed"], s["speed"])
+               for i, (g, s) in enumerate(zip(c.given["streams"], c.si["streams"], strict=True))
+               if g["speed"] is not None]
+    check_trim(c, src, len(set(z)) > 1, speeds)
     check_avoidance(c, src)
     check_behaviours(c, src)
 

@@ -230,3 +230,23 @@ def test_a_value_with_control_characters_stays_on_one_line(tmp_path, capsys, val
     f = _file(tmp_path, TABLE, lambda d: d["avoidance"].update(method=value))
     err = _refused(capsys, "validate", str(f), names=("avoidance.method",))
     assert len(err.splitlines()) == 1 and "\u0000" not in err
+
+
+# -- found by the fuzzer at its large budget (bench/fuzz.py --examples 3000) ----------
+
+@pytest.mark.parametrize(("base", "sets", "key"), [
+    (SCENARIOS / "array-flow-all.toml", ["scenario.dt=1e308"], "scenario.dt"),
+    (SCENARIOS / "ex-5.5.1.toml", ["network.decide=1e300"], "network.decide"),
+    (SCENARIOS / "fig-3.10.toml", ["uav.speed=1"], "uav.speed"),
+    (SCENARIOS / "table-3.6.toml", ["uav.speed=100"], "uav.speed"),
+])
+def test_times_and_speeds_no_run_can_take(tmp_path, capsys, base, sets, key):
+    args = [x for s in sets for x in ("--set", s)]
+    _refused(capsys, "validate", str(base), *args, names=(key,))
+    _refused(capsys, "run", str(base), *args, "--out", str(tmp_path / "r"), names=(key,))
+
+
+def test_an_id_beyond_64_bits(tmp_path, capsys):
+    f = _file(tmp_path, SCENARIOS / "ex-5.5.2.toml",
+              lambda d: d["targets"][0].update(id=10**30))
+    _refused(capsys, "run", str(f), "--out", str(tmp_path / "r"), names=("targets[0].id",))
