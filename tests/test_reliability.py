@@ -250,3 +250,12 @@ def test_an_id_beyond_64_bits(tmp_path, capsys):
     f = _file(tmp_path, SCENARIOS / "ex-5.5.2.toml",
               lambda d: d["targets"][0].update(id=10**30))
     _refused(capsys, "run", str(f), "--out", str(tmp_path / "r"), names=("targets[0].id",))
+
+
+def test_a_sweep_of_1e30_seeds(tmp_path, capsys):
+    sweep = SCENARIOS / "sweeps" / "fig-5.14.toml"
+    f = _file(tmp_path, sweep, lambda d: d["sweep"].update(
+        seeds=10**30, scenario=str((sweep.parent / d["sweep"]["scenario"]).resolve())))
+    _refused(capsys, "validate", str(f), names=("sweep.seeds", "runs"))
+    _refused(capsys, "sweep", str(f), "--workers", "0", "--out", str(tmp_path / "r"),
+             names=("sweep.seeds",))

@@ -244,6 +244,9 @@ def _seeds(v: Any, src: str) -> range | tuple[int, ...]:
     if _is_int(v):
         if v < 1:
             raise ScenarioError(src, key, expect, v)
+        if v > MAX_RUNS:  # before range(): len() of a range must fit in 64 bits
+            raise PlanError(src, key, f"at most {MAX_RUNS} runs in one sweep (this one "
+                            f"has {v:.3g} seeds)", v)
         return range(1, v + 1)  # lazy: len(), min(), max() and iteration, no list
     if not isinstance(v, list) or not v or not all(_is_int(s) and s >= 0 for s in v):
         raise ScenarioError(src, key, expect, v)
