@@ -21,11 +21,11 @@ from desim.scenarios.units import DEG
 #: A key of a section is a declared parameter (:class:`desim.params.Param`).
 Field = Param
 
-#: Largest magnitude of a value of these kinds, in SI (m, m/s, s): beyond any vehicle,
+#: Largest magnitude of a value of these kinds, in SI (m, m/s, s, rad/s): beyond any vehicle,
 #: region or mission this simulator models, and far from where squares of positions
 #: and speeds, or times on the 1 ns protocol grid, overflow or lose all precision.
 #: ``README``, "Reliability".
-SI_LIMITS = {"length": 1e9, "speed": 1e5, "time": 1e13}
+SI_LIMITS = {"length": 1e9, "speed": 1e5, "time": 1e13, "rate": 100.0}
 #: Largest magnitude of an integer value (ids, counts): what a 64-bit integer holds.
 INT_LIMIT = 2**63 - 1
 
@@ -134,7 +134,8 @@ def _convert(f: Field, v: Any, length_unit: float, src: str, key: str) -> Any:
         raise bad
     limit = SI_LIMITS.get(k)
     if limit is not None and abs(out) > limit:
-        scale = length_unit if k in ("length", "speed") else 1.0
+        scale = (length_unit if k in ("length", "speed") else DEG if k in ("angle", "rate")
+                 else 1.0)
         raise ScenarioError(src, key, f"{f.expectation()} of magnitude at most "
                             f"{limit / scale:.6g}", v)
     return out

@@ -239,6 +239,8 @@ def test_a_value_with_control_characters_stays_on_one_line(tmp_path, capsys, val
     (SCENARIOS / "ex-5.5.1.toml", ["network.decide=1e300"], "network.decide"),
     (SCENARIOS / "fig-3.10.toml", ["uav.speed=1"], "uav.speed"),
     (SCENARIOS / "table-3.6.toml", ["uav.speed=100"], "uav.speed"),
+    (SCENARIOS / "table-2.8-case3.toml", ["uav.turn_rate_max_deg=1e308"],
+     "uav.turn_rate_max_deg"),
 ])
 def test_times_and_speeds_no_run_can_take(tmp_path, capsys, base, sets, key):
     args = [x for s in sets for x in ("--set", s)]
