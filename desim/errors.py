@@ -63,10 +63,19 @@ def _rebuild(cls: type[InputError], source: str, key: str, expected: str, value:
     return cls(source, key, expected, InputError._MISSING if missing else value)
 
 
+def one_line(text: str) -> str:
+    """``text`` with every character that is not printable (newlines, NUL, other
+    control and separator characters) written as a ``\\uXXXX`` escape.
+
+    >>> one_line("a\\nb")
+    'a\\\\u000ab'
+    """
+    return "".join(c if c.isprintable() else f"\\u{ord(c):04x}" for c in text)
+
+
 def _show(value: Any) -> str:
     if isinstance(value, str):  # quoted, control characters escaped: the message stays one line
-        return "".join(c if c.isprintable() else f"\\u{ord(c):04x}"
-                       for c in json.dumps(value, ensure_ascii=False))
+        return one_line(json.dumps(value, ensure_ascii=False))
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, dict):

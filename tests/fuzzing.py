@@ -30,7 +30,8 @@ from desim.cli import main
 ROOT = Path(__file__).resolve().parent.parent
 FILES = sorted((ROOT / "scenarios" / "files").glob("**/*.toml"))
 #: Limits of every fuzzed run: whatever the mutation, a run stays this small.
-LIMITS = ["--max-work", "3e5", "--max-memory", "256M"]
+WORK, MEMORY = 3e5, 256 * 2**20  # UAV-ticks, bytes
+LIMITS = ["--max-work", f"{WORK:g}", "--max-memory", f"{MEMORY // 2**20}M"]
 #: A valid sweep mutant with more runs than this is validated, not run.
 SWEEP_RUNS = 8
 
@@ -155,7 +156,7 @@ def _runs(sweep_file: Path) -> int:
 def _limits():
     from desim.scenarios.budget import Limits
 
-    return Limits(memory=256 * 2**20, work=3e5)
+    return Limits(memory=MEMORY, work=WORK)
 
 
 # -- a TOML writer for the mutants (tomllib reads only) ------------------------------

@@ -319,13 +319,12 @@ COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "plot-run": _cmd_plot_ru
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``desim`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
-    from desim.errors import InputError
+    from desim.errors import InputError, one_line
 
     try:
         return COMMANDS[args.command](args)
     except InputError as exc:  # one line, whatever characters the input held
-        line = "".join(c if c.isprintable() else f"\\u{ord(c):04x}" for c in str(exc))
-        print(f"desim: {line}", file=sys.stderr)
+        print(f"desim: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_INPUT
     except BrokenPipeError:  # output piped into `head` and the like: not an error
         import os
