@@ -5,7 +5,7 @@ Usage::
     python bench/random_flights.py table     [--seeds 20] [--workers 2]   # Table 2.1
     python bench/random_flights.py arrival   [--seeds 20] [--workers 2]   # arrival rule
     python bench/random_flights.py pairwise                                # Fig. 2.2
-    python bench/random_flights.py noise     [--seeds 20] [--workers 2]   # Tables 2.3, 2.4
+    python bench/random_flights.py noise     [--seeds 20] [--workers 2] [--delay-resolution 30]
     python bench/random_flights.py three_d   [--seeds 20] [--workers 2]   # Tables 2.5, 2.6
     python bench/random_flights.py entry     [--seeds 20] [--workers 2]   # Table 2.5, laws, entries
     python bench/random_flights.py sign      [--seeds 5] [--file F] [--count N] [--laws M ...]
@@ -219,16 +219,23 @@ THESIS_T24 = {0.0: (1.95, 1.35, 99.45, 99.09), 5.0: (10.40, 1.80, 99.92, 99.01),
               10.0: (13.30, 1.85, 99.96, 99.08), 15.0: (14.60, 2.25, 99.99, 99.06)}
 
 
-def noise(seeds: int, workers: int) -> None:
-    """Tables 2.3 and 2.4: 20 aircraft with noisy sensing, SGT and RCA-2D."""
+def noise(seeds: int, workers: int, delay_resolution: float = 30.0) -> None:
+    """Tables 2.3 and 2.4: 20 aircraft with noisy sensing, SGT and RCA-2D.
+
+    SGT compares delays rounded to ``delay_resolution`` seconds (docs/SGT.md); 30 s
+    is the value with which its noise-free runs give Table 2.1's SGT column, so the
+    noise tables use it too.
+    """
     for key, thesis, unit in (("sensing.sigma_pos", THESIS_T23, "mi"),
                               ("sensing.sigma_heading_deg", THESIS_T24, "deg")):
-        jobs = [{key: sig, "avoidance.method": m, "scenario.seed": s}
+        jobs = [{key: sig, "avoidance.method": m, "scenario.seed": s,
+                 **({"avoidance.delay_resolution": delay_resolution} if m == "sgt" else {})}
                 for sig in thesis for m in ("sgt", "rca2d") for s in range(1, seeds + 1)]
         cells = _cells(jobs, _many(jobs, workers), (key, "avoidance.method"))
         table_no = "2.3" if unit == "mi" else "2.4"
         print(f"\nTable {table_no}: noise on sensed {'position' if unit == 'mi' else 'heading'}, "
-              f"20 aircraft, {seeds} seeds (thesis in brackets)\n")
+              f"20 aircraft, {seeds} seeds, SGT delay resolution {delay_resolution:g} s "
+              f"(thesis in brackets)\n")
         print(f"| sigma ({unit}) | NM SGT | NM RCA-2D | eff. SGT % | eff. RCA-2D % |")
         print("|---|---|---|---|---|")
         for sig, (t_nm_s, t_nm_r, t_e_s, t_e_r) in thesis.items():
@@ -477,6 +484,8 @@ def main() -> None:
     p.add_argument("--count", type=int, default=60, help="sign: aircraft (default 60)")
     p.add_argument("--laws", nargs="+", default=["rca2d", "rca3d_o", "rca3d_o_miss"],
                    help="sign: the avoidance methods to audit")
+    p.add_argument("--delay-resolution", type=float, default=30.0,
+                   help="noise: SGT's delay resolution in s (default 30, Table 2.1's match)")
     p.add_argument("--arrival-radius", type=float, default=None,
                    help="arrival radius in miles for every run (default: one step of travel)")
     a = p.parse_args()
@@ -494,7 +503,9 @@ def main() -> None:
         cost(a.seeds or 3)
     elif a.study == "sign":
         sign(a.seeds or 5, n=a.count, path=a.file or TABLE, laws=tuple(a.laws))
-    elif a.study in ("noise", "three_d", "entry", "density"):
+    elif a.study == "noise":
+        noise(a.seeds or 20, a.workers, a.delay_resolution)
+    elif a.study in ("three_d", "entry", "density"):
         globals()[a.study](a.seeds or 20, a.workers)
     elif a.study in ("perturbed", "modified"):
         globals()[a.study](a.seeds or 10, a.workers)
