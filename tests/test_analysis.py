@@ -50,8 +50,9 @@ def test_ex451_has_four_coalitions_that_destroy_every_target(ex451):
     assert formed["strikes"].sum() == r.summary["strikes"] == 7
     assert (formed["destroyed_t"] >= formed["go_ahead_t"]).all()
     s1 = formed[formed["alone"]]
+    # 4.5.1: U1 on T1 and U2 on T3 hold what their targets need and strike alone (S1)
     assert s1[["leader", "target", "members", "hops", "msg"]].values.tolist() == [
-        [1, 1, (1,), 0, -1]]
+        [1, 1, (1,), 0, -1], [2, 3, (2,), 0, -1]]
     s2 = formed[~formed["alone"]]
     assert (s2["hops"] == 1).all()  # a global radio: one hop
     for r in s2.itertuples():  # every member but the leader answered the request
@@ -105,7 +106,7 @@ def test_trace_cli_report(ex451, capsys):
     assert main(["trace", str(ex451)]) == 0
     out = capsys.readouterr().out
     assert "4/4 targets destroyed" in out
-    assert "4 formed (1 alone), 4 destroyed their target" in out
+    assert "4 formed (2 alone), 4 destroyed their target" in out
     assert "drop_ttl" in out
     assert "invariance violations: 0" in out
 

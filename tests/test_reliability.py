@@ -143,7 +143,7 @@ def test_a_mission_with_a_huge_duration_runs_and_is_bounded(tmp_path, capsys):
     code, err = _run(capsys, "run", str(MISSION), "--quiet", "--set",
                      "scenario.duration=1e12", "--out", str(tmp_path / "r"))
     assert code == 0, err  # it ends when every target is destroyed
-    # its four UAVs need about 7400 UAV-ticks (185.7 s at 0.1 s): stopped on the way
+    # its four UAVs need about 7600 UAV-ticks (190.4 s at 0.1 s): stopped on the way
     err = _refused(capsys, "run", str(MISSION), "--set", "scenario.duration=1e12",
                    "--max-work", "5e3", "--out", str(tmp_path / "s"),
                    names=("scenario.duration", "UAV-ticks"))
