@@ -54,4 +54,6 @@ def install(package_dir: Path) -> None:
         return
     finder = _SourceTreeFinder(root)
     if finder not in sys.meta_path:
-        sys.meta_path.append(finder)
+        # first: an editable install of another checkout maps these names to its own
+        # folders, and its finder would otherwise answer before this one
+        sys.meta_path.insert(0, finder)

@@ -10,6 +10,7 @@ that installs.
 from __future__ import annotations
 
 import ast
+import importlib
 import tomllib
 from pathlib import Path
 
@@ -146,3 +147,14 @@ def test_the_diagram_in_the_docs_names_every_layer():
     for sub in ("desim.agents", "desim.network", "desim.scenarios", *[f"desim.{a}" for a in
                                                                       APPLICATION[:4]]):
         assert sub in text
+
+
+def test_the_subpackages_come_from_the_same_tree_as_desim():
+    """A checkout run from its root imports its own agents/, network/ and scenarios/, even
+    when another checkout of the project is the one installed (editable)."""
+    import desim
+
+    root = Path(desim.__file__).resolve().parents[1]
+    for name in ("agents", "network", "scenarios"):
+        mod = importlib.import_module(f"desim.{name}")
+        assert Path(mod.__file__).resolve().parents[1] == root, name
