@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from desim.agents.coalition import ocfa, ptcfa
+from desim.agents.coalition import ocfa, ptcfa, ptcfa_printed
 from desim.agents.coalition.ptcfa import min_time_coalition
 from desim.agents.coalition.resources import consumption, pool
 
@@ -152,3 +152,45 @@ def test_consumption_spends_exactly_the_requirement(instance):
     assert np.all(spent >= 0.0)
     assert np.all(spent <= held)
     np.testing.assert_array_equal(spent.sum(axis=0), np.asarray(required, dtype=float))
+
+
+def test_table_4_1_algorithm_4_2_as_printed_gives_the_same_coalition():
+    assert ptcfa_printed(REQUIRED_T1, TABLE_4_1) == (["U3", "U6", "U1", "U4"], 172.0)
+
+
+@pytest.mark.parametrize(("required", "cands", "explained", "printed"), [
+    # 4.5.1, T4 at t = 1 s: U3 (leader), U2, U4 in ETA order; {U3, U4} suffices (OCFA,
+    # Fig. 4.11), the thesis' PTCFA keeps U2 (Fig. 4.10)
+    ((3, 4, 1), [(3, (3, 2, 4), 30.0), (2, (2, 1, 3), 110.4), (4, (2, 2, 0), 113.5)],
+     [3, 4], [3, 2, 4]),
+    # 4.5.3, T2: what U5, U4, U3, U1 hold after T1 and T3; the thesis' {U1, U3, U4, U5}
+    # (Fig. 4.28) where {U1, U3, U5} suffices
+    ((3, 3, 1), [(5, (1, 0, 1), 30.0), (4, (1, 0, 0), 35.0), (3, (1, 2, 0), 60.0),
+                 (1, (1, 1, 0), 75.0)],
+     [5, 3, 1], [5, 4, 3, 1]),
+])
+def test_the_examples_of_4_5_need_algorithm_4_2_as_printed(required, cands, explained,
+                                                             printed):
+    assert ptcfa(required, cands)[0] == explained
+    assert ptcfa_printed(required, cands)[0] == printed
+    assert ptcfa(required, cands)[1] == ptcfa_printed(required, cands)[1]
+
+
+@settings(max_examples=300, deadline=None)
+@given(instances())
+def test_printed_pruning_covers_at_the_same_time_and_keeps_what_ptcfa_keeps(instance):
+    required, cands = instance
+    a, b = ptcfa(required, cands), ptcfa_printed(required, cands)
+    if a is None:
+        assert b is None
+        return
+    assert b[1] == a[1]
+    assert covers(required, cands, b[0])
+    assert set(a[0]) <= set(b[0])
+    assert b[0] == [m for m in min_time_ids(required, cands) if m in b[0]]
+
+
+def min_time_ids(required, cands):
+    p = pool(required, cands)
+    stage1 = min_time_coalition(p)
+    return [] if stage1 is None else [p.ids[k] for k in stage1]

@@ -9,7 +9,7 @@ from tests.test_coalition_ptcfa import REQUIRED_T1, TABLE_4_1
 
 
 def test_registry_names():
-    assert set(ALGORITHMS) == {"ptcfa", "ocfa", "pso"}
+    assert set(ALGORITHMS) == {"ptcfa", "ptcfa-printed", "ocfa", "pso"}
 
 
 @pytest.mark.parametrize("name", sorted(ALGORITHMS))

@@ -5,6 +5,8 @@ Every entry of :data:`ALGORITHMS` has the signature
 where ``candidates`` is a list of ``(uav_id, resources, eta)``.
 
 * :func:`ptcfa` - Algorithms 4.1 + 4.2, polynomial time, time-optimal.
+* :func:`ptcfa_printed` - the same with Algorithm 4.2 as its pseudo-code reads
+  (a necessary member's resources stay subtracted), as the examples of 4.5 ran.
 * :func:`ocfa` - Algorithm 4.3, time-optimal and smallest (integer programme).
 * :func:`pso` - Algorithm 4.4 on one target; :func:`solve_global` is the
   global solution for all known targets at once.
@@ -24,13 +26,20 @@ from desim.agents.coalition.global_problem import (
 )
 from desim.agents.coalition.ocfa import min_size_coalition, ocfa
 from desim.agents.coalition.pso import GlobalSolution, pso, solve_global
-from desim.agents.coalition.ptcfa import min_time_coalition, prune, ptcfa
+from desim.agents.coalition.ptcfa import (
+    min_time_coalition,
+    prune,
+    prune_as_printed,
+    ptcfa,
+    ptcfa_printed,
+)
 from desim.agents.coalition.resources import Candidate, Coalition, consumption
 
 CoalitionAlgorithm = Callable[..., Coalition | None]
 
 #: Coalition algorithms by the name scenario files use (``coalition.algorithm``).
-ALGORITHMS: dict[str, CoalitionAlgorithm] = {"ptcfa": ptcfa, "ocfa": ocfa, "pso": pso}
+ALGORITHMS: dict[str, CoalitionAlgorithm] = {"ptcfa": ptcfa, "ptcfa-printed": ptcfa_printed,
+                                              "ocfa": ocfa, "pso": pso}
 
 
 def form_coalition(
@@ -65,7 +74,9 @@ __all__ = [
     "min_time_coalition",
     "ocfa",
     "prune",
+    "prune_as_printed",
     "pso",
     "ptcfa",
+    "ptcfa_printed",
     "solve_global",
 ]
