@@ -147,7 +147,8 @@ def test_example_4_5_1_two_stage_coalitions_and_order(algorithm):
 
 def test_example_4_5_1_ptcfa_and_ocfa_fly_the_same_mission():
     """With our PTCFA no coalition of this example has a member OCFA would drop, so the two
-    rows of Table 4.3 that the thesis separates (263.0 s and 213.8 s) coincide here."""
+    rows of Table 4.3 that the thesis separates (263.0 s and 213.8 s) coincide here; with
+    Algorithm 4.2 as printed they separate (the next test)."""
     kw = {"trace.sample_every": 0.0}
     a = desim.load(SCENARIOS / "ex-4.5.1.toml", {**kw, "coalition.algorithm": "ptcfa"}).run()
     b = desim.load(SCENARIOS / "ex-4.5.1.toml", {**kw, "coalition.algorithm": "ocfa"}).run()
@@ -212,3 +213,30 @@ def test_example_4_5_3_heterogeneous_speeds():
     eta = {int(r["uav"]): r["d"]["eta"] for _, r in props[props["target"] == 2].iterrows()}
     assert eta[4] < eta[1]
     assert _spent(run) == {1: [1.0, 3.0, 1.0], 2: [3.0, 3.0, 1.0], 3: [3.0, 1.0, 3.0]}
+
+
+def test_example_4_5_1_with_algorithm_4_2_as_printed_gives_the_thesis_ptcfa_coalitions():
+    """4.5.1 with ``ptcfa-printed`` (docs/COALITION.md): the thesis' PTCFA coalitions.
+
+    T4 goes to {U2, U3, U4} (Fig. 4.10); U2 and U4 spend one unit of the second type each
+    and keep the rest, so T3 later falls to {U3, U4} (Fig. 4.12) and T2 to {U1, U2} (Fig.
+    4.14). With U2 sent to T4 nobody is free to strike T3 early, and the mission takes
+    longer than with the text's pruning, as PTCFA's row of Table 4.3 does against OCFA's.
+    """
+    kw = {"trace.sample_every": 0.0}
+    run = desim.load(SCENARIOS / "ex-4.5.1.toml", {**kw, "coalition.algorithm": "ptcfa-printed"}
+                     ).run()
+    assert run.summary["targets_destroyed"] == 4
+    formed = _formed(run)
+    assert {k: v[1] for k, v in formed.items()} == {1: [1], 4: [2, 3, 4], 3: [3, 4], 2: [1, 2]}
+    assert formed[4][0] == 3 and formed[1][0] == 1
+    gone = _destroyed(run)
+    assert gone[1] < gone[4] < min(gone[2], gone[3])
+    strikes = _rows(run, "strike")
+    t4 = strikes[strikes["target"] == 4]
+    assert {int(r["uav"]): r["d"]["spent"] for _, r in t4.iterrows()} == {
+        3: [3.0, 2.0, 1.0], 2: [0.0, 1.0, 0.0], 4: [0.0, 1.0, 0.0]}
+    assert _spent(run) == {1: [1.0, 1.0, 2.0], 2: [3.0, 2.0, 4.0], 3: [2.0, 1.0, 2.0],
+                           4: [3.0, 4.0, 1.0]}
+    text = desim.load(SCENARIOS / "ex-4.5.1.toml", {**kw, "coalition.algorithm": "ocfa"}).run()
+    assert run.summary["mission_time"] > text.summary["mission_time"]
