@@ -1,11 +1,12 @@
 """Pictures of a run folder (matplotlib, headless).
 
 ``plot_run`` draws the trajectories from ``states.parquet`` (a top view; a
-side view too when the run leaves the plane) and marks every near miss from
-``trace.parquet``. A rendezvous run (``eta`` rows in the trace) also gets the
-members' ETAs and speeds against time (Figs. 6.2-6.9). ``plot_uav`` draws one
-UAV's sampled state against time: for the flying wing its bank, altitude,
-airspeed and control surfaces (Fig. 3.8).
+side view too when the run leaves the plane), names the tracks and marks their
+starts when there are at most ten UAVs, marks the targets the scenario file
+lists, and marks every near miss from ``trace.parquet``. A rendezvous run
+(``eta`` rows in the trace) also gets the members' ETAs and speeds against time
+(Figs. 6.2-6.9). ``plot_uav`` draws one UAV's sampled state against time: for
+the flying wing its bank, altitude, airspeed and control surfaces (Fig. 3.8).
 """
 
 from __future__ import annotations
@@ -41,6 +42,23 @@ def _states(run: Run) -> pd.DataFrame:
         raise FileNotFoundError(
             f"{run.path / 'states.parquet'} has no samples (was trace.sample_every 0?)")
     return run.states
+
+
+#: Up to this many UAVs, each track is named in a legend and its start marked.
+_NAMED_UAVS = 10
+
+
+def _draw_targets(ax, run: Run) -> None:
+    """Mark the targets the scenario file lists (their starting positions, file units)."""
+    try:
+        targets = run.summary["parameters"]["targets"] or []
+    except (KeyError, TypeError):
+        return
+    for t in targets:
+        x, y = t["pos"][0], t["pos"][1]
+        ax.plot(x, y, "kx", ms=7, mew=1.5, zorder=3)
+        ax.annotate(f"T{t['id']}", (x, y), textcoords="offset points", xytext=(5, 5),
+                    fontsize="small")
 
 
 def plot_run(
@@ -92,21 +110,29 @@ def plot_run(
         if eta["uav"].nunique() <= 10:
             axes[0, -2].legend(loc="upper right")
     views = [("x", "y", "top view")] + ([("x", "z", "side view")] if three_d else [])
+    n_uav = states["uav"].nunique()
+    named = n_uav <= _NAMED_UAVS
     for ax, (a, b, title) in zip(axes[0][: len(views)], views, strict=True):
-        for _, track in states.groupby("uav", sort=True):
-            ax.plot(track[a] / scale, track[b] / scale, lw=0.6, alpha=0.7)
+        for uav, track in states.groupby("uav", sort=True):
+            line, = ax.plot(track[a] / scale, track[b] / scale, lw=0.6, alpha=0.7,
+                            label=f"U{uav}" if named else None)
+            if named:  # where it started, as Figs. 4.7 and 4.25 show
+                ax.plot(track[a].iloc[0] / scale, track[b].iloc[0] / scale, "o", ms=4,
+                        color=line.get_color())
+        if b == "y":
+            _draw_targets(ax, run)
         if len(near) and f"data.{a}" in near:
             ax.scatter(near[f"data.{a}"] / scale, near[f"data.{b}"] / scale, s=30,
                        facecolors="none", edgecolors="red", linewidths=1.2,
                        label=f"near miss ({len(near)})", zorder=3)
-            ax.legend(loc="upper right")
+        if named or len(near):
+            ax.legend(loc="upper right", fontsize="small")
         ax.set_xlabel(f"{a} ({unit})")
         ax.set_ylabel(f"{b} ({unit})")
         ax.set_title(title)
         if b == "y":
             ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, lw=0.3)
-    n_uav = states["uav"].nunique()
     fig.suptitle(f"{run_dir.name}: {n_uav} UAVs, t = {states['t'].min():.0f}-"
                  f"{states['t'].max():.0f} s")
     fig.tight_layout()
