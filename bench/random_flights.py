@@ -1,10 +1,11 @@
-"""Random flights (thesis 2.5): Tables 2.1, 2.3-2.8, Figs. 2.2 and 2.12-2.14, scaling.
+"""Random flights (thesis 2.5): Tables 2.1, 2.3-2.8, Figs. 2.2, 2.4 and 2.12-2.14, scaling.
 
 Usage::
 
     python bench/random_flights.py table     [--seeds 20] [--workers 2]   # Table 2.1
     python bench/random_flights.py arrival   [--seeds 20] [--workers 2]   # arrival rule
     python bench/random_flights.py pairwise                                # Fig. 2.2
+    python bench/random_flights.py fig24     [--out PNG]                  # Fig. 2.4
     python bench/random_flights.py noise     [--seeds 20] [--workers 2]   # Tables 2.3, 2.4
     python bench/random_flights.py three_d   [--seeds 20] [--workers 2]   # Tables 2.5, 2.6
     python bench/random_flights.py entry     [--seeds 20] [--workers 2]   # Table 2.5, laws, entries
@@ -127,12 +128,10 @@ def pairwise() -> None:
     from desim.agents.avoidance.rca2d import RCA2D
     from desim.agents.behaviours.avoidance import Avoidance
     from desim.agents.behaviours.homing import Homing
-    from desim.agents.geometry.conflict import los_rate_2d, zem_tgo
     from desim.agents.vehicles import Kinematic2D
     from desim.world import World
 
     V, w = 500 * MILE / 3600, math.radians(5)
-    r_min = V / w
     print("Pairwise encounters at 10 mi (Fig. 2.2): minimum separation, mi\n")
     print("| theta1, theta2 (deg) | RCA-2D (Alg. 2.3, dt = 1 s) | pure turn, R of Eq. 2.8 "
           "(dt = 0.01 s) | pure turn, R = Rmin (dt = 0.01 s) |")
@@ -154,23 +153,102 @@ def pairwise() -> None:
 
         world.add_hook(hook)
         world.run(200.0)
-        pure = []
-        for lam in (0.5, 0.0):
-            dt = 0.01
-            p = np.array([[0.0, 0.0], [10 * MILE, 0.0]])
-            h = np.array([math.radians(t1), math.pi - math.radians(t2)])
-            m = math.inf
-            for _ in range(int(60 / dt)):
-                v = V * np.stack([np.cos(h), np.sin(h)], 1)
-                z, _ = zem_tgo((p[0] - p[1])[None], (v[0] - v[1])[None])
-                R = r_min * math.exp(lam * float(z[0]) / (6 * MILE))
-                s01 = los_rate_2d((p[1] - p[0])[None], (v[1] - v[0])[None])[0]
-                s10 = los_rate_2d((p[0] - p[1])[None], (v[0] - v[1])[None])[0]
-                h = h + np.array([-1 if s01 >= 0 else 1, -1 if s10 >= 0 else 1]) * V / R * dt
-                p = p + V * np.stack([np.cos(h), np.sin(h)], 1) * dt
-                m = min(m, float(np.linalg.norm(p[0] - p[1])))
-            pure.append(m / MILE)
+        pure = [_pure_turn(t1, t2, lam) for lam in (0.5, 0.0)]
         print(f"| {t1}, {t2} | {best[0] / MILE:.2f} | {pure[0]:.2f} | {pure[1]:.2f} |")
+
+
+def _pure_turn(t1: float, t2: float, lam: float, dt: float = 0.01) -> float:
+    """Least separation, mi, of the pure-turn experiment of 2.2.3 (Figs. 2.2 and 2.4).
+
+    Two UAVs 10 mi apart at 500 mph, U1 heading ``t1`` deg from the line of sight and
+    U2 ``t2`` deg (Fig. 2.1), both keep turning for 60 s, each in the sense of
+    Step 4 of RCA-2D (against its LOS rate), with the radius of Eq. 2.8 (Rdes 6 mi;
+    ``lam = 0`` gives Rmin).
+    """
+    from desim.agents.geometry.conflict import los_rate_2d
+
+    V, w = 500 * MILE / 3600, math.radians(5)
+    r_min = V / w
+    p = np.array([[0.0, 0.0], [10 * MILE, 0.0]])
+    h = np.array([math.radians(t1), math.pi - math.radians(t2)])
+    m = math.inf
+    for _ in range(int(60 / dt)):
+        v = V * np.stack([np.cos(h), np.sin(h)], 1)
+        z, _ = zem_tgo((p[0] - p[1])[None], (v[0] - v[1])[None])
+        R = r_min * math.exp(lam * float(z[0]) / (6 * MILE))
+        s01 = los_rate_2d((p[1] - p[0])[None], (v[1] - v[0])[None])[0]
+        s10 = los_rate_2d((p[0] - p[1])[None], (v[0] - v[1])[None])[0]
+        h = h + np.array([-1 if s01 >= 0 else 1, -1 if s10 >= 0 else 1]) * V / R * dt
+        p = p + V * np.stack([np.cos(h), np.sin(h)], 1) * dt
+        m = min(m, float(np.linalg.norm(p[0] - p[1])))
+    return m / MILE
+
+
+PAIR = ROOT / "scenarios" / "files" / "fig-2.4.toml"
+
+
+def _engagement(t1: float, t2: float, overrides: dict[str, Any]) -> float:
+    """Least separation, mi, of ``fig-2.4.toml`` with U1 heading ``t1`` and U2 ``t2`` deg
+    (Fig. 2.1), under ``overrides``."""
+    import tomllib
+
+    doc = tomllib.loads(PAIR.read_text())
+    doc["streams"][0]["heading_deg"] = float(t1)
+    doc["streams"][1]["heading_deg"] = 180.0 - float(t2)
+    sc = desim.scenarios.load(doc, {"trace.sample_every": 0.0, **overrides})
+    return run(sc).summary["min_separation_m"] / MILE
+
+
+def fig24(out: Path) -> None:
+    """Fig. 2.4: least separation of the pairwise engagement against theta2 for five theta1.
+
+    Three curves per theta1: RCA-2D as in Table 2.1 (``fig-2.4.toml``, Algorithm 2.3,
+    dt = 1 s); the same file with ``lam = 0`` and ``Rdes`` 1000 mi, so that both UAVs turn
+    at Rmin for as long as they close (the tightest-turn experiment); and the pure turn
+    with the radius of Eq. 2.8 (:func:`_pure_turn`, dt = 0.01 s).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from desim.atomic import atomic_path
+
+    theta1 = (-90, -45, 0, 45, 90)
+    theta2 = list(range(-90, 91, 5))
+    tight = {"avoidance.lam": 0.0, "avoidance.r_des": 1000.0}
+    rows = []
+    for t1 in theta1:
+        for t2 in theta2:
+            rows.append((t1, t2, _engagement(t1, t2, tight), _pure_turn(t1, t2, 0.5),
+                         _engagement(t1, t2, {})))
+    print("Fig. 2.4: least separation (mi) of a pair 10 mi apart, 500 mph\n")
+    print("| theta1 deg | theta2 deg | R = Rmin (Rdes 1000 mi, lam 0) | pure turn, R of Eq. 2.8 "
+          "| RCA-2D (Rdes 6 mi, lam 0.5) |")
+    print("|---|---|---|---|---|")
+    for t1, t2, a, b, c in rows:
+        if t2 % 15 == 0:
+            print(f"| {t1} | {t2} | {a:.2f} | {b:.2f} | {c:.2f} |")
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), sharey=True)
+    titles = ("R = Rmin (turn while closing)", "pure turn, R of Eq. 2.8",
+              "RCA-2D, Algorithm 2.3 (Rdes 6 mi)")
+    for col, (ax, title) in enumerate(zip(axes, titles, strict=True)):
+        for k, t1 in enumerate(theta1):
+            ys = [r[2 + col] for r in rows if r[0] == t1]
+            ax.plot(theta2, ys, "-o", ms=2.5, color=f"C{k}", label=f"theta1 = {t1} deg")
+        ax.axhline(5.0, color="k", lw=0.6, ls=":")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("theta2 (deg)")
+        ax.grid(True, lw=0.3)
+    axes[0].set_ylabel("minimum separation (mi)")
+    axes[0].legend(fontsize=7, loc="lower right")
+    fig.suptitle("Fig. 2.4: least separation of two UAVs 10 mi apart (500 mph, 5 deg/s); "
+                 "dotted: the 5 mi requirement", fontsize=9)
+    fig.tight_layout()
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+    print(f"\n{out}")
 
 
 def scaling(sizes: list[int], seeds: int, constant_density: bool = False) -> None:
@@ -464,7 +542,7 @@ def density(seeds: int, workers: int) -> None:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("study", choices=("table", "arrival", "pairwise", "noise", "three_d",
+    p.add_argument("study", choices=("table", "arrival", "pairwise", "fig24", "noise", "three_d",
                                       "entry", "sign", "cost", "perturbed", "modified", "density",
                                       "scaling"))
     p.add_argument("--seeds", type=int, default=None)
@@ -477,6 +555,8 @@ def main() -> None:
     p.add_argument("--count", type=int, default=60, help="sign: aircraft (default 60)")
     p.add_argument("--laws", nargs="+", default=["rca2d", "rca3d_o", "rca3d_o_miss"],
                    help="sign: the avoidance methods to audit")
+    p.add_argument("--out", type=Path, default=None,
+                   help="fig24: the PNG to write (default docs/figures/fig-2.4.png)")
     p.add_argument("--arrival-radius", type=float, default=None,
                    help="arrival radius in miles for every run (default: one step of travel)")
     a = p.parse_args()
@@ -490,6 +570,8 @@ def main() -> None:
         arrival(a.seeds or 20, a.workers)
     elif a.study == "pairwise":
         pairwise()
+    elif a.study == "fig24":
+        fig24(a.out or ROOT / "docs" / "figures" / "fig-2.4.png")
     elif a.study == "cost":
         cost(a.seeds or 3)
     elif a.study == "sign":
