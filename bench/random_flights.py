@@ -203,9 +203,10 @@ def fig24(out: Path) -> None:
     """Fig. 2.4: least separation of the pairwise engagement against theta2 for five theta1.
 
     Three curves per theta1: RCA-2D as in Table 2.1 (``fig-2.4.toml``, Algorithm 2.3,
-    dt = 1 s); the same file with ``lam = 0`` and ``Rdes`` 1000 mi, so that both UAVs turn
-    at Rmin for as long as they close (the tightest-turn experiment); and the pure turn
-    with the radius of Eq. 2.8 (:func:`_pure_turn`, dt = 0.01 s).
+    dt = 1 s); the same file with ``lam = 0``, ``Rdes`` 1000 mi and dt = 0.1 s, so that
+    both UAVs turn at Rmin for as long as they close (the tightest-turn experiment, with
+    a step short enough for the closed form of Eqs. 2.9-2.14); and the pure turn with the
+    radius of Eq. 2.8 (:func:`_pure_turn`, dt = 0.01 s).
     """
     import matplotlib
 
@@ -216,14 +217,15 @@ def fig24(out: Path) -> None:
 
     theta1 = (-90, -45, 0, 45, 90)
     theta2 = list(range(-90, 91, 5))
-    tight = {"avoidance.lam": 0.0, "avoidance.r_des": 1000.0}
+    tight = {"avoidance.lam": 0.0, "avoidance.r_des": 1000.0, "scenario.dt": 0.1}
     rows = []
     for t1 in theta1:
         for t2 in theta2:
             rows.append((t1, t2, _engagement(t1, t2, tight), _pure_turn(t1, t2, 0.5),
                          _engagement(t1, t2, {})))
     print("Fig. 2.4: least separation (mi) of a pair 10 mi apart, 500 mph\n")
-    print("| theta1 deg | theta2 deg | R = Rmin (Rdes 1000 mi, lam 0) | pure turn, R of Eq. 2.8 "
+    print("| theta1 deg | theta2 deg | R = Rmin (Rdes 1000 mi, lam 0, dt 0.1 s) | "
+          "pure turn, R of Eq. 2.8 "
           "| RCA-2D (Rdes 6 mi, lam 0.5) |")
     print("|---|---|---|---|---|")
     for t1, t2, a, b, c in rows:
