@@ -106,9 +106,14 @@ def _sweep(name: str):
 
 def render_series(spec: dict[str, Any]) -> str:
     """``label: v1 / v2 / ... unit`` over the sweep's values of ``spec["x"]``."""
+    import pandas as pd
+
     df = _sweep(spec["sweep"])
     for key, value in spec.get("where", {}).items():
-        df = df[df[key].astype(str) == str(value)]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            df = df[df[key].astype(str) == str(value)]
+        else:  # 6 and 6.0 are one grid value
+            df = df[pd.to_numeric(df[key], errors="coerce") == float(value)]
     df = df.sort_values(spec["x"])
     col = f"{spec['metric']}_mean"
     if df.empty:
