@@ -1,20 +1,25 @@
-"""The worked examples of 5.5.1 and 5.5.2, as far as they do not depend on the search.
+"""The worked examples of 5.5.1 and 5.5.2: the order of events the text narrates.
 
-Fig. 5.7 and Fig. 5.10 give the starting positions only as pictures, and the random search
-turns the UAVs from t = 0, so the times of detection differ from the thesis'. What does
-not depend on them is checked here: who takes part, the go-ahead deadlines of 5.2
-(``tau_G = t0 + 3 hmax hop + window + decide``), the order of events the text narrates,
-and that every strike spends what the target still required.
+Fig. 5.7 and Fig. 5.10 give the starting positions only as pictures, and the random
+search turns the UAVs from t = 0, so the files place them by eye (see their comments)
+for their seeds to give the text's order: who detects which target, who hears the
+request and how (in one hop or through a relay), who answers, which coalition forms.
+Checked here: that order, the go-ahead deadlines of 5.2 (``tau_G = t0 + 3 hmax hop +
+window + decide``), and that every strike spends what the target still required.
 """
 
 from __future__ import annotations
 
 import json
+import tomllib
 
 import pytest
 
 import desim
 from tests.conftest import SCENARIOS
+
+EX_551 = SCENARIOS / "ex-5.5.1.toml"
+HOP = 0.1  # s, both examples
 
 
 def _rows(run: desim.Run, kind: str):
@@ -33,9 +38,9 @@ def _spent(run: desim.Run) -> dict[int, list[float]]:
 
 
 def _go_ahead_is_the_protocol_deadline(run: desim.Run, hmax: int) -> None:
-    hop, window, decide = 0.1, 0.2, 0.3  # both examples: 5.5.1 and 5.5.2
+    window, decide = 0.2, 0.3  # s, both examples: 5.5.1 and 5.5.2
     for _, r in _rows(run, "coalition_request").iterrows():
-        assert r["d"]["go_ahead"] == pytest.approx(r["t"] + 3 * hmax * hop + window + decide,
+        assert r["d"]["go_ahead"] == pytest.approx(r["t"] + 3 * hmax * HOP + window + decide,
                                                    abs=1e-6)
 
 
@@ -74,8 +79,148 @@ def test_example_5_5_2_happens_in_the_thesis_order():
     assert _spent(run) == {1: [2.0, 3.0, 2.0], 2: [3.0, 0.0, 1.0]}
 
 
-def test_example_5_5_1_meets_its_deadlines_and_requirements():
-    run = desim.load(SCENARIOS / "ex-5.5.1.toml", {"trace.sample_every": 0.0}).run()
+
+@pytest.fixture(scope="module")
+def ex551() -> desim.Run:
+    return desim.load(EX_551, {"trace.sample_every": 0.0}).run()
+
+
+def _decision(run: desim.Run, request: int):
+    decided = _rows(run, "coalition_decision")
+    return decided[[d.get("request") == request for d in decided["d"]]].iloc[0]
+
+
+def _heard(run: desim.Run, msg: int) -> dict[int, list[tuple[float, int]]]:
+    """Receiver -> [(time, sender)] of every copy of message ``msg`` it heard (its
+    origin, which hears the relays back, aside)."""
+    tr = run.trace
+    recv = tr[(tr["kind"] == "recv") & (tr["msg"] == msg) & (tr["uav"] != tr["origin"])]
+    out: dict[int, list[tuple[float, int]]] = {}
+    for _, r in recv.iterrows():
+        out.setdefault(int(r["uav"]), []).append((float(r["t"]), int(r["other"])))
+    return out
+
+
+def _proposed(run: desim.Run, request: int) -> dict[int, float]:
+    """Proposer -> ETA (s) of the proposals answering ``request``."""
+    props = _rows(run, "proposal")
+    return {int(r["uav"]): r["d"]["eta"] for _, r in props.iterrows()
+            if r["d"]["request"] == request}
+
+
+def _go_ahead_after(run: desim.Run, target: int, t0: float) -> dict[int, float]:
+    """Member -> time of its go-ahead on ``target``, from ``t0``."""
+    go = _rows(run, "go_ahead")
+    return {int(r["uav"]): r["t"] - t0 for _, r in go[go["target"] == target].iterrows()}
+
+
+def test_example_5_5_1_u3_finds_t1_and_ocfa_keeps_u3_and_u2(ex551):
+    first = _rows(ex551, "detect").iloc[0]
+    # "At time t = 4 s, U3 detects T1 and since it does not have enough resources, it
+    # broadcasts the proposal"
+    assert (first["uav"], first["target"]) == (3, 1)
+    assert first["t"] == pytest.approx(4.0, abs=1e-9)
+    req = _rows(ex551, "coalition_request").iloc[0]
+    assert (req["uav"], req["target"], req["t"]) == (3, 1, first["t"])
+    request = req["d"]["request"]
+    # it "reaches the UAVs U2, U4 and U1 within hop seconds": in one hop, from U3
+    heard = _heard(ex551, int(req["msg"]))
+    assert set(heard) == {1, 2, 4}
+    for copies in heard.values():
+        assert min(copies) == (pytest.approx(req["t"] + HOP, abs=1e-9), 3)
+    # replies from U1, U2 and U4, their ETAs in the text's order (49.82, 30.22, 22.58 s)
+    eta = _proposed(ex551, request)
+    assert set(eta) == {1, 2, 4}
+    assert eta[4] < eta[2] < eta[1]
+    # OCFA: stage 1 recruits up to U2 (the coalition time is U2's ETA, as the text's
+    # 30.22 s is), stage 2 keeps {U3, U2}
+    dec = _decision(ex551, request)
+    assert dec["uav"] == 3
+    assert sorted(dec["d"]["members"]) == [2, 3]
+    assert dec["d"]["coalition_time"] == pytest.approx(eta[2], abs=1e-9)
+    leave = _rows(ex551, "leave")
+    left = leave[[d.get("request") == request for d in leave["d"]]]
+    assert sorted(left["uav"]) == [1, 4]
+    assert {d["reason"] for d in left["d"]} == {"not_chosen"}
+    # both start at the go-ahead, 4 + 3*2*0.1 + 0.2 + 0.3 = 5.1 s, and strike T1
+    go = _go_ahead_after(ex551, 1, first["t"])
+    assert go == {2: pytest.approx(1.1, abs=1e-9), 3: pytest.approx(1.1, abs=1e-9)}
+    strikes = _rows(ex551, "strike")
+    on_t1 = strikes[strikes["target"] == 1]
+    # U3, the earlier recruit, spends all it holds; U2 the rest of RT1 = (3, 2, 2)
+    spent = {int(r["uav"]): r["d"]["spent"] for _, r in on_t1.iterrows()}
+    assert spent == {3: [2.0, 2.0, 0.0], 2: [1.0, 0.0, 2.0]}
+
+
+def test_example_5_5_1_u4_finds_t2_after_its_turn_and_strikes_with_u2(ex551):
+    dt = 0.1
+    doc = tomllib.loads(EX_551.read_text())
+    t2 = next(t for t in doc["targets"] if t["id"] == 2)
+    width = doc["region"]["size"][0]
+    assert t2["heading_deg"] == 0.0  # "initially set out with a heading of 0 degrees"
+    t_turn = (width - t2["pos"][0]) / t2["speed"]  # when it reaches the east boundary
+    t1_done = _rows(ex551, "target_destroyed").iloc[0]
+    assert t1_done["target"] == 1
+    detect = _rows(ex551, "detect")
+    assert list(zip(detect["uav"], detect["target"], strict=True)) == [(3, 1), (4, 2)]
+    seen = detect.iloc[1]
+    # T2 "has reached the boundary and taken [a] turn back" before U4 sees it: it is on
+    # its way back west, where the turn at the boundary puts it
+    assert seen["t"] > max(t_turn, t1_done["t"])
+    back = 2 * width - t2["pos"][0] - t2["speed"] * seen["t"]
+    assert abs(seen["d"]["x"] - back) <= 2 * t2["speed"] * dt
+    assert seen["d"]["y"] == t2["pos"][1]
+    req = _rows(ex551, "coalition_request")
+    req = req[req["target"] == 2]
+    assert len(req) == 1 and req.iloc[0]["uav"] == 4
+    req = req.iloc[0]
+    request = req["d"]["request"]
+    # "U4 sends a coalition formation request to its immediate neighbors U1 and U2. Then,
+    # U1 re-broadcasts the message to U3"
+    heard = _heard(ex551, int(req["msg"]))
+    for uav in (1, 2):
+        assert min(heard[uav]) == (pytest.approx(req["t"] + HOP, abs=1e-9), 4)
+    assert min(heard[3]) == (pytest.approx(req["t"] + 2 * HOP, abs=1e-9), 1)
+    assert 4 not in {sender for _, sender in heard[3]}
+    # "U3 does not send a proposal due to lack of resources", all spent on T1
+    ignored = _rows(ex551, "request_ignored")
+    ignored = ignored[[d["request"] == request for d in ignored["d"]]]
+    assert list(ignored["uav"]) == [3]
+    assert ignored.iloc[0]["d"]["reason"] == "no_resources"
+    u3 = next(u for u in doc["uavs"] if u["id"] == 3)
+    strikes = _rows(ex551, "strike")
+    by_u3 = strikes[strikes["uav"] == 3]
+    assert len(by_u3) == 1
+    assert by_u3.iloc[0]["d"]["spent"] == [float(x) for x in u3["resources"]]
+    # U4 "receives the responses from U1 and U2" and forms {U2, U4}
+    eta = _proposed(ex551, request)
+    assert set(eta) == {1, 2}
+    assert eta[2] < eta[1]
+    dec = _decision(ex551, request)
+    assert dec["uav"] == 4
+    assert sorted(dec["d"]["members"]) == [2, 4]
+    go = _go_ahead_after(ex551, 2, seen["t"])
+    assert go == {2: pytest.approx(1.1, abs=1e-9), 4: pytest.approx(1.1, abs=1e-9)}
+    on_t2 = strikes[strikes["target"] == 2]
+    assert sorted(on_t2["uav"]) == [2, 4]
+    # U4 first, then U2: RT2 = (2, 1, 2) from what U2 kept after T1, (1, 1, 1)
+    spent = {int(r["uav"]): r["d"]["spent"] for _, r in on_t2.iterrows()}
+    assert spent == {4: [1.0, 1.0, 1.0], 2: [1.0, 0.0, 1.0]}
+
+
+def test_example_5_5_1_happens_in_the_thesis_order(ex551):
+    keep = ex551.trace[ex551.trace["kind"].isin(["detect", "coalition_decision",
+                                                  "target_destroyed"])]
+    assert list(zip(keep["kind"], keep["target"], strict=True)) == [
+        ("detect", 1), ("coalition_decision", 1), ("target_destroyed", 1),
+        ("detect", 2), ("coalition_decision", 2), ("target_destroyed", 2)]
+    assert list(keep.loc[keep["kind"] == "coalition_decision", "uav"]) == [3, 4]
+    assert ex551.summary["coalitions_formed"] == 2
+    assert ex551.summary["incomplete_strikes"] == 0
+
+
+def test_example_5_5_1_meets_its_deadlines_and_requirements(ex551):
+    run = ex551
     assert run.summary["targets_destroyed"] == 2
     _go_ahead_is_the_protocol_deadline(run, hmax=2)  # 4 + 3*2*0.1 + 0.2 + 0.3 = 5.1 s
     go = _rows(run, "go_ahead")
