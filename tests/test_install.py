@@ -85,3 +85,17 @@ def test_a_read_only_install_and_home_still_run(installed, tmp_path):
     out = _python(RUN_BROADCAST, env, tmp_path)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["1"]
+
+
+def test_a_checkout_imports_its_own_subpackages():
+    """``python -m pytest`` from a checkout: ``desim.agents``, ``desim.network`` and
+    ``desim.scenarios`` come from the tree ``desim`` comes from, also when another tree
+    of the package is installed editable in the same environment (its finder maps the
+    three names to that other tree; desim._source appends its own finder after it)."""
+    import desim.agents
+    import desim.network
+    import desim.scenarios
+
+    root = Path(desim.__file__).resolve().parent.parent
+    for sub in (desim.agents, desim.network, desim.scenarios):
+        assert Path(sub.__file__).resolve().is_relative_to(root), (sub.__name__, sub.__file__)
