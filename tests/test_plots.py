@@ -52,3 +52,22 @@ def test_plot_uav_draws_one_uavs_state(tmp_path, capsys, model, height):
     assert main(["plot-run", str(tmp_path / "r"), "--uav", "9"]) == 2
     err = capsys.readouterr().err
     assert "--uav = 9" in err and "sampled: 1, 2, 3, 4, 5" in err
+
+
+def test_plot_run_names_the_uavs_and_marks_the_targets(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from desim.plots.runs import _mark_targets
+    from desim.runfolder import Run
+
+    run(load(SCENARIOS / "ex-5.5.1.toml"), tmp_path / "r")
+    assert _png_size(plot_run(tmp_path / "r")) == (840, 840)
+    r = Run.read(tmp_path / "r")
+    fig, ax = plt.subplots()
+    _mark_targets(ax, r, r.trace, 1.0)
+    texts = [t.get_text() for t in ax.texts]
+    plt.close(fig)
+    # each target where it starts, each detection with who and when (5.5.1's first: U3 at 4 s)
+    assert texts[:2] == ["T1", "T2"]
+    assert texts[2] == "T1 by U3, 4.0 s"
+    assert len(texts) == 2 + int((r.trace["kind"] == "detect").sum())

@@ -2,7 +2,9 @@
 
 ``plot_run`` draws the trajectories from ``states.parquet`` (a top view; a
 side view too when the run leaves the plane) and marks every near miss from
-``trace.parquet``. A rendezvous run (``eta`` rows in the trace) also gets the
+``trace.parquet``; with ten UAVs or fewer it names them at their starts, and it
+marks a search-and-prosecute run's targets where they start and where they are
+detected (Figs. 5.7-5.13). A rendezvous run (``eta`` rows in the trace) also gets the
 members' ETAs and speeds against time (Figs. 6.2-6.9). ``plot_uav`` draws one
 UAV's sampled state against time: for the flying wing its bank, altitude,
 airspeed and control surfaces (Fig. 3.8).
@@ -41,6 +43,30 @@ def _states(run: Run) -> pd.DataFrame:
         raise FileNotFoundError(
             f"{run.path / 'states.parquet'} has no samples (was trace.sample_every 0?)")
     return run.states
+
+
+def _mark_targets(ax, run: Run, trace: pd.DataFrame, scale: float) -> None:
+    """A search-and-prosecute run's targets: an ``x`` where each starts (from the
+    summary's ``instance``) and a star where each is detected (``detect`` rows), named
+    with the detecting UAV and the time when there are six detections or fewer."""
+    instance = run.summary.get("instance")
+    targets = instance.get("targets", []) if isinstance(instance, dict) else []
+    for k, tgt in enumerate(targets):
+        x, y = tgt["pos"][0] / scale, tgt["pos"][1] / scale
+        ax.plot(x, y, "kx", ms=6, mew=1.2, label="target start" if k == 0 else None)
+        ax.annotate(f"T{tgt['id']}", (x, y), xytext=(4, 4), textcoords="offset points",
+                    fontsize=8)
+    seen = trace[trace["kind"] == "detect"]
+    if not len(seen):
+        return
+    seen = decode_data(seen)
+    ax.scatter(seen["data.x"] / scale, seen["data.y"] / scale, marker="*", s=60,
+               color="k", label="detection", zorder=3)
+    if len(seen) <= 6:
+        for _, r in seen.iterrows():
+            ax.annotate(f"T{r['target']} by U{r['uav']}, {r['t']:.1f} s",
+                        (r["data.x"] / scale, r["data.y"] / scale), xytext=(4, -10),
+                        textcoords="offset points", fontsize=7)
 
 
 def plot_run(
@@ -92,14 +118,23 @@ def plot_run(
         if eta["uav"].nunique() <= 10:
             axes[0, -2].legend(loc="upper right")
     views = [("x", "y", "top view")] + ([("x", "z", "side view")] if three_d else [])
+    named = states["uav"].nunique() <= 10
     for ax, (a, b, title) in zip(axes[0][: len(views)], views, strict=True):
-        for _, track in states.groupby("uav", sort=True):
-            ax.plot(track[a] / scale, track[b] / scale, lw=0.6, alpha=0.7)
+        for uav, track in states.groupby("uav", sort=True):
+            (line,) = ax.plot(track[a] / scale, track[b] / scale, lw=0.6, alpha=0.7)
+            if named:
+                x0, y0 = track[a].iloc[0] / scale, track[b].iloc[0] / scale
+                ax.plot(x0, y0, "o", ms=3, color=line.get_color())
+                ax.annotate(f"U{uav}", (x0, y0), xytext=(3, -9), textcoords="offset points",
+                            fontsize=8, color=line.get_color())
+        if b == "y":
+            _mark_targets(ax, run, trace, scale)
         if len(near) and f"data.{a}" in near:
             ax.scatter(near[f"data.{a}"] / scale, near[f"data.{b}"] / scale, s=30,
                        facecolors="none", edgecolors="red", linewidths=1.2,
                        label=f"near miss ({len(near)})", zorder=3)
-            ax.legend(loc="upper right")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="best", fontsize=8)
         ax.set_xlabel(f"{a} ({unit})")
         ax.set_ylabel(f"{b} ({unit})")
         ax.set_title(title)
