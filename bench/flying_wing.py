@@ -4,14 +4,18 @@ Usage::
 
     python bench/flying_wing.py responses [--out docs/figures]     # Figs. 3.5, 3.6, 3.13, 3.14
     python bench/flying_wing.py tables    [--seeds 10] [--workers 2] [--only 3.5 ...]
-                                          [--clearance 200]        # Tables 3.4-3.7, 3.9
+                                          [--clearance 200] [--models flying_wing]
+                                          [--set random_flights.arrival=horizontal]
+                                                                   # Tables 3.4-3.7, 3.9
     python bench/flying_wing.py arrival   [--seeds 10] [--workers 2]  # arrival-radius sensitivity
     python bench/flying_wing.py cost      [--sizes 20 60 200]      # integration cost
 
 ``tables`` runs every cell with the flying wing (``uav.model = "flying_wing"``,
 as the scenario files set it) and again with the kinematic model of Ch. 2
 (``uav.model = "auto"``) on the same seeds, so the effect of the vehicle can be
-told from that of the geometry. Each study prints Markdown (the form of
+told from that of the geometry (``--models flying_wing`` runs the flying wing
+only); ``--set SECTION.KEY=VALUE`` overrides a scenario value in every run of
+the study. Each study prints Markdown (the form of
 docs/RESULTS.md).
 """
 
@@ -183,20 +187,25 @@ def _save(plt, fig, path: Path) -> None:
 
 
 # -- the random-flight tables (3.4.2, 3.6) ---------------------------------------------
-def tables(seeds: int, workers: int, only: list[str] | None, clearance: float = 0.0) -> None:
+def tables(seeds: int, workers: int, only: list[str] | None, clearance: float = 0.0,
+           models: tuple[str, ...] = ("flying_wing", "auto"),
+           overrides: dict[str, object] | None = None) -> None:
     """Tables 3.4-3.7 and 3.9 with the flying wing, and the kinematic model on the same seeds.
 
-    ``clearance`` > 0 redraws entries closer than that (m) to the traffic.
+    ``clearance`` > 0 redraws entries closer than that (m) to the traffic;
+    ``models`` are the ``uav.model`` values run; ``overrides`` are scenario
+    values set in every run.
     """
     chosen = {k: v for k, v in THESIS.items() if not only or k.split()[0] in only or k in only}
     jobs = []
     for name, (file, counts, methods, _) in chosen.items():
         for n in counts:
             for m in methods:
-                for model in ("flying_wing", "auto"):
+                for model in models:
                     if m == "none" and model == "auto":
                         continue  # without avoidance both models fly the same straight lines
-                    jobs += [{"file": str(FILES / file), "random_flights.count": n,
+                    jobs += [{"file": str(FILES / file), **(overrides or {}),
+                              "random_flights.count": n,
                               "avoidance.method": m, "uav.model": model, "scenario.seed": s,
                               "random_flights.spawn_clearance": clearance,
                               "_table": name} for s in range(1, seeds + 1)]
@@ -205,7 +214,8 @@ def tables(seeds: int, workers: int, only: list[str] | None, clearance: float = 
     entries = (f"entries clear of the traffic by {clearance:g} m"
                f" ({sum(r['crowded_entries'] for r in res)} could not be placed)"
                if clearance > 0 else "entries independent of the traffic")
-    print(f"Tables 3.4-3.7, 3.9: {seeds} seeds per cell, {entries}, {len(jobs)} runs, "
+    setting = "".join(f", {k} = {v}" for k, v in (overrides or {}).items())
+    print(f"Tables 3.4-3.7, 3.9: {seeds} seeds per cell, {entries}{setting}, {len(jobs)} runs, "
           f"{time.perf_counter() - t0:.0f} s wall, {workers} workers. Near misses ± 95% CI, "
           "in parentheses those of pairs that met at an entry; thesis in square brackets.\n")
     print("| table | UAVs | method | near misses, flying wing | efficiency %, flying wing | "
@@ -219,6 +229,8 @@ def tables(seeds: int, workers: int, only: list[str] | None, clearance: float = 
                             if j["_table"] == name and j["random_flights.count"] == n
                             and j["avoidance.method"] == m and j["uav.model"] == model]
                 fw, km = cell("flying_wing"), cell("auto")
+                if not fw:
+                    continue
                 tn, te = thesis[(n, m)]
                 nm = [r["near_misses"] for r in fw]
                 ef = [r["efficiency"] for r in fw]
@@ -286,6 +298,19 @@ def cost(sizes: list[int]) -> None:
                   f"{s['wall_time_s']:.1f} |")
 
 
+def _override(text: str) -> tuple[str, object]:
+    """``SECTION.KEY=VALUE`` as a key and a TOML value (a bare word is a string)."""
+    import tomllib
+
+    key, sep, value = text.partition("=")
+    if not sep or "." not in key:
+        raise SystemExit(f"--set needs SECTION.KEY=VALUE, not {text!r}")
+    try:
+        return key.strip(), tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        return key.strip(), value
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("study", choices=("responses", "tables", "arrival", "cost"))
@@ -295,13 +320,19 @@ def main() -> None:
                    help="tables: which (3.4 3.5 3.6 3.7 3.9)")
     p.add_argument("--clearance", type=float, default=0.0,
                    help="tables: redraw entries closer than this (m) to the traffic")
+    p.add_argument("--models", nargs="+", default=["flying_wing", "auto"],
+                   choices=("flying_wing", "auto"),
+                   help="tables: uav.model values to run (auto: the point masses of Ch. 2)")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="SECTION.KEY=VALUE", help="tables: override a scenario value")
     p.add_argument("--sizes", type=int, nargs="+", default=[20, 60, 200])
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "figures")
     a = p.parse_args()
     if a.study == "responses":
         responses(a.out)
     elif a.study == "tables":
-        tables(a.seeds, a.workers, a.only, a.clearance)
+        tables(a.seeds, a.workers, a.only, a.clearance, tuple(a.models),
+               dict(_override(o) for o in a.overrides))
     elif a.study == "arrival":
         arrival(a.seeds, a.workers)
     else:
