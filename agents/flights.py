@@ -5,6 +5,8 @@ UAVs enter at uniformly random points of an outer circle, one every
 random point of an inner circle and heading straight at it. A UAV within
 ``arrival_radius`` of its destination (checked at every tick) arrives: it is
 removed and a new one enters at once, so the density stays ``count``. The
+distance is measured in space, or with ``arrival = "horizontal"`` in the
+horizontal plane only (the thesis does not say which; docs/MODEL.md). The
 metrics are collected for ``measure`` seconds from the moment the density is
 first reached (the ``count``-th spawn).
 
@@ -28,6 +30,10 @@ from desim.metrics import pair_keys
 
 if TYPE_CHECKING:  # pragma: no cover
     from desim.world import World
+
+
+#: Arrival rules of :class:`RandomFlights`: distance in space, or in the horizontal plane.
+ARRIVAL_RULES = ("sphere", "horizontal")
 
 
 @dataclass
@@ -97,6 +103,10 @@ class RandomFlights:
     h : float, m
         The destinations lie on a plane ``h`` above the entry plane (modified
         random flights, Fig. 2.17).
+    arrival : {"sphere", "horizontal"}
+        ``"sphere"``: arrival within ``arrival_radius`` of the destination in
+        space. ``"horizontal"``: within ``arrival_radius`` of it in the
+        horizontal plane, at any altitude (a cylinder about the destination).
     spawn_clearance : float, m
         An entry point closer than this to a flying UAV is drawn again (with
         its destination), up to ``CLEARANCE_DRAWS`` times; if none is clear, the
@@ -108,7 +118,10 @@ class RandomFlights:
     The ideal flight time of a UAV is the time the same arrival rule would
     record on the straight path: ``ceil((d - arrival_radius) / (V dt)) * dt``
     for a start-to-destination distance ``d``, so that a UAV that never
-    deviates has efficiency exactly 100 %. ``ideal_distance`` keeps ``d / V``
+    deviates has efficiency exactly 100 %. Judged horizontally, the straight
+    path comes within ``arrival_radius`` of the destination after ``d (1 -
+    arrival_radius / d_h)`` of travel (``d_h`` the horizontal part of ``d``),
+    which is ``d - arrival_radius`` for level flights. ``ideal_distance`` keeps ``d / V``
     too (see ``efficiency_distance`` in the summary).
     """
 
@@ -122,6 +135,7 @@ class RandomFlights:
     altitude_band: float = 0.0
     h: float = 0.0
     spawn_clearance: float = 0.0
+    arrival: str = "sphere"
     arrivals: list[Arrival] = field(default_factory=list)
     spawned: int = 0
     crowded: int = 0
@@ -137,6 +151,8 @@ class RandomFlights:
             raise ValueError("count must be at least 1")
         if self.spawn_clearance < 0:
             raise ValueError("spawn_clearance must not be negative")
+        if self.arrival not in ARRIVAL_RULES:
+            raise ValueError(f"arrival must be one of {ARRIVAL_RULES}, not {self.arrival!r}")
 
     @property
     def t_density(self) -> float:
@@ -186,7 +202,7 @@ class RandomFlights:
             self.crowded += gap < self.spawn_clearance
         d = float(np.linalg.norm(dest - start))
         v, w = self.uav.draw(self._rng)
-        steps = max(0, math.ceil((d - self.arrival_radius) / (v * world.dt) - 1e-9))
+        steps = max(0, math.ceil(self._straight(start, dest) / (v * world.dt) - 1e-9))
         slot = world.spawn(
             pos=start,
             dest=dest,
@@ -204,6 +220,14 @@ class RandomFlights:
             new = np.full(near.size, f.ids[slot])
             self._close.append(pair_keys(np.minimum(near, new), np.maximum(near, new)))
 
+    def _straight(self, start: np.ndarray, dest: np.ndarray) -> float:
+        """Travel along the straight path from ``start`` until the arrival rule holds, m."""
+        d = float(np.linalg.norm(dest - start))
+        if self.arrival == "sphere":
+            return d - self.arrival_radius
+        d_h = math.hypot(dest[0] - start[0], dest[1] - start[1])
+        return d * (1.0 - self.arrival_radius / d_h) if d_h > self.arrival_radius else 0.0
+
     def _entries(self, world: World):
         for k in range(self.count):
             self._spawn_one(world)
@@ -212,7 +236,7 @@ class RandomFlights:
 
     def _arrivals(self, world: World, t: float) -> None:
         f = world.fleet
-        done = f.at_destination(self.arrival_radius)
+        done = f.at_destination(self.arrival_radius, horizontal=self.arrival == "horizontal")
         for s in done.tolist():
             actual = t - float(f.t_spawn[s])
             uid = int(f.ids[s])

@@ -238,12 +238,19 @@ class Fleet:
                 self.alive[s] = False
                 self.ids[s] = -1
 
-    def at_destination(self, radius: float | np.ndarray) -> np.ndarray:
-        """Live slots within ``radius`` (m; a scalar or one per slot) of their destination."""
+    def at_destination(self, radius: float | np.ndarray, *,
+                       horizontal: bool = False) -> np.ndarray:
+        """Live slots within ``radius`` (m; a scalar or one per slot) of their destination.
+
+        ``horizontal``: the distance in the horizontal plane (x, y) only, so a
+        UAV directly above or below its destination is at it.
+        """
         slots = self.live()
         if slots.size == 0:
             return slots
         gap = self.pos[slots] - self.dest[slots]
+        if horizontal:
+            gap[:, 2] = 0.0
         r = np.asarray(radius, dtype=float)
         r = r[slots] if r.ndim else r
         return slots[np.einsum("ij,ij->i", gap, gap) <= r**2]

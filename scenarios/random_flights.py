@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from desim.agents.flights import RandomFlights, UAVTemplate
+from desim.agents.flights import ARRIVAL_RULES, RandomFlights, UAVTemplate
 from desim.agents.vehicles import MODELS
 from desim.agents.vehicles.flying_wing import SUBSTEP
 from desim.errors import ScenarioError
@@ -47,6 +47,9 @@ SCHEMA = {
                              doc="measured s after the density is reached"),
             "arrival_radius": Field("length", None, positive=True,
                                     doc="distance that counts as arrival (default: one step)"),
+            "arrival": Field("str", "sphere", choices=ARRIVAL_RULES,
+                             doc="arrival_radius measured in space (sphere) or in the "
+                                 "horizontal plane (horizontal)"),
             "altitude_band": Field("length", 0.0, nonnegative=True,
                                    doc="entry and destination altitudes uniform in [0, band] "
                                        "(perturbed random flights, Table 2.7)"),
@@ -146,6 +149,7 @@ def build(sc: Scenario) -> Built:
         spawn_interval=rf["spawn_interval"], measure=rf["measure"], arrival_radius=arrival,
         uav=template,
         altitude_band=rf["altitude_band"], h=rf["h"], spawn_clearance=rf["spawn_clearance"],
+        arrival=rf["arrival"],
     )
     add_guidance(world, si, model.planar)
     add_behaviours(world, si, sc.source)
@@ -173,6 +177,7 @@ def build(sc: Scenario) -> Built:
             "t_density_s": flights.t_density,
             "measured_s": measured_s,
             "arrival_radius_m": arrival,
+            "arrival": rf["arrival"],
         }
 
     return Built(world=world, until=flights.t_end, summary=summary)

@@ -216,6 +216,39 @@ def test_spawn_clearance_must_not_be_negative(tmp_path):
         load(TABLE, {"random_flights.spawn_clearance": -1.0})
 
 
+def test_horizontal_arrival_ignores_the_altitude():
+    """A UAV 8 m straight above its destination is at it judged horizontally, not in space."""
+    from desim.fleet import Fleet
+
+    f = Fleet()
+    f.spawn(0.0, id=1, pos=[100.0, 50.0, 8.0], vel=[12.0, 0.0, 0.0], dest=[100.0, 50.0, 0.0])
+    f.spawn(0.0, id=2, pos=[0.0, 6.0, 0.0], vel=[12.0, 0.0, 0.0], dest=[0.0, 0.0, 0.0])
+    assert f.at_destination(5.0).size == 0
+    assert f.ids[f.at_destination(5.0, horizontal=True)].tolist() == [1]
+    assert f.ids[f.at_destination(10.0)].tolist() == [1, 2]
+
+
+@pytest.mark.parametrize("rule", ["sphere", "horizontal"])
+def test_straight_climbing_flights_keep_full_efficiency_under_either_arrival_rule(rule):
+    """Modified random flights (destinations 20 mi up) without avoidance fly straight lines;
+    the ideal time is the time the arrival rule records on that line, so every flight scores
+    exactly 100 % (judged horizontally the line arrives after d (1 - r / d_h))."""
+    over = {"random_flights.count": 10, "random_flights.measure": 3000.0,
+            "avoidance.method": "none", "random_flights.arrival_radius": 3.0,
+            "random_flights.arrival": rule}
+    s = run(load(SCENARIOS / "table-2.8-case1.toml", over)).summary
+    assert s["finished"] > 5
+    assert s["arrival"] == rule
+    assert s["efficiency"] == pytest.approx(100.0, abs=1e-9)
+
+
+def test_arrival_rule_is_checked():
+    from desim.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="random_flights.arrival"):
+        load(TABLE, {"random_flights.arrival": "cylinder"})
+
+
 def test_the_sign_audit_of_the_bench_runs():
     """``bench/random_flights.py sign`` swaps a law in the registry for an audited
     one and back (docs/RESULTS.md, "Why the printed sign fails")."""
