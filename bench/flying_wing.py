@@ -8,6 +8,8 @@ Usage::
                                           [--set random_flights.arrival=horizontal]
                                                                    # Tables 3.4-3.7, 3.9
     python bench/flying_wing.py arrival   [--seeds 10] [--workers 2]  # arrival-radius sensitivity
+    python bench/flying_wing.py misses    [--seeds 3] [--count 20] [--file table-3.6.toml]
+                                          [--set uav.model=auto]   # where a 3-D table loses
     python bench/flying_wing.py cost      [--sizes 20 60 200]      # integration cost
 
 ``tables`` runs every cell with the flying wing (``uav.model = "flying_wing"``,
@@ -245,6 +247,95 @@ def tables(seeds: int, workers: int, only: list[str] | None, clearance: float = 
                       f"{statistics.mean(r['finished'] for r in fw):.0f} |")
 
 
+def _destinations(spawns, r_inner: float, h: float) -> dict[int, np.ndarray]:
+    """Destinations of the spawned UAVs, from their entry point and heading (m).
+
+    A UAV enters heading at its destination, a point of the inner circle: of
+    the two points where the entry ray meets that circle, the one whose
+    distance matches the traced ideal time (within one step) is taken.
+    """
+    out = {}
+    for row in spawns.itertuples():
+        s = np.array([row.x, row.y])
+        u = np.array([math.cos(row.heading), math.sin(row.heading)])
+        b = float(s @ u)
+        disc = b * b - (float(s @ s) - r_inner**2)
+        ts = [t for t in (-b - math.sqrt(max(disc, 0.0)), -b + math.sqrt(max(disc, 0.0)))
+              if t > 0]
+        d_ideal = row.ideal_distance
+        t = min(ts, key=lambda t: abs(math.hypot(t, h) - d_ideal))
+        out[row.uav] = np.array([*(s + t * u), h])
+    return out
+
+
+def misses(seeds: int, count: int, file: str, overrides: dict[str, object]) -> None:
+    """Where the efficiency of a 3-D random-flight table is lost, flight by flight.
+
+    For every flight that arrived in the window: its share of the lost
+    efficiency, its first closest approach to the destination (within its
+    ideal time + 15 s), the offsets from the destination there, and whether a
+    conflict (an avoidance start) came in the 10 s before it. From the state
+    samples at 1 s.
+    """
+    from desim.trace import decode_data
+
+    rows = []
+    t0 = time.perf_counter()
+    for seed in range(1, seeds + 1):
+        sc = desim.scenarios.load(FILES / file, {"random_flights.count": count,
+                                                 "scenario.seed": seed,
+                                                 "trace.sample_every": 1.0, **overrides})
+        res = run(sc)
+        s, tr, st = res.summary, res.to_pandas(), res.states
+        rf = sc.si["random_flights"]
+        arrive = decode_data(tr[tr["kind"] == "arrive"])
+        arrive = arrive[(arrive["t"] >= s["t_density_s"])
+                        & (arrive["t"] <= s["t_density_s"] + s["measured_s"])]
+        sp = decode_data(tr[tr["kind"] == "spawn"]).rename(
+            columns={"data.x": "x", "data.y": "y", "data.heading": "heading"})
+        sp = sp.set_index("uav")
+        ideal_of = dict(zip(arrive["uav"], arrive["data.ideal_time"], strict=True))
+        sp = sp.loc[sp.index.isin(arrive["uav"])]
+        sp["ideal_distance"] = [ideal_of[u] * sp.at[u, "data.speed"] + s["arrival_radius_m"]
+                                for u in sp.index]
+        dests = _destinations(sp.reset_index(), rf["r_inner"], rf["h"])
+        conf = tr[tr["kind"] == "conflict"]
+        by_uav = dict(tuple(st.groupby("uav")))
+        for u, ideal, actual in zip(arrive["uav"], arrive["data.ideal_time"],
+                                    arrive["data.flight_time"], strict=True):
+            su = by_uav[u]
+            p = su[["x", "y", "z"]].to_numpy() - dests[u]
+            t = su["t"].to_numpy()
+            t_in = float(sp.at[u, "t"])
+            gap = np.where(t <= t_in + ideal + 15.0, np.sqrt((p**2).sum(axis=1)), np.inf)
+            k = int(np.argmin(gap))
+            cu = conf.loc[conf["uav"] == u, "t"].to_numpy()
+            rows.append({"ratio": ideal / actual, "excess": actual - ideal,
+                         "gap": gap[k], "dz": abs(p[k, 2]), "dh": math.hypot(p[k, 0], p[k, 1]),
+                         "conflict": bool(((cu > t[k] - 10.0) & (cu <= t[k] + 1.0)).any()),
+                         "zmax": float(np.abs(su["z"].to_numpy() - dests[u][2]).max())})
+    ratio = np.array([r["ratio"] for r in rows])
+    loss = 1.0 - ratio
+    bad = ratio < 0.9
+    pick = [r for r, b in zip(rows, bad, strict=True) if b]
+
+    def med(key):
+        return float(np.median([r[key] for r in pick])) if pick else float("nan")
+
+    setting = ", ".join(f"{k} = {v}" for k, v in overrides.items()) or "as the file sets"
+    print(f"{file}, {count} UAVs, {seeds} seeds, {setting}: {len(rows)} flights, "
+          f"{time.perf_counter() - t0:.0f} s wall\n")
+    print("| efficiency % | flights below 90 % | their share of the loss | of them, a conflict in "
+          "the 10 s before the closest approach | median miss there, vertical / horizontal m | "
+          "median largest altitude offset m | loss share of flights more than 45 s late |")
+    print("|---|---|---|---|---|---|---|")
+    late = np.array([r["excess"] for r in rows]) > 45.0
+    print(f"| {100 * ratio.mean():.2f} | {bad.sum()} ({100 * bad.mean():.1f} %) | "
+          f"{loss[bad].sum() / max(loss.sum(), 1e-12):.2f} | "
+          f"{sum(r['conflict'] for r in pick)} | {med('dz'):.1f} / {med('dh'):.1f} | "
+          f"{med('zmax'):.0f} | {loss[late].sum() / max(loss.sum(), 1e-12):.2f} |")
+
+
 def arrival(seeds: int, workers: int) -> None:
     """Tables 3.5 and 3.6 at 40 UAVs against the arrival radius (the homing tolerance with it)."""
     radii = (5.0, 10.0, 20.0)
@@ -313,7 +404,7 @@ def _override(text: str) -> tuple[str, object]:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("study", choices=("responses", "tables", "arrival", "cost"))
+    p.add_argument("study", choices=("responses", "tables", "arrival", "misses", "cost"))
     p.add_argument("--seeds", type=int, default=10)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--only", nargs="+", default=None,
@@ -324,7 +415,9 @@ def main() -> None:
                    choices=("flying_wing", "auto"),
                    help="tables: uav.model values to run (auto: the point masses of Ch. 2)")
     p.add_argument("--set", dest="overrides", action="append", default=[],
-                   metavar="SECTION.KEY=VALUE", help="tables: override a scenario value")
+                   metavar="SECTION.KEY=VALUE", help="tables, misses: override a scenario value")
+    p.add_argument("--count", type=int, default=20, help="misses: the aircraft density")
+    p.add_argument("--file", default="table-3.6.toml", help="misses: the scenario file")
     p.add_argument("--sizes", type=int, nargs="+", default=[20, 60, 200])
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "figures")
     a = p.parse_args()
@@ -335,6 +428,8 @@ def main() -> None:
                dict(_override(o) for o in a.overrides))
     elif a.study == "arrival":
         arrival(a.seeds, a.workers)
+    elif a.study == "misses":
+        misses(a.seeds, a.count, a.file, dict(_override(o) for o in a.overrides))
     else:
         cost(a.sizes)
 
