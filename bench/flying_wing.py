@@ -10,6 +10,7 @@ Usage::
     python bench/flying_wing.py arrival   [--seeds 10] [--workers 2]  # arrival-radius sensitivity
     python bench/flying_wing.py misses    [--seeds 3] [--count 20] [--file table-3.6.toml]
                                           [--set uav.model=auto]   # where a 3-D table loses
+    python bench/flying_wing.py homing    [--samples 300] [--tolerance 5]  # homing vs shortest
     python bench/flying_wing.py cost      [--sizes 20 60 200]      # integration cost
 
 ``tables`` runs every cell with the flying wing (``uav.model = "flying_wing"``,
@@ -336,6 +337,88 @@ def misses(seeds: int, count: int, file: str, overrides: dict[str, object]) -> N
           f"{med('zmax'):.0f} | {loss[late].sum() / max(loss.sum(), 1e-12):.2f} |")
 
 
+def _shortest_time(x: float, y: float, r: float, speed: float, radius: float) -> float:
+    """Least time to come within ``radius`` of ``(x, y)`` from the origin heading +x, s.
+
+    Paths of one arc then a straight line, or of two arcs of opposite senses,
+    all of turn radius ``r`` (the free-terminal Dubins paths), searched over
+    the first arc in steps of 0.5 deg (so within about 0.05 s).
+    """
+    if math.hypot(x, y) <= radius:
+        return 0.0
+    arc = np.radians(np.arange(0.0, 360.0, 0.5))
+    best = math.inf
+    for sense in (1.0, -1.0):
+        px, py = r * np.sin(arc), sense * r * (1.0 - np.cos(arc))
+        hx, hy = np.cos(arc), sense * np.sin(arc)
+        near = np.flatnonzero(np.hypot(px - x, py - y) <= radius)
+        if near.size:  # on the first arc
+            best = min(best, r * arc[near[0]])
+        rx, ry = x - px, y - py
+        along, off = rx * hx + ry * hy, np.abs(ry * hx - rx * hy)
+        ok = (off <= radius) & (along >= 0.0)
+        if ok.any():  # then straight
+            best = min(best, float((r * arc + along - np.sqrt(np.maximum(
+                radius**2 - off**2, 0.0)))[ok].min()))
+        cx, cy = px + sense * r * hy, py - sense * r * hx  # the opposite turn's centre
+        for i in np.flatnonzero(np.abs(np.hypot(x - cx, y - cy) - r) <= radius):
+            vx, vy = px[i] - cx[i], py[i] - cy[i]
+            c, sn = np.cos(-sense * arc), np.sin(-sense * arc)
+            j = np.flatnonzero(np.hypot(cx[i] + c * vx - sn * vy - x,
+                                        cy[i] + sn * vx + c * vy - y) <= radius)
+            if j.size:  # then the opposite arc
+                best = min(best, r * (arc[i] + arc[j[0]]))
+    return best / speed
+
+
+def homing(samples: int, tolerance: float) -> None:
+    """3-D homing (Step 7 of 2.4.2) of one point mass at the Ch. 3 scale against the shortest path.
+
+    A point mass at 12 m/s and 10 deg/s (turn radius 69 m) starts level
+    along +x with its destination drawn uniformly in a box around it
+    (x in [-60, 150] m, y in [-40, 40] m, z in [-25, 25] m: the offsets a
+    UAV deflected near its destination has), and homes to within 5 m at
+    ``dt = 0.1 s`` with the given homing tolerance. Its time is set against
+    the shortest free-terminal Dubins path to the same point (the law flies
+    in the plane of its velocity and the destination, which a lone point mass
+    never leaves).
+    """
+    from desim.agents.behaviours.homing import dubins_accel_3d
+    from desim.agents.vehicles.kinematic3d import Kinematic3D
+    from desim.fleet import Fleet
+
+    speed, rate, dt, radius = 12.0, math.radians(10.0), 0.1, 5.0
+    r_min = speed / rate
+    rng = np.random.default_rng(0)
+    dests = np.column_stack([rng.uniform(-60, 150, samples), rng.uniform(-40, 40, samples),
+                             rng.uniform(-25, 25, samples)])
+    model = Kinematic3D()
+    times = []
+    for dest in dests:
+        f = Fleet()
+        f.spawn(0.0, pos=[0.0, 0.0, 0.0], vel=[speed, 0.0, 0.0], speed=speed, dest=dest,
+                turn_rate_max=rate)
+        slots = np.array([0])
+        t = 0.0
+        while np.linalg.norm(f.pos[0] - dest) > radius and t < 600.0:
+            a = dubins_accel_3d(f.pos[slots], f.vel[slots], f.dest[slots], np.array([r_min]),
+                                np.array([rate]), dt, 1.0, tolerance)
+            model.step(f, slots, a, dt)
+            t += dt
+        times.append(t)
+    times = np.array(times)
+    best = np.array([_shortest_time(d[0], math.hypot(d[1], d[2]), r_min, speed, radius)
+                     for d in dests])
+    late = times - best
+    print(f"3-D homing of a lone point mass, {samples} destinations near it, homing tolerance "
+          f"{tolerance:g} m, arrival within {radius:g} m\n")
+    print("| mean time s | mean shortest s | later than the shortest by > 5 s | by > 20 s | "
+          "by > 35 s (a loop) | most s |")
+    print("|---|---|---|---|---|---|")
+    print(f"| {times.mean():.1f} | {best.mean():.1f} | {(late > 5).sum()} | {(late > 20).sum()} | "
+          f"{(late > 35).sum()} | {late.max():.0f} |")
+
+
 def arrival(seeds: int, workers: int) -> None:
     """Tables 3.5 and 3.6 at 40 UAVs against the arrival radius (the homing tolerance with it)."""
     radii = (5.0, 10.0, 20.0)
@@ -404,7 +487,8 @@ def _override(text: str) -> tuple[str, object]:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("study", choices=("responses", "tables", "arrival", "misses", "cost"))
+    p.add_argument("study", choices=("responses", "tables", "arrival", "misses", "homing",
+                                     "cost"))
     p.add_argument("--seeds", type=int, default=10)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--only", nargs="+", default=None,
@@ -417,6 +501,8 @@ def main() -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE", help="tables, misses: override a scenario value")
     p.add_argument("--count", type=int, default=20, help="misses: the aircraft density")
+    p.add_argument("--samples", type=int, default=300, help="homing: destinations drawn")
+    p.add_argument("--tolerance", type=float, default=5.0, help="homing: homing tolerance, m")
     p.add_argument("--file", default="table-3.6.toml", help="misses: the scenario file")
     p.add_argument("--sizes", type=int, nargs="+", default=[20, 60, 200])
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "figures")
@@ -430,6 +516,8 @@ def main() -> None:
         arrival(a.seeds, a.workers)
     elif a.study == "misses":
         misses(a.seeds, a.count, a.file, dict(_override(o) for o in a.overrides))
+    elif a.study == "homing":
+        homing(a.samples, a.tolerance)
     else:
         cost(a.sizes)
 
