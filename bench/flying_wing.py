@@ -312,7 +312,9 @@ def misses(seeds: int, count: int, file: str, overrides: dict[str, object]) -> N
             k = int(np.argmin(gap))
             cu = conf.loc[conf["uav"] == u, "t"].to_numpy()
             rows.append({"ratio": ideal / actual, "excess": actual - ideal,
-                         "gap": gap[k], "dz": abs(p[k, 2]), "dh": math.hypot(p[k, 0], p[k, 1]),
+                         "gap": gap[k],
+                         "close": bool((gap[t <= t_in + ideal + 10.0] <= 30.0).any()),
+                         "dz": abs(p[k, 2]), "dh": math.hypot(p[k, 0], p[k, 1]),
                          "conflict": bool(((cu > t[k] - 10.0) & (cu <= t[k] + 1.0)).any()),
                          "zmax": float(np.abs(su["z"].to_numpy() - dests[u][2]).max())})
     ratio = np.array([r["ratio"] for r in rows])
@@ -326,13 +328,14 @@ def misses(seeds: int, count: int, file: str, overrides: dict[str, object]) -> N
     setting = ", ".join(f"{k} = {v}" for k, v in overrides.items()) or "as the file sets"
     print(f"{file}, {count} UAVs, {seeds} seeds, {setting}: {len(rows)} flights, "
           f"{time.perf_counter() - t0:.0f} s wall\n")
-    print("| efficiency % | flights below 90 % | their share of the loss | of them, a conflict in "
-          "the 10 s before the closest approach | median miss there, vertical / horizontal m | "
-          "median largest altitude offset m | loss share of flights more than 45 s late |")
-    print("|---|---|---|---|---|---|---|")
+    print("| efficiency % | flights below 90 % | their share of the loss | of them, within 30 m "
+          "of the destination by the ideal time + 10 s | of them, a conflict in the 10 s before "
+          "the closest approach | median miss there, vertical / horizontal m | median largest "
+          "altitude offset m | loss share of flights more than 45 s late |")
+    print("|---|---|---|---|---|---|---|---|")
     late = np.array([r["excess"] for r in rows]) > 45.0
     print(f"| {100 * ratio.mean():.2f} | {bad.sum()} ({100 * bad.mean():.1f} %) | "
-          f"{loss[bad].sum() / max(loss.sum(), 1e-12):.2f} | "
+          f"{loss[bad].sum() / max(loss.sum(), 1e-12):.2f} | {sum(r['close'] for r in pick)} | "
           f"{sum(r['conflict'] for r in pick)} | {med('dz'):.1f} / {med('dh'):.1f} | "
           f"{med('zmax'):.0f} | {loss[late].sum() / max(loss.sum(), 1e-12):.2f} |")
 
