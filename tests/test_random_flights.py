@@ -245,7 +245,7 @@ def test_straight_climbing_flights_keep_full_efficiency_under_either_arrival_rul
 def test_arrival_rule_is_checked():
     from desim.errors import ScenarioError
 
-    with pytest.raises(ScenarioError, match="random_flights.arrival"):
+    with pytest.raises(ScenarioError, match=r"random_flights\.arrival"):
         load(TABLE, {"random_flights.arrival": "cylinder"})
 
 
