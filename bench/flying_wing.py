@@ -232,20 +232,22 @@ def tables(seeds: int, workers: int, only: list[str] | None, clearance: float = 
                             if j["_table"] == name and j["random_flights.count"] == n
                             and j["avoidance.method"] == m and j["uav.model"] == model]
                 fw, km = cell("flying_wing"), cell("auto")
-                if not fw:
+                if not (fw or km):
                     continue
                 tn, te = thesis[(n, m)]
-                nm = [r["near_misses"] for r in fw]
-                ef = [r["efficiency"] for r in fw]
-                entry = statistics.mean(r["near_misses_at_entry"] for r in fw)
+                fw_nm = fw_ef = ""
+                if fw:
+                    nm = [r["near_misses"] for r in fw]
+                    ef = [r["efficiency"] for r in fw]
+                    entry = statistics.mean(r["near_misses_at_entry"] for r in fw)
+                    fw_nm = f"{statistics.mean(nm):.2f} ± {_ci(nm):.2f} ({entry:.2f}) [{tn}]"
+                    fw_ef = f"{statistics.mean(ef):.2f} ± {_ci(ef):.2f} [{te}]"
                 k_nm = (f"{statistics.mean(r['near_misses'] for r in km):.2f} "
                         f"({statistics.mean(r['near_misses_at_entry'] for r in km):.2f})"
                         if km else "")
                 k_ef = f"{statistics.mean(r['efficiency'] for r in km):.2f}" if km else ""
-                print(f"| {name} | {n} | {m} | {statistics.mean(nm):.2f} ± {_ci(nm):.2f} "
-                      f"({entry:.2f}) [{tn}] | {statistics.mean(ef):.2f} ± {_ci(ef):.2f} "
-                      f"[{te}] | {k_nm} | {k_ef} | "
-                      f"{statistics.mean(r['finished'] for r in fw):.0f} |")
+                print(f"| {name} | {n} | {m} | {fw_nm} | {fw_ef} | {k_nm} | {k_ef} | "
+                      f"{statistics.mean(r['finished'] for r in fw or km):.0f} |")
 
 
 def _destinations(spawns, r_inner: float, h: float) -> dict[int, np.ndarray]:
