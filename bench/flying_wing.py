@@ -4,14 +4,21 @@ Usage::
 
     python bench/flying_wing.py responses [--out docs/figures]     # Figs. 3.5, 3.6, 3.13, 3.14
     python bench/flying_wing.py tables    [--seeds 10] [--workers 2] [--only 3.5 ...]
-                                          [--clearance 200]        # Tables 3.4-3.7, 3.9
+                                          [--clearance 200] [--models flying_wing]
+                                          [--set random_flights.arrival=horizontal]
+                                                                   # Tables 3.4-3.7, 3.9
     python bench/flying_wing.py arrival   [--seeds 10] [--workers 2]  # arrival-radius sensitivity
+    python bench/flying_wing.py misses    [--seeds 3] [--count 20] [--file table-3.6.toml]
+                                          [--set uav.model=auto]   # where a 3-D table loses
+    python bench/flying_wing.py homing    [--samples 300] [--tolerance 5]  # homing vs shortest
     python bench/flying_wing.py cost      [--sizes 20 60 200]      # integration cost
 
 ``tables`` runs every cell with the flying wing (``uav.model = "flying_wing"``,
 as the scenario files set it) and again with the kinematic model of Ch. 2
 (``uav.model = "auto"``) on the same seeds, so the effect of the vehicle can be
-told from that of the geometry. Each study prints Markdown (the form of
+told from that of the geometry (``--models flying_wing`` runs the flying wing
+only); ``--set SECTION.KEY=VALUE`` overrides a scenario value in every run of
+the study. Each study prints Markdown (the form of
 docs/RESULTS.md).
 """
 
@@ -183,20 +190,25 @@ def _save(plt, fig, path: Path) -> None:
 
 
 # -- the random-flight tables (3.4.2, 3.6) ---------------------------------------------
-def tables(seeds: int, workers: int, only: list[str] | None, clearance: float = 0.0) -> None:
+def tables(seeds: int, workers: int, only: list[str] | None, clearance: float = 0.0,
+           models: tuple[str, ...] = ("flying_wing", "auto"),
+           overrides: dict[str, object] | None = None) -> None:
     """Tables 3.4-3.7 and 3.9 with the flying wing, and the kinematic model on the same seeds.
 
-    ``clearance`` > 0 redraws entries closer than that (m) to the traffic.
+    ``clearance`` > 0 redraws entries closer than that (m) to the traffic;
+    ``models`` are the ``uav.model`` values run; ``overrides`` are scenario
+    values set in every run.
     """
     chosen = {k: v for k, v in THESIS.items() if not only or k.split()[0] in only or k in only}
     jobs = []
     for name, (file, counts, methods, _) in chosen.items():
         for n in counts:
             for m in methods:
-                for model in ("flying_wing", "auto"):
+                for model in models:
                     if m == "none" and model == "auto":
                         continue  # without avoidance both models fly the same straight lines
-                    jobs += [{"file": str(FILES / file), "random_flights.count": n,
+                    jobs += [{"file": str(FILES / file), **(overrides or {}),
+                              "random_flights.count": n,
                               "avoidance.method": m, "uav.model": model, "scenario.seed": s,
                               "random_flights.spawn_clearance": clearance,
                               "_table": name} for s in range(1, seeds + 1)]
@@ -205,7 +217,8 @@ def tables(seeds: int, workers: int, only: list[str] | None, clearance: float = 
     entries = (f"entries clear of the traffic by {clearance:g} m"
                f" ({sum(r['crowded_entries'] for r in res)} could not be placed)"
                if clearance > 0 else "entries independent of the traffic")
-    print(f"Tables 3.4-3.7, 3.9: {seeds} seeds per cell, {entries}, {len(jobs)} runs, "
+    setting = "".join(f", {k} = {v}" for k, v in (overrides or {}).items())
+    print(f"Tables 3.4-3.7, 3.9: {seeds} seeds per cell, {entries}{setting}, {len(jobs)} runs, "
           f"{time.perf_counter() - t0:.0f} s wall, {workers} workers. Near misses ± 95% CI, "
           "in parentheses those of pairs that met at an entry; thesis in square brackets.\n")
     print("| table | UAVs | method | near misses, flying wing | efficiency %, flying wing | "
@@ -219,18 +232,196 @@ def tables(seeds: int, workers: int, only: list[str] | None, clearance: float = 
                             if j["_table"] == name and j["random_flights.count"] == n
                             and j["avoidance.method"] == m and j["uav.model"] == model]
                 fw, km = cell("flying_wing"), cell("auto")
+                if not (fw or km):
+                    continue
                 tn, te = thesis[(n, m)]
-                nm = [r["near_misses"] for r in fw]
-                ef = [r["efficiency"] for r in fw]
-                entry = statistics.mean(r["near_misses_at_entry"] for r in fw)
+                fw_nm = fw_ef = ""
+                if fw:
+                    nm = [r["near_misses"] for r in fw]
+                    ef = [r["efficiency"] for r in fw]
+                    entry = statistics.mean(r["near_misses_at_entry"] for r in fw)
+                    fw_nm = f"{statistics.mean(nm):.2f} ± {_ci(nm):.2f} ({entry:.2f}) [{tn}]"
+                    fw_ef = f"{statistics.mean(ef):.2f} ± {_ci(ef):.2f} [{te}]"
                 k_nm = (f"{statistics.mean(r['near_misses'] for r in km):.2f} "
                         f"({statistics.mean(r['near_misses_at_entry'] for r in km):.2f})"
                         if km else "")
                 k_ef = f"{statistics.mean(r['efficiency'] for r in km):.2f}" if km else ""
-                print(f"| {name} | {n} | {m} | {statistics.mean(nm):.2f} ± {_ci(nm):.2f} "
-                      f"({entry:.2f}) [{tn}] | {statistics.mean(ef):.2f} ± {_ci(ef):.2f} "
-                      f"[{te}] | {k_nm} | {k_ef} | "
-                      f"{statistics.mean(r['finished'] for r in fw):.0f} |")
+                print(f"| {name} | {n} | {m} | {fw_nm} | {fw_ef} | {k_nm} | {k_ef} | "
+                      f"{statistics.mean(r['finished'] for r in fw or km):.0f} |")
+
+
+def _destinations(spawns, r_inner: float, h: float) -> dict[int, np.ndarray]:
+    """Destinations of the spawned UAVs, from their entry point and heading (m).
+
+    A UAV enters heading at its destination, a point of the inner circle: of
+    the two points where the entry ray meets that circle, the one whose
+    distance matches the traced ideal time (within one step) is taken.
+    """
+    out = {}
+    for row in spawns.itertuples():
+        s = np.array([row.x, row.y])
+        u = np.array([math.cos(row.heading), math.sin(row.heading)])
+        b = float(s @ u)
+        disc = b * b - (float(s @ s) - r_inner**2)
+        ts = [t for t in (-b - math.sqrt(max(disc, 0.0)), -b + math.sqrt(max(disc, 0.0)))
+              if t > 0]
+        d_ideal = row.ideal_distance
+        t = min(ts, key=lambda t: abs(math.hypot(t, h) - d_ideal))
+        out[row.uav] = np.array([*(s + t * u), h])
+    return out
+
+
+def misses(seeds: int, count: int, file: str, overrides: dict[str, object]) -> None:
+    """Where the efficiency of a 3-D random-flight table is lost, flight by flight.
+
+    For every flight that arrived in the window: its share of the lost
+    efficiency, its first closest approach to the destination (within its
+    ideal time + 15 s), the offsets from the destination there, and whether a
+    conflict (an avoidance start) came in the 10 s before it. From the state
+    samples at 1 s.
+    """
+    from desim.trace import decode_data
+
+    rows = []
+    t0 = time.perf_counter()
+    for seed in range(1, seeds + 1):
+        sc = desim.scenarios.load(FILES / file, {"random_flights.count": count,
+                                                 "scenario.seed": seed,
+                                                 "trace.sample_every": 1.0, **overrides})
+        res = run(sc)
+        s, tr, st = res.summary, res.to_pandas(), res.states
+        rf = sc.si["random_flights"]
+        arrive = decode_data(tr[tr["kind"] == "arrive"])
+        arrive = arrive[(arrive["t"] >= s["t_density_s"])
+                        & (arrive["t"] <= s["t_density_s"] + s["measured_s"])]
+        sp = decode_data(tr[tr["kind"] == "spawn"]).rename(
+            columns={"data.x": "x", "data.y": "y", "data.heading": "heading"})
+        sp = sp.set_index("uav")
+        ideal_of = dict(zip(arrive["uav"], arrive["data.ideal_time"], strict=True))
+        sp = sp.loc[sp.index.isin(arrive["uav"])]
+        sp["ideal_distance"] = [ideal_of[u] * sp.at[u, "data.speed"] + s["arrival_radius_m"]
+                                for u in sp.index]
+        dests = _destinations(sp.reset_index(), rf["r_inner"], rf["h"])
+        conf = tr[tr["kind"] == "conflict"]
+        by_uav = dict(tuple(st.groupby("uav")))
+        for u, ideal, actual in zip(arrive["uav"], arrive["data.ideal_time"],
+                                    arrive["data.flight_time"], strict=True):
+            su = by_uav[u]
+            p = su[["x", "y", "z"]].to_numpy() - dests[u]
+            t = su["t"].to_numpy()
+            t_in = float(sp.at[u, "t"])
+            gap = np.where(t <= t_in + ideal + 15.0, np.sqrt((p**2).sum(axis=1)), np.inf)
+            k = int(np.argmin(gap))
+            cu = conf.loc[conf["uav"] == u, "t"].to_numpy()
+            rows.append({"ratio": ideal / actual, "excess": actual - ideal,
+                         "gap": gap[k],
+                         "close": bool((gap[t <= t_in + ideal + 10.0] <= 30.0).any()),
+                         "dz": abs(p[k, 2]), "dh": math.hypot(p[k, 0], p[k, 1]),
+                         "conflict": bool(((cu > t[k] - 10.0) & (cu <= t[k] + 1.0)).any()),
+                         "zmax": float(np.abs(su["z"].to_numpy() - dests[u][2]).max())})
+    ratio = np.array([r["ratio"] for r in rows])
+    loss = 1.0 - ratio
+    bad = ratio < 0.9
+    pick = [r for r, b in zip(rows, bad, strict=True) if b]
+
+    def med(key):
+        return float(np.median([r[key] for r in pick])) if pick else float("nan")
+
+    setting = ", ".join(f"{k} = {v}" for k, v in overrides.items()) or "as the file sets"
+    print(f"{file}, {count} UAVs, {seeds} seeds, {setting}: {len(rows)} flights, "
+          f"{time.perf_counter() - t0:.0f} s wall\n")
+    print("| efficiency % | flights below 90 % | their share of the loss | of them, within 30 m "
+          "of the destination by the ideal time + 10 s | of them, a conflict in the 10 s before "
+          "the closest approach | median miss there, vertical / horizontal m | median largest "
+          "altitude offset m | loss share of flights more than 45 s late |")
+    print("|---|---|---|---|---|---|---|---|")
+    late = np.array([r["excess"] for r in rows]) > 45.0
+    print(f"| {100 * ratio.mean():.2f} | {bad.sum()} ({100 * bad.mean():.1f} %) | "
+          f"{loss[bad].sum() / max(loss.sum(), 1e-12):.2f} | {sum(r['close'] for r in pick)} | "
+          f"{sum(r['conflict'] for r in pick)} | {med('dz'):.1f} / {med('dh'):.1f} | "
+          f"{med('zmax'):.0f} | {loss[late].sum() / max(loss.sum(), 1e-12):.2f} |")
+
+
+def _shortest_time(x: float, y: float, r: float, speed: float, radius: float) -> float:
+    """Least time to come within ``radius`` of ``(x, y)`` from the origin heading +x, s.
+
+    Paths of one arc then a straight line, or of two arcs of opposite senses,
+    all of turn radius ``r`` (the free-terminal Dubins paths), searched over
+    the first arc in steps of 0.5 deg (so within about 0.05 s).
+    """
+    if math.hypot(x, y) <= radius:
+        return 0.0
+    arc = np.radians(np.arange(0.0, 360.0, 0.5))
+    best = math.inf
+    for sense in (1.0, -1.0):
+        px, py = r * np.sin(arc), sense * r * (1.0 - np.cos(arc))
+        hx, hy = np.cos(arc), sense * np.sin(arc)
+        near = np.flatnonzero(np.hypot(px - x, py - y) <= radius)
+        if near.size:  # on the first arc
+            best = min(best, r * arc[near[0]])
+        rx, ry = x - px, y - py
+        along, off = rx * hx + ry * hy, np.abs(ry * hx - rx * hy)
+        ok = (off <= radius) & (along >= 0.0)
+        if ok.any():  # then straight
+            best = min(best, float((r * arc + along - np.sqrt(np.maximum(
+                radius**2 - off**2, 0.0)))[ok].min()))
+        cx, cy = px + sense * r * hy, py - sense * r * hx  # the opposite turn's centre
+        for i in np.flatnonzero(np.abs(np.hypot(x - cx, y - cy) - r) <= radius):
+            vx, vy = px[i] - cx[i], py[i] - cy[i]
+            c, sn = np.cos(-sense * arc), np.sin(-sense * arc)
+            j = np.flatnonzero(np.hypot(cx[i] + c * vx - sn * vy - x,
+                                        cy[i] + sn * vx + c * vy - y) <= radius)
+            if j.size:  # then the opposite arc
+                best = min(best, r * (arc[i] + arc[j[0]]))
+    return best / speed
+
+
+def homing(samples: int, tolerance: float) -> None:
+    """3-D homing (Step 7 of 2.4.2) of one point mass at the Ch. 3 scale against the shortest path.
+
+    A point mass at 12 m/s and 10 deg/s (turn radius 69 m) starts level
+    along +x with its destination drawn uniformly in a box around it
+    (x in [-60, 150] m, y in [-40, 40] m, z in [-25, 25] m: the offsets a
+    UAV deflected near its destination has), and homes to within 5 m at
+    ``dt = 0.1 s`` with the given homing tolerance. Its time is set against
+    the shortest free-terminal Dubins path to the same point (the law flies
+    in the plane of its velocity and the destination, which a lone point mass
+    never leaves).
+    """
+    from desim.agents.behaviours.homing import dubins_accel_3d
+    from desim.agents.vehicles.kinematic3d import Kinematic3D
+    from desim.fleet import Fleet
+
+    speed, rate, dt, radius = 12.0, math.radians(10.0), 0.1, 5.0
+    r_min = speed / rate
+    rng = np.random.default_rng(0)
+    dests = np.column_stack([rng.uniform(-60, 150, samples), rng.uniform(-40, 40, samples),
+                             rng.uniform(-25, 25, samples)])
+    model = Kinematic3D()
+    times = []
+    for dest in dests:
+        f = Fleet()
+        f.spawn(0.0, pos=[0.0, 0.0, 0.0], vel=[speed, 0.0, 0.0], speed=speed, dest=dest,
+                turn_rate_max=rate)
+        slots = np.array([0])
+        t = 0.0
+        while np.linalg.norm(f.pos[0] - dest) > radius and t < 600.0:
+            a = dubins_accel_3d(f.pos[slots], f.vel[slots], f.dest[slots], np.array([r_min]),
+                                np.array([rate]), dt, 1.0, tolerance)
+            model.step(f, slots, a, dt)
+            t += dt
+        times.append(t)
+    times = np.array(times)
+    best = np.array([_shortest_time(d[0], math.hypot(d[1], d[2]), r_min, speed, radius)
+                     for d in dests])
+    late = times - best
+    print(f"3-D homing of a lone point mass, {samples} destinations near it, homing tolerance "
+          f"{tolerance:g} m, arrival within {radius:g} m\n")
+    print("| mean time s | mean shortest s | later than the shortest by > 5 s | by > 20 s | "
+          "by > 35 s (a loop) | most s |")
+    print("|---|---|---|---|---|---|")
+    print(f"| {times.mean():.1f} | {best.mean():.1f} | {(late > 5).sum()} | {(late > 20).sum()} | "
+          f"{(late > 35).sum()} | {late.max():.0f} |")
 
 
 def arrival(seeds: int, workers: int) -> None:
@@ -286,24 +477,52 @@ def cost(sizes: list[int]) -> None:
                   f"{s['wall_time_s']:.1f} |")
 
 
+def _override(text: str) -> tuple[str, object]:
+    """``SECTION.KEY=VALUE`` as a key and a TOML value (a bare word is a string)."""
+    import tomllib
+
+    key, sep, value = text.partition("=")
+    if not sep or "." not in key:
+        raise SystemExit(f"--set needs SECTION.KEY=VALUE, not {text!r}")
+    try:
+        return key.strip(), tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        return key.strip(), value
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("study", choices=("responses", "tables", "arrival", "cost"))
+    p.add_argument("study", choices=("responses", "tables", "arrival", "misses", "homing",
+                                     "cost"))
     p.add_argument("--seeds", type=int, default=10)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--only", nargs="+", default=None,
                    help="tables: which (3.4 3.5 3.6 3.7 3.9)")
     p.add_argument("--clearance", type=float, default=0.0,
                    help="tables: redraw entries closer than this (m) to the traffic")
+    p.add_argument("--models", nargs="+", default=["flying_wing", "auto"],
+                   choices=("flying_wing", "auto"),
+                   help="tables: uav.model values to run (auto: the point masses of Ch. 2)")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="SECTION.KEY=VALUE", help="tables, misses: override a scenario value")
+    p.add_argument("--count", type=int, default=20, help="misses: the aircraft density")
+    p.add_argument("--samples", type=int, default=300, help="homing: destinations drawn")
+    p.add_argument("--tolerance", type=float, default=5.0, help="homing: homing tolerance, m")
+    p.add_argument("--file", default="table-3.6.toml", help="misses: the scenario file")
     p.add_argument("--sizes", type=int, nargs="+", default=[20, 60, 200])
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "figures")
     a = p.parse_args()
     if a.study == "responses":
         responses(a.out)
     elif a.study == "tables":
-        tables(a.seeds, a.workers, a.only, a.clearance)
+        tables(a.seeds, a.workers, a.only, a.clearance, tuple(a.models),
+               dict(_override(o) for o in a.overrides))
     elif a.study == "arrival":
         arrival(a.seeds, a.workers)
+    elif a.study == "misses":
+        misses(a.seeds, a.count, a.file, dict(_override(o) for o in a.overrides))
+    elif a.study == "homing":
+        homing(a.samples, a.tolerance)
     else:
         cost(a.sizes)
 
