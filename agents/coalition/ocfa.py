@@ -28,8 +28,8 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 from scipy.optimize import LinearConstraint, milp
 
-from desim.agents.coalition.ptcfa import _result, min_time_coalition
-from desim.agents.coalition.resources import Candidate, Coalition, Pool, covers, pool
+from desim.agents.coalition.ptcfa import two_stage
+from desim.agents.coalition.resources import Candidate, Coalition, Pool, covers
 
 
 def min_size_coalition(p: Pool, members: np.ndarray) -> np.ndarray:
@@ -112,14 +112,13 @@ def ocfa(
     (['U2', 'U1', 'U4'], 172.0)
     """
     del seed
-    p = pool(required, candidates)
-    if not p.required.any():
-        return [], 0.0
-    stage1 = min_time_coalition(p)
-    if stage1 is None:
-        return None
+    return two_stage(required, candidates, _smallest_of_the_fastest)
+
+
+def _smallest_of_the_fastest(p: Pool, stage1: np.ndarray) -> np.ndarray:
+    """Stage 2 of Algorithm 4.3: the smallest coalition among the stage-1 members
+    and every candidate whose ETA ties the coalition time."""
     tau = p.eta[stage1[-1]]
     order = np.argsort(p.eta, kind="stable")
     tied = order[stage1.size:][p.eta[order[stage1.size:]] == tau]
-    members = min_size_coalition(p, np.concatenate([stage1, tied]))
-    return _result(p, members)
+    return min_size_coalition(p, np.concatenate([stage1, tied]))

@@ -13,7 +13,7 @@ a member found necessary keeps its resources subtracted (see
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Iterable, Sequence
+from collections.abc import Callable, Hashable, Iterable, Sequence
 
 import numpy as np
 
@@ -140,17 +140,28 @@ def ptcfa(
     (['U3', 'U6', 'U1', 'U4'], 172.0)
     """
     del seed
+    return two_stage(required, candidates, prune)
+
+
+def two_stage(
+    required: Sequence[float] | np.ndarray,
+    candidates: Iterable[Candidate],
+    stage2: Callable[[Pool, np.ndarray], np.ndarray],
+) -> Coalition | None:
+    """Algorithm 4.1, then ``stage2(pool, stage1)`` on its minimum-time coalition.
+
+    The frame PTCFA (Algorithm 4.2 as stage 2) and OCFA (Algorithm 4.3) share:
+    ``([], 0.0)`` when nothing is required, None when the candidates cannot
+    cover the requirement, otherwise the kept member ids and the coalition
+    time, the largest kept ETA (s).
+    """
     p = pool(required, candidates)
     if not p.required.any():
         return [], 0.0
     stage1 = min_time_coalition(p)
     if stage1 is None:
         return None
-    members = prune(p, stage1)
-    return _result(p, members)
-
-
-def _result(p: Pool, members: np.ndarray) -> Coalition:
+    members = stage2(p, stage1)
     ids: list[Hashable] = [p.ids[k] for k in members]
     return ids, float(p.eta[members].max())
 
@@ -177,10 +188,4 @@ def ptcfa_printed(
     ([3, 4], [3, 2, 4])
     """
     del seed
-    p = pool(required, candidates)
-    if not p.required.any():
-        return [], 0.0
-    stage1 = min_time_coalition(p)
-    if stage1 is None:
-        return None
-    return _result(p, prune_as_printed(p, stage1))
+    return two_stage(required, candidates, prune_as_printed)
