@@ -202,7 +202,7 @@ class RandomFlights:
             self.crowded += gap < self.spawn_clearance
         d = float(np.linalg.norm(dest - start))
         v, w = self.uav.draw(self._rng)
-        steps = max(0, math.ceil(self._straight(start, dest) / (v * world.dt) - 1e-9))
+        steps = max(0, math.ceil(self._straight(start, dest, d) / (v * world.dt) - 1e-9))
         slot = world.spawn(
             pos=start,
             dest=dest,
@@ -220,9 +220,9 @@ class RandomFlights:
             new = np.full(near.size, f.ids[slot])
             self._close.append(pair_keys(np.minimum(near, new), np.maximum(near, new)))
 
-    def _straight(self, start: np.ndarray, dest: np.ndarray) -> float:
-        """Travel along the straight path from ``start`` until the arrival rule holds, m."""
-        d = float(np.linalg.norm(dest - start))
+    def _straight(self, start: np.ndarray, dest: np.ndarray, d: float) -> float:
+        """Travel along the straight path of length ``d`` (m) from ``start`` until the
+        arrival rule holds, m."""
         if self.arrival == "sphere":
             return d - self.arrival_radius
         d_h = math.hypot(dest[0] - start[0], dest[1] - start[1])

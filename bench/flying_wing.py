@@ -477,19 +477,6 @@ def cost(sizes: list[int]) -> None:
                   f"{s['wall_time_s']:.1f} |")
 
 
-def _override(text: str) -> tuple[str, object]:
-    """``SECTION.KEY=VALUE`` as a key and a TOML value (a bare word is a string)."""
-    import tomllib
-
-    key, sep, value = text.partition("=")
-    if not sep or "." not in key:
-        raise SystemExit(f"--set needs SECTION.KEY=VALUE, not {text!r}")
-    try:
-        return key.strip(), tomllib.loads(f"v = {value}")["v"]
-    except tomllib.TOMLDecodeError:
-        return key.strip(), value
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("study", choices=("responses", "tables", "arrival", "misses", "homing",
@@ -516,11 +503,11 @@ def main() -> None:
         responses(a.out)
     elif a.study == "tables":
         tables(a.seeds, a.workers, a.only, a.clearance, tuple(a.models),
-               dict(_override(o) for o in a.overrides))
+               desim.scenarios.parse_overrides(a.overrides))
     elif a.study == "arrival":
         arrival(a.seeds, a.workers)
     elif a.study == "misses":
-        misses(a.seeds, a.count, a.file, dict(_override(o) for o in a.overrides))
+        misses(a.seeds, a.count, a.file, desim.scenarios.parse_overrides(a.overrides))
     elif a.study == "homing":
         homing(a.samples, a.tolerance)
     else:

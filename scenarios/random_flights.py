@@ -113,12 +113,13 @@ def _validate(c: Checked, src: str) -> None:
         raise ScenarioError(src, "uav.turn_rates_max_deg", f"one rate for each of {n}",
                             u["turn_rates_max_deg"])
     key = "random_flights.h" if rf["h"] != 0 else "random_flights.altitude_band"
-    check_model(c, src, rf["altitude_band"] > 0 or rf["h"] != 0, f"{key} is not zero")
+    three_d = rf["altitude_band"] > 0 or rf["h"] != 0
+    check_model(c, src, three_d, f"{key} is not zero")
     si_u = c.si["uav"]
     speeds = ([("uav.speed", u["speed"], si_u["speed"])] if u["speed"] is not None else
               [(f"uav.speeds[{i}]", g, v) for i, (g, v) in
                enumerate(zip(u["speeds"], si_u["speeds"], strict=True))])
-    check_trim(c, src, rf["altitude_band"] > 0 or rf["h"] != 0, speeds)
+    check_trim(c, src, three_d, speeds)
     check_avoidance(c, src)
     check_behaviours(c, src)
 

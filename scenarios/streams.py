@@ -107,12 +107,13 @@ def _validate(c: Checked, src: str) -> None:
                                 st["interval"])
     z = _altitudes(c.given)
     k = next((i for i, v in enumerate(z) if v != z[0]), 0)
-    check_model(c, src, len(set(z)) > 1, f"streams[{k}].origin is at another altitude")
+    three_d = len(set(z)) > 1
+    check_model(c, src, three_d, f"streams[{k}].origin is at another altitude")
     speeds = [("uav.speed", c.given["uav"]["speed"], c.si["uav"]["speed"])]
     speeds += [(f"streams[{i}].speed", g["speed"], s["speed"])
                for i, (g, s) in enumerate(zip(c.given["streams"], c.si["streams"], strict=True))
                if g["speed"] is not None]
-    check_trim(c, src, len(set(z)) > 1, speeds)
+    check_trim(c, src, three_d, speeds)
     check_avoidance(c, src)
     check_behaviours(c, src)
 
