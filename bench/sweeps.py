@@ -3,6 +3,7 @@
 Usage::
 
     python bench/sweeps.py [--seeds 10] [--measure 600] [--dask]
+    python bench/sweeps.py --grid scenarios/files/sweeps/fig-5.17.toml --seeds 4 --dask
 
 Runs a 2 x 2 grid (random_flights.count 10, 20; avoidance.method none, rca2d)
 x ``seeds`` of ``scenarios/files/table-2.1.toml`` (40 runs by default) through
@@ -13,11 +14,18 @@ the workers spent inside runs (what the sweep machinery itself leaves idle,
 whatever else loads the machine). ``--dask`` adds a Dask LocalCluster
 with 2 worker processes. The result rows of every setting are checked to be
 identical (wall times aside).
+
+``--grid FILE`` runs a sweep file's own grid instead (with ``--seeds`` seeds
+per point), e.g. the 15 points of Fig. 5.17's 10 x 10 missions. The last
+column then shows the overhead per run of each executor: the elapsed worker
+time not spent inside runs, ``(wall x workers - sum of run times) / runs``,
+as a share of the mean run time.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import tempfile
@@ -56,10 +64,16 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--measure", type=float, default=600.0, help="measured s per run")
     ap.add_argument("--dask", action="store_true", help="also a Dask LocalCluster, 2 processes")
+    ap.add_argument("--grid", type=Path, default=None,
+                    help="a sweep file whose grid to run (with --seeds seeds per point)")
     args = ap.parse_args()
     load0 = _load()
     with tempfile.TemporaryDirectory() as tmp:
-        sw = load_sweep(_sweep_file(Path(tmp), args.seeds, args.measure))
+        if args.grid is not None:
+            sw = load_sweep(args.grid)
+            sw = dataclasses.replace(sw, seeds=range(1, args.seeds + 1))
+        else:
+            sw = load_sweep(_sweep_file(Path(tmp), args.seeds, args.measure))
         n = sw.n_jobs
         settings = [("local", 1), ("local", 2)] + ([("dask", 2)] if args.dask else [])
         times, busy, rows = {}, {}, []
@@ -77,23 +91,28 @@ def main() -> None:
                 rep = run_sweep(sw, out, workers=workers)
             times[(where, workers)] = time.perf_counter() - t0
             assert rep.finished == n and rep.failed == 0, rep.line()
-            df = read_results(out / "bench")
+            df = read_results(out / sw.name)
             busy[(where, workers)] = df["wall_time_s"].sum()
             rows.append(df.drop(columns="wall_time_s"))
         for other in rows[1:]:
             assert other.equals(rows[0]), "result rows differ between settings"
         run_s = rows[0].shape[0]
-        per_run = read_results(Path(tmp) / "local-1" / "bench")["wall_time_s"].mean()
+        per_run = read_results(Path(tmp) / "local-1" / sw.name)["wall_time_s"].mean()
     t1 = times[("local", 1)]
-    print(f"{run_s} runs of random flights (count 10/20, none/rca2d, {args.measure:g} s "
-          f"measured), mean {per_run:.2f} s per run on 1 worker\n")
+    if args.grid is not None:
+        what = f"{sw.name} ({len(sw.seeds)} seeds per point)"
+    else:
+        what = f"random flights (count 10/20, none/rca2d, {args.measure:g} s measured)"
+    print(f"{run_s} runs of {what}, mean {per_run:.2f} s per run on 1 worker\n")
     print("| executor | workers | wall s | speed-up vs 1 worker | scaling efficiency | "
-          "workers busy in runs |")
-    print("|---|---|---|---|---|---|")
+          "workers busy in runs | overhead per run |")
+    print("|---|---|---|---|---|---|---|")
     for (where, workers), t in times.items():
         label = "local processes" if where == "local" else "Dask LocalCluster"
+        over = (t * workers - busy[(where, workers)]) / run_s
         print(f"| {label} | {workers} | {t:.1f} | {t1 / t:.2f} | {t1 / t / workers:.2f} | "
-              f"{busy[(where, workers)] / (t * workers):.0%} |")
+              f"{busy[(where, workers)] / (t * workers):.0%} | {over * 1e3:.0f} ms = "
+              f"{over / per_run:.1%} |")
     print(f"\nload average before / after: {load0} / {_load()}")
 
 
