@@ -100,13 +100,15 @@ def main(path: str) -> None:
     arrivals = near = 0
     inside = np.empty(0, np.int64)  # pair keys inside the near-miss disc
     next_entry = 0.0
+    entered = 0  # entries of the build-up (one per spawn_interval), respawns aside
     steps = 0
     in_step = 0.0  # s inside BlueSky's own step
     t_loop = time.perf_counter()
     while bs.sim.simt < t_end - 1e-9:
         now = bs.sim.simt
-        while spawned < count and now >= next_entry - 1e-9:
+        while entered < count and now >= next_entry - 1e-9:
             spawn()
+            entered += 1
             next_entry += interval
         t0 = time.perf_counter()
         bs.sim.step()
