@@ -26,6 +26,7 @@ from typing import Any
 from hypothesis import strategies as st
 
 from desim.cli import main
+from desim.jit import COMPILING
 
 ROOT = Path(__file__).resolve().parent.parent
 FILES = sorted((ROOT / "scenarios" / "files").glob("**/*.toml"))
@@ -143,7 +144,9 @@ def outcome(original: Path, text: str, folder: Path) -> tuple[int, str]:
             code = main(["validate", str(f), *LIMITS])
             if code == 0:
                 code = main(["run", str(f), "--quiet", "--out", str(folder / "run"), *LIMITS])
-    return code, err.getvalue()
+    text = err.getvalue()
+    notice = COMPILING + "\n"  # a cold kernel cache says so once: not part of the outcome
+    return code, text[len(notice):] if text.startswith(notice) else text
 
 
 def _runs(sweep_file: Path) -> int:

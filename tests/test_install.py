@@ -17,8 +17,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
+# jit.load(): compiled kernels from the first call (a study this small would otherwise
+# run them as Python and never need a cache)
 RUN_BROADCAST = textwrap.dedent("""
     import desim
+    from desim import jit
+    jit.load()
     sc = desim.load({"scenario": {"kind": "broadcast", "duration": 1.0},
                      "network": {"comm_range": 150.0},
                      "uavs": [{"id": 1, "pos": [0, 0]}, {"id": 2, "pos": [100, 0]}],
