@@ -9,6 +9,11 @@ classes, behaviour classes, scenario kinds). A name is found, in this order:
    packages;
 3. as a reference ``"package.module:Name"`` to any importable object.
 
+A built-in entry may also be registered by reference
+(:meth:`Registry.register_lazy`): its name is listed at once, and its module
+imported only when the entry is first looked up, so that a registry of many
+entries costs nothing to import until one is used.
+
 Each registry may check what it finds (a law must have ``decide`` and
 ``params``, say); a name that cannot be found or fails the check raises
 :class:`UnknownNameError`, whose message says why in one line.
@@ -107,6 +112,7 @@ class Registry(Generic[T]):
         self.group = group
         self._check = check
         self._builtin: dict[str, T] = {}
+        self._lazy: dict[str, str] = {}  # built-in name -> "package.module:Name", not loaded
         self._plugins: dict[str, Any] | None = None  # entry points, listed on first need
         self._resolved: dict[str, T] = {}
 
@@ -116,26 +122,63 @@ class Registry(Generic[T]):
         if is_reference(name):
             raise ValueError(f"a registered name has no ':' ({name!r})")
         self._builtin[name] = obj
+        self._lazy.pop(name, None)
         self._resolved.pop(name, None)
+        return obj
+
+    def register_lazy(self, name: str, reference: str) -> None:
+        """Add a built-in entry by its ``"package.module:Name"`` reference.
+
+        The module is imported when the entry is first looked up (a module that
+        registers the entry itself when imported may name it here too).
+
+        >>> reg = Registry("constant", "desim.example-constants")
+        >>> reg.register_lazy("pi", "math:pi")
+        >>> reg.names(), reg.is_builtin("pi"), reg["pi"]
+        (('pi',), True, 3.141592653589793)
+        """
+        if is_reference(name):
+            raise ValueError(f"a registered name has no ':' ({name!r})")
+        if not is_reference(reference):
+            raise ValueError(f'expected a reference "package.module:Name", got {reference!r}')
+        self._lazy[name] = reference
+        self._builtin.pop(name, None)
+        self._resolved.pop(name, None)
+
+    def _load_builtin(self, name: str) -> T:
+        """Import a built-in entry registered by reference and keep it."""
+        reference = self._lazy[name]
+        obj = import_reference(reference)
+        self._builtin[name] = obj
+        self._lazy.pop(name, None)
         return obj
 
     # -- looking up --------------------------------------------------------
     def builtin(self) -> dict[str, T]:
-        """The built-in entries, by name (a copy)."""
+        """The built-in entries, by name (a copy; imports those registered by reference)."""
+        for name in list(self._lazy):
+            self._load_builtin(name)
         return dict(self._builtin)
+
+    def builtin_names(self) -> tuple[str, ...]:
+        """The built-in names, sorted (imports nothing)."""
+        return tuple(sorted({*self._builtin, *self._lazy}))
 
     def names(self) -> tuple[str, ...]:
         """Built-in names, then the entry points' (sorted within each)."""
-        plugins = sorted(n for n in self._entry_points() if n not in self._builtin)
-        return (*sorted(self._builtin), *plugins)
+        builtin = self.builtin_names()
+        plugins = sorted(n for n in self._entry_points() if n not in builtin)
+        return (*builtin, *plugins)
 
     def is_builtin(self, name: str) -> bool:
         """True for a name registered by desim itself."""
-        return name in self._builtin
+        return name in self._builtin or name in self._lazy
 
     def __getitem__(self, name: str) -> T:
         if name in self._builtin:
             return self._builtin[name]
+        if name in self._lazy:
+            return self._load_builtin(name)
         if name in self._resolved:
             return self._resolved[name]
         if is_reference(name):
@@ -194,7 +237,7 @@ class Registry(Generic[T]):
         return self._plugins
 
     def __repr__(self) -> str:
-        return f"Registry({self.what!r}, {self.group!r}, builtin={sorted(self._builtin)})"
+        return f"Registry({self.what!r}, {self.group!r}, builtin={list(self.builtin_names())})"
 
 
 __all__ = ["Registry", "UnknownNameError", "import_reference", "is_reference"]

@@ -10,6 +10,7 @@ and properties, and nothing here repeats them.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
@@ -264,13 +265,16 @@ def check_model(c: Checked, src: str, three_d_geometry: bool, why_3d: str) -> No
     model = model_class(c, src, three_d_geometry)
     if not model.planar:
         return
-    spatial = ", ".join(f'"{n}"' for n in (*FAMILIES, *(m for m in MODELS.builtin()
-                                                       if not MODELS[m].planar)))
+
+    def spatial() -> str:  # for the message only: it imports every built-in model
+        return ", ".join(f'"{n}"' for n in (*FAMILIES, *(m for m in MODELS.builtin()
+                                                         if not MODELS[m].planar)))
+
     if three_d_geometry:
-        raise ScenarioError(src, "uav.model", f"one of {spatial} ({why_3d})",
+        raise ScenarioError(src, "uav.model", f"one of {spatial()} ({why_3d})",
                             c.given["uav"]["model"])
     if law_is_3d(c.given):
-        raise ScenarioError(src, "uav.model", f"one of {spatial} for a 3-D law",
+        raise ScenarioError(src, "uav.model", f"one of {spatial()} for a 3-D law",
                             c.given["uav"]["model"])
 
 
@@ -281,12 +285,14 @@ def check_trim(c: Checked, src: str, three_d_geometry: bool,
     ``speeds`` holds ``(key, value as written, value in m/s)`` for every airspeed
     a UAV of the scenario may fly; checked only when the model is a flying wing.
     """
-    from desim.agents.vehicles.airframe import trim
-    from desim.agents.vehicles.flying_wing import FlyingWing
-
     model = model_class(c, src, three_d_geometry)
-    if not (isinstance(model, type) and issubclass(model, FlyingWing)):
+    # a flying wing (or a subclass) exists only once its module is imported
+    flying_wing = sys.modules.get("desim.agents.vehicles.flying_wing")
+    if flying_wing is None or not (isinstance(model, type)
+                                   and issubclass(model, flying_wing.FlyingWing)):
         return
+    from desim.agents.vehicles.airframe import trim
+
     for key, given, v in speeds:
         try:
             trim(v)

@@ -9,7 +9,6 @@ import numpy as np
 
 from desim.agents.flights import ARRIVAL_RULES, RandomFlights, UAVTemplate
 from desim.agents.vehicles import MODELS
-from desim.agents.vehicles.flying_wing import SUBSTEP
 from desim.errors import ScenarioError
 from desim.metrics import NearMissMonitor, efficiency
 from desim.scenarios import budget
@@ -192,7 +191,11 @@ def _estimate(sc: Scenario) -> budget.Estimate:
     n_ticks = budget.ticks(t_end, dt)
     v = min(uav["speeds"]) if uav["speeds"] else uav["speed"]
     flights = n * (1.0 + t_end * v / (rf["r_outer"] + rf["r_inner"]))  # entries over the run
-    sub = math.ceil(dt / SUBSTEP) if _model(sc).startswith("flying_wing") else 1
+    sub = 1
+    if _model(sc).startswith("flying_wing"):  # RK4 sub-steps (the module only when flown)
+        from desim.agents.vehicles.flying_wing import SUBSTEP
+
+        sub = math.ceil(dt / SUBSTEP)
     rows = flights * 4  # spawn, arrive, conflicts and near misses, roughly
     every = sc.si["trace"]["sample_every"]
     return budget.Estimate(

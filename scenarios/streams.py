@@ -9,7 +9,6 @@ import numpy as np
 
 from desim.agents.streams import Stream, StreamFlights
 from desim.agents.vehicles import MODELS
-from desim.agents.vehicles.flying_wing import SUBSTEP
 from desim.errors import ScenarioError
 from desim.metrics import MinSeparation, NearMissMonitor, efficiency
 from desim.scenarios import budget
@@ -192,7 +191,11 @@ def _estimate(sc: Scenario) -> budget.Estimate:
     n = sum(st["count"] * st["abreast"] for st in sc.si["streams"])
     duration, dt = sc.si["scenario"]["duration"], sc.dt
     n_ticks = budget.ticks(duration, dt)
-    sub = math.ceil(dt / SUBSTEP) if _model(sc).startswith("flying_wing") else 1
+    sub = 1
+    if _model(sc).startswith("flying_wing"):  # RK4 sub-steps (the module only when flown)
+        from desim.agents.vehicles.flying_wing import SUBSTEP
+
+        sub = math.ceil(dt / SUBSTEP)
     every = sc.si["trace"]["sample_every"]
     # every UAV is in the air at most from its entry to the end
     return budget.Estimate(

@@ -11,7 +11,9 @@ tick), so callers never change.
 :data:`MODELS` is the registry (entry-point group ``desim.vehicles``, or
 ``"package.module:ClassName"``); a model class declares ``planar`` (it keeps
 each UAV at the altitude it entered at). :data:`FAMILIES` are the choices that
-pick a planar or a spatial model by what the scenario needs.
+pick a planar or a spatial model by what the scenario needs. The flying-wing
+models are registered by reference: their module (and SciPy's optimiser,
+which trims them) is imported when a scenario first names one.
 
 >>> resolve("auto", three_d=True), resolve("flying_wing", three_d=False)
 ('kinematic3d', 'flying_wing2d')
@@ -21,13 +23,18 @@ True
 
 from __future__ import annotations
 
-from typing import Any
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
 
-from desim.agents.vehicles.flying_wing import FlyingWing, FlyingWing2D, FlyingWing3D
 from desim.agents.vehicles.kinematic2d import Kinematic2D
 from desim.agents.vehicles.kinematic3d import Kinematic3D
 from desim.protocols import VehicleModel
 from desim.registry import Registry
+
+if TYPE_CHECKING:  # pragma: no cover
+    from desim.agents.vehicles.flying_wing import FlyingWing, FlyingWing2D, FlyingWing3D
+
+_FLYING_WING = "desim.agents.vehicles.flying_wing"
 
 
 def check_model(obj: Any) -> str | None:
@@ -45,9 +52,19 @@ def check_model(obj: Any) -> str | None:
 #: The vehicle models, by name.
 MODELS: Registry[type[VehicleModel]] = Registry("vehicle model", "desim.vehicles",
                                                 check=check_model)
-for _name, _cls in (("kinematic2d", Kinematic2D), ("kinematic3d", Kinematic3D),
-                    ("flying_wing2d", FlyingWing2D), ("flying_wing3d", FlyingWing3D)):
+for _name, _cls in (("kinematic2d", Kinematic2D), ("kinematic3d", Kinematic3D)):
     MODELS.register(_name, _cls)
+MODELS.register_lazy("flying_wing2d", f"{_FLYING_WING}:FlyingWing2D")
+MODELS.register_lazy("flying_wing3d", f"{_FLYING_WING}:FlyingWing3D")
+
+
+def __getattr__(name: str) -> Any:
+    """The flying-wing classes, imported on first use."""
+    if name in ("FlyingWing", "FlyingWing2D", "FlyingWing3D"):
+        value = getattr(import_module(_FLYING_WING), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 #: Choices of ``uav.model`` that name a pair (planar, spatial) of models.
 FAMILIES: dict[str, tuple[str, str]] = {

@@ -13,8 +13,6 @@ import math
 from collections import namedtuple
 from dataclasses import dataclass, fields
 
-from scipy.optimize import brentq
-
 #: Standard gravity, m/s^2 (with 9.81 the trim angles of Table 3.8 come out
 #: 0.005 deg higher; the thesis' figures round those of 9.80665).
 G = 9.80665
@@ -195,6 +193,8 @@ def trim(speed: float, af: Airframe | None = None) -> Trim:
     if not f_lo * f_hi < 0:
         raise ValueError(f"no level-flight trim at {speed:g} m/s between -10 and 30 deg "
                          "angle of attack")
+    from scipy.optimize import brentq  # here, not at import: scipy.optimize takes 0.6 s
+
     alpha = float(brentq(_normal_force, lo, hi, args=(speed, af), xtol=1e-14, rtol=1e-14))
     throttle = trim_throttle(speed, alpha, af)
     if not af.throttle_min <= throttle <= af.throttle_max:
