@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pyarrow as pa
 
+from desim.columns import arrow_array, arrow_table
 from desim.fleet import MODE_NAMES
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -79,17 +80,17 @@ class StateSampler:
         schema = STATE_SCHEMA
         for name in self._extra:
             schema = schema.append(pa.field(name, pa.float64()))
-        cols: dict[str, pa.Array] = {}
+        cols: list[pa.Array] = []  # built without pandas (desim.columns)
         for name in schema.names:
             if name == "mode":
                 codes = (np.concatenate([c["mode"] for c in self._chunks])
                          if self._chunks else np.empty(0, np.int8))
-                cols[name] = pa.DictionaryArray.from_arrays(
-                    pa.array(codes.astype(np.int8)), pa.array(names)
-                )
+                cols.append(pa.DictionaryArray.from_arrays(
+                    arrow_array(codes.astype(np.int8), pa.int8()),
+                    arrow_array(names, pa.string())))
             else:
                 typ = schema.field(name).type
                 vals = (np.concatenate([c[name] for c in self._chunks])
                         if self._chunks else np.empty(0))
-                cols[name] = pa.array(vals, type=typ)
-        return pa.table(cols, schema=schema)
+                cols.append(arrow_array(vals, typ))
+        return arrow_table(cols, schema)

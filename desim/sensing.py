@@ -8,9 +8,12 @@ optional measurement noise of Tables 2.3-2.4); metrics use the truth.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial import cKDTree
+
+if TYPE_CHECKING:  # pragma: no cover
+    from scipy.spatial import cKDTree
 
 
 @dataclass(frozen=True)
@@ -63,6 +66,8 @@ def directed_pairs(
         empty = np.empty(0, dtype=np.int64)
         return empty, empty.copy()
     rmax = float(np.max(ranges))
+    if tree is None:
+        from scipy.spatial import cKDTree
     pairs = (tree if tree is not None else cKDTree(pos)).query_pairs(rmax, output_type="ndarray")
     if pairs.size == 0:
         empty = np.empty(0, dtype=np.int64)

@@ -13,14 +13,16 @@ import json.encoder
 import math
 import os
 from collections.abc import Iterable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from desim.atomic import atomic_path
+from desim.columns import arrow_table
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
 
 COLUMNS: tuple[str, ...] = (
     "t", "kind", "uav", "other", "target", "msg", "origin", "mtype", "hops_left", "data",
@@ -215,7 +217,7 @@ class Trace:
         """The trace as a :class:`pyarrow.Table` with the fixed schema."""
         cols: list[tuple[Any, ...]] = (list(zip(*self._rows, strict=True)) if self._rows
                                        else [() for _ in COLUMNS])
-        return pa.table({c: list(v) for c, v in zip(COLUMNS, cols, strict=True)}, schema=SCHEMA)
+        return arrow_table(cols, SCHEMA)  # as pa.table would build it, without pandas
 
     def to_pandas(self) -> pd.DataFrame:
         """The trace as a DataFrame (one row per event)."""
@@ -232,12 +234,16 @@ class Trace:
 
 def write_table(table: pa.Table, path: str | os.PathLike[str]) -> None:
     """Write a Parquet file atomically and deterministically (no timestamps)."""
+    import pyarrow.parquet as pq
+
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp, compression="zstd", write_statistics=True)
 
 
 def read_trace(path: str | os.PathLike[str]) -> pd.DataFrame:
     """Read a ``trace.parquet`` into a DataFrame."""
+    import pyarrow.parquet as pq
+
     return pq.read_table(path).to_pandas()
 
 
@@ -254,6 +260,8 @@ def decode_data(frame: pd.DataFrame) -> pd.DataFrame:
     DataFrame
         ``frame`` without ``data``, joined with one column per data key.
     """
+    import pandas as pd
+
     details = pd.json_normalize([json.loads(s) for s in frame["data"]]).add_prefix("data.")
     details.index = frame.index
     return pd.concat([frame.drop(columns="data"), details], axis=1)

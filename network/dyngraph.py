@@ -1,4 +1,4 @@
-"""The time-varying radio graph: a networkx graph kept current, and its change log
+"""The time-varying radio graph: the current links, and their change log
 (Section 5.1.1, 5.2).
 
 At every fleet tick :meth:`DynamicGraph.update` computes the link set of the
@@ -7,29 +7,33 @@ tick's positions, found with :func:`desim.network.links.fleet_link_keys` -- and
 appends only the differences to the previous tick: one record ``(t, link,
 up)`` per link that came up or went down, and one ``(t, uav, up)`` per UAV
 that joined or left. Memory grows with the number of changes, not of ticks.
-The same events keep :attr:`DynamicGraph.now`, a :class:`networkx.Graph` of
-the current links, up to date (``add_edges_from`` / ``remove_edges_from`` of
-the changes, which are few), and the invariance monitor checks each flood's
-relay tree on it (:mod:`desim.network.monitor`). The graph between two ticks
-is the one of the earlier tick.
+The current link set (sets of link keys and of node ids, rebuilt on the ticks
+that change them, which are few) answers :meth:`DynamicGraph.linked`, on
+which the invariance monitor checks each flood's relay tree
+(:mod:`desim.network.monitor`); :attr:`DynamicGraph.now` gives it as a
+:class:`networkx.Graph`. The graph between two ticks is the one of the
+earlier tick.
 
 :meth:`DynamicGraph.graph_at` replays the log to give the graph at any time.
 In global mode every pair of nodes is linked: only node changes are logged,
 and :attr:`DynamicGraph.now` holds the nodes with their edges implied
-(:meth:`DynamicGraph.linked`).
+(:meth:`DynamicGraph.linked`). NetworkX and pandas are imported only by the
+methods that return their objects.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
-import pandas as pd
 
 from desim.jit import kernel
 from desim.network.channel import MODES
 from desim.network.links import fleet_link_keys, link_key, split_key
+
+if TYPE_CHECKING:  # pragma: no cover
+    import networkx as nx
+    import pandas as pd
 
 _ID_LIMIT = 1 << 31
 
@@ -39,7 +43,7 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and not np.count_nonzero(a != b)
 
 
-@kernel
+@kernel(interpret_first=True)
 def _sorted_diff(a, b):  # pragma: no cover - compiled
     """``(a - b, b - a)`` of two ascending arrays of unique keys, in one merge pass
     (what ``np.setdiff1d(..., assume_unique=True)`` gives both ways)."""
@@ -152,8 +156,21 @@ class DynamicGraph:
         self._ids = np.empty(0, dtype=np.int64)
         self._keys = np.empty(0, dtype=np.int64)
         self._nodes: tuple[Any, np.ndarray, np.ndarray] | None = None
-        #: The links now (nodes: UAV ids with a working radio), kept from the changes.
-        self.now = nx.Graph()
+        # the links and the nodes now, as Python sets for membership tests
+        self._link_set: set[int] = set()
+        self._node_set: set[int] = set()
+
+    @property
+    def now(self) -> nx.Graph:
+        """The links now (nodes: UAV ids with a working radio), as a new graph."""
+        import networkx as nx
+
+        g = nx.Graph()
+        g.add_nodes_from(sorted(self._node_set))
+        if self.limited:
+            u, v = split_key(self._keys)
+            g.add_edges_from(zip(u.tolist(), v.tolist(), strict=True))
+        return g
 
     def _radio_nodes(self) -> tuple[np.ndarray, np.ndarray]:
         """Slots and ids of the UAVs whose radio works, in ascending id order."""
@@ -196,10 +213,8 @@ class DynamicGraph:
             left = np.setdiff1d(old_ids, ids, assume_unique=True)
         self.nodes.append(t, left, False)
         self.nodes.append(t, joined, True)
-        if len(left):
-            self.now.remove_nodes_from(left.tolist())  # and their links
-        if len(joined):
-            self.now.add_nodes_from(joined.tolist())
+        if len(left) or len(joined):
+            self._node_set = set(ids.tolist())
         if self.limited:
             f = self.fleet
             keys = fleet_link_keys(f.pos, f.vel, t - f.t_tick, live, ids, self.comm_range)
@@ -210,11 +225,8 @@ class DynamicGraph:
             self.edges.append(t, down, False)
             self.edges.append(t, up, True)
             self._keys = keys
-            if len(down):
-                self.now.remove_edges_from(zip(*(a.tolist() for a in split_key(down)),
-                                               strict=True))
-            if len(up):
-                self.now.add_edges_from(zip(*(a.tolist() for a in split_key(up)), strict=True))
+            if len(down) or len(up):
+                self._link_set = set(keys.tolist())
         else:
             up = np.empty(0, dtype=np.int64)
             if len(left):
@@ -232,8 +244,8 @@ class DynamicGraph:
     def linked(self, u: int, v: int) -> bool:
         """Whether ``u`` and ``v`` are linked now (at the last update)."""
         if self.limited:
-            return self.now.has_edge(u, v)
-        return u != v and self.now.has_node(u) and self.now.has_node(v)
+            return u != v and link_key(int(u), int(v)) in self._link_set
+        return u != v and u in self._node_set and v in self._node_set
 
     def nodes_at(self, t: float) -> np.ndarray:
         """UAV ids with a working radio at time ``t`` (s), ascending."""
@@ -250,6 +262,8 @@ class DynamicGraph:
 
     def graph_at(self, t: float) -> nx.Graph:
         """The radio graph at time ``t`` (s): nodes are UAV ids."""
+        import networkx as nx
+
         g = nx.Graph()
         g.add_nodes_from(self.nodes_at(t).tolist())
         g.add_edges_from(self.edges_at(t).tolist())
@@ -283,6 +297,8 @@ class DynamicGraph:
 
     def changes(self) -> pd.DataFrame:
         """The link log as a DataFrame with columns ``t, u, v, up`` (``u < v``)."""
+        import pandas as pd
+
         e = self.edges
         u, v = split_key(e.key[: e.size])
         n = e.size

@@ -11,7 +11,6 @@ boundary (tested against brute force, boundary included).
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from desim.jit import kernel
 
@@ -67,6 +66,8 @@ def unit_disk_pairs(pos: np.ndarray, comm_range: float) -> np.ndarray:
         return np.empty((0, 2), dtype=np.int64)
     if n <= _DENSE_MAX:  # a small fleet: one pass over all pairs beats building a tree
         return _dense_pairs(np.ascontiguousarray(pos), float(comm_range))
+    from scipy.spatial import cKDTree  # a large fleet only: the import takes 0.3 s
+
     pairs = cKDTree(pos).query_pairs(comm_range * (1 + _SLACK) + _SLACK, output_type="ndarray")
     pairs = np.sort(pairs.astype(np.int64, copy=False), axis=1)
     d = pos[pairs[:, 0]] - pos[pairs[:, 1]]
@@ -76,7 +77,7 @@ def unit_disk_pairs(pos: np.ndarray, comm_range: float) -> np.ndarray:
     return pairs
 
 
-@kernel
+@kernel(interpret_first=True)
 def _dense_pairs(pos, comm_range):  # pragma: no cover - compiled
     """All pairs ``i < j`` with :func:`within`, lexicographic (compiled loop)."""
     n, dim = pos.shape
@@ -119,7 +120,7 @@ def unit_disk_keys(pos: np.ndarray, ids: np.ndarray, comm_range: float) -> np.nd
     return np.sort(link_key(ids[pairs[:, 0]], ids[pairs[:, 1]]))
 
 
-@kernel
+@kernel(interpret_first=True)
 def _dense_keys(pos, ids, comm_range):  # pragma: no cover - compiled
     """:func:`unit_disk_keys` over all pairs (compiled loop)."""
     pairs = _dense_pairs(pos, comm_range)
@@ -142,7 +143,7 @@ def fleet_link_keys(pos: np.ndarray, vel: np.ndarray, h: float, slots: np.ndarra
     return unit_disk_keys(pos[slots] + vel[slots] * h, ids, comm_range)
 
 
-@kernel
+@kernel(interpret_first=True)
 def _fleet_keys(pos, vel, h, slots, ids, comm_range):  # pragma: no cover - compiled
     n, dim = slots.size, pos.shape[1]
     p = np.empty((n, dim))

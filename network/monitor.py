@@ -5,12 +5,12 @@ until the go-ahead time ``tau_G``: a UAV accepts a message only from a UAV it
 expects to stay within range of. The prediction extrapolates straight-line
 motion; a UAV that turns, or fails, can break it.
 
-The monitor keeps, per flood, its relay tree as a :class:`networkx.Graph`:
-an edge ``sender - receiver`` for every copy accepted (attributes ``sender``,
-``receiver``, ``t_used``). At each fleet tick the dynamic graph
-(:class:`~desim.network.dyngraph.DynamicGraph`) applies the link changes to
-its current :class:`networkx.Graph` and hands over the links that went down;
-every tree edge among them that the current graph no longer holds, used
+The monitor keeps, per flood, its relay tree: an edge ``sender - receiver``
+for every copy accepted (``sender``, ``receiver``, ``t_used``), by link
+(:meth:`InvarianceMonitor.tree` gives it as a :class:`networkx.Graph`). At
+each fleet tick the dynamic graph (:class:`~desim.network.dyngraph.DynamicGraph`)
+applies the link changes to its current link set and hands over the links
+that went down; every tree edge among them that the current graph no longer holds, used
 before and broken by the go-ahead time, is traced as ``invariance_violation``
 (``uav`` = receiver, ``other`` = the UAV it heard the message from), once per
 flood and link. No copy crosses a link that is down (the channel drops it,
@@ -22,14 +22,19 @@ still in progress.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 import simpy
 
 from desim.network.links import split_key
 from desim.network.timing import LATE, call_at
+
+if TYPE_CHECKING:  # pragma: no cover
+    import networkx as nx
+
+#: A relay tree: link ``(u, v)``, ``u < v`` -> ``(sender, receiver, t_used)``.
+Tree = dict[tuple[int, int], tuple[int, int, float]]
 
 
 class Violation:
@@ -65,7 +70,7 @@ class InvarianceMonitor:
         self.graph = graph
         self.trace = trace
         #: msg -> (flood, relay tree)
-        self.trees: dict[int, tuple[Any, nx.Graph]] = {}
+        self.trees: dict[int, tuple[Any, Tree]] = {}
         # link (u < v) -> floods whose trees hold it, in the order of use
         self._floods_of: dict[tuple[int, int], list[int]] = {}
         #: Every violation seen, in order.
@@ -74,7 +79,7 @@ class InvarianceMonitor:
     def open(self, flood: Any) -> None:
         """Start watching ``flood`` (needs ``msg``, ``origin``, ``mtype``, ``go_ahead``)."""
         msg = flood.msg
-        self.trees[msg] = (flood, nx.Graph())
+        self.trees[msg] = (flood, {})
         call_at(self.env, flood.go_ahead, lambda _ev: self._close(msg), priority=LATE)
 
     def watch(self, flood: Any, sender: int, receiver: int, t: float) -> None:
@@ -82,20 +87,34 @@ class InvarianceMonitor:
         entry = self.trees.get(flood.msg)
         if entry is None:
             return
-        entry[1].add_edge(sender, receiver, sender=sender, receiver=receiver, t_used=t)
-        self._floods_of.setdefault(_link(sender, receiver), []).append(flood.msg)
+        link = _link(sender, receiver)
+        entry[1][link] = (sender, receiver, t)  # a later copy over the link replaces it
+        self._floods_of.setdefault(link, []).append(flood.msg)
 
     def tree(self, msg: int) -> nx.Graph | None:
-        """The relay tree of a running flood (None once its go-ahead time has passed)."""
+        """The relay tree of a running flood (None once its go-ahead time has passed).
+
+        Returns
+        -------
+        networkx.Graph or None
+            One edge per link used, with attributes ``sender``, ``receiver``
+            and ``t_used``, in the order of first use.
+        """
         entry = self.trees.get(msg)
-        return None if entry is None else entry[1]
+        if entry is None:
+            return None
+        import networkx as nx
+
+        g = nx.Graph()
+        for s, r, t in entry[1].values():
+            g.add_edge(s, r, sender=s, receiver=r, t_used=t)
+        return g
 
     def _close(self, msg: int) -> None:
         entry = self.trees.pop(msg, None)
         if entry is None:
             return
-        for u, v in entry[1].edges:
-            link = _link(u, v)
+        for link in entry[1]:
             floods = self._floods_of.get(link)
             if floods is None:
                 continue
@@ -126,10 +145,9 @@ class InvarianceMonitor:
                 continue
             for msg in floods:
                 flood, tree = self.trees[msg]
-                edge = tree.edges[u, v]
-                if edge["t_used"] <= t <= flood.go_ahead:
-                    found.append(Violation(t, flood, edge["sender"], edge["receiver"],
-                                           edge["t_used"]))
+                sender, receiver, t_used = tree[u, v]
+                if t_used <= t <= flood.go_ahead:
+                    found.append(Violation(t, flood, sender, receiver, t_used))
         tr = self.trace
         if tr is not None:
             for x in found:

@@ -1,9 +1,10 @@
 """Neighbour lists for the unit-disk radio, kept valid between fleet ticks.
 
-A Verlet list (as in molecular dynamics): the KD-tree pairs within
-``comm_range + skin`` of the positions at a reference time, stored as CSR
-arrays. It stays a superset of the true links while no UAV has moved more
-than ``skin / 2`` from its reference position (two UAVs within range now
+A Verlet list (as in molecular dynamics): the pairs within ``comm_range +
+skin`` of the positions at a reference time (from a KD-tree, or from a dense
+table of all pairs for a small fleet), stored as CSR arrays. It stays a
+superset of the true links while no UAV has moved more than ``skin / 2``
+from its reference position (two UAVs within range now
 were within ``comm_range + skin`` then), so a query takes the candidates
 from the list and keeps those the exact link predicate accepts. The list is
 rebuilt when a UAV moved farther, or when the set of live slots changed;
@@ -16,9 +17,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
-from desim.network.links import within
+from desim.network.links import _DENSE_MAX, within
 
 #: Skin of the list as a fraction of ``comm_range``.
 SKIN = 0.25
@@ -33,6 +33,26 @@ def _gather(indptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarra
     offsets = np.cumsum(counts) - counts
     pos = np.arange(total) - np.repeat(offsets, counts) + np.repeat(starts, counts)
     return pos, owner
+
+
+def _pairs_within(ref: np.ndarray, r: float) -> np.ndarray:
+    """Candidate pairs ``(i, j)``, ``i < j``, of rows of ``ref`` within ``r`` (any order).
+
+    A dense table of all pairs for up to ``_DENSE_MAX`` rows (no KD-tree to
+    import or build), :meth:`scipy.spatial.cKDTree.query_pairs` beyond. Both
+    hold every pair within ``r``; ``r`` carries a slack over the range the
+    list must cover, so a pair at the very boundary, where the two may
+    disagree, is never one the exact predicate of a query accepts.
+    """
+    n = len(ref)
+    if n <= _DENSE_MAX:
+        i, j = np.triu_indices(n, k=1)
+        d = ref[i] - ref[j]
+        keep = np.einsum("ij,ij->i", d, d) <= r * r
+        return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)
+    from scipy.spatial import cKDTree
+
+    return cKDTree(ref).query_pairs(r, output_type="ndarray").astype(np.int64)
 
 
 class NeighbourIndex:
@@ -79,7 +99,7 @@ class NeighbourIndex:
         n = len(live)
         if n >= 2 and np.isfinite(self.comm_range + self.skin):
             r = (self.comm_range + self.skin) * (1 + 1e-9) + 1e-9
-            pairs = cKDTree(ref).query_pairs(r, output_type="ndarray").astype(np.int64)
+            pairs = _pairs_within(ref, r)
         elif n >= 2:
             i, j = np.triu_indices(n, k=1)
             pairs = np.stack([i, j], axis=1).astype(np.int64)

@@ -120,6 +120,41 @@ def _message(mtype: str, origin: int, go_ahead: float, hmax: int | None, target:
     return make_message(mtype, origin=origin, go_ahead=go_ahead, hmax=hmax, **extra)
 
 
+def _reach_and_latency(trace: Any) -> tuple[np.ndarray, list[int]]:
+    """First-reception latencies and receivers per flood, from the trace rows.
+
+    Parameters
+    ----------
+    trace : pyarrow.Table
+        The run's trace (:meth:`desim.trace.Trace.to_arrow`).
+
+    Returns
+    -------
+    latency : ndarray, s
+        Per (message, receiver other than the origin), ordered by message then
+        receiver: the first ``recv`` minus the origin's first ``send`` (NaN
+        without one).
+    reach : list of int
+        Per message received at all, in message order: how many UAVs other
+        than the origin received it.
+    """
+    cols = (trace.column(c).to_pylist() for c in ("t", "kind", "uav", "msg", "origin"))
+    first: dict[tuple[int, int], float] = {}
+    sent: dict[int, float] = {}
+    for t, kind, uav, msg, origin in zip(*cols, strict=True):
+        if kind == "recv" and uav != origin:
+            if t < first.get((msg, uav), math.inf):
+                first[msg, uav] = t
+        elif kind == "send" and uav == origin and t < sent.get(msg, math.inf):
+            sent[msg] = t
+    keys = sorted(first)
+    latency = np.array([first[k] - sent.get(k[0], math.nan) for k in keys], dtype=np.float64)
+    per_msg: dict[int, int] = {}
+    for msg, _uav in keys:
+        per_msg[msg] = per_msg.get(msg, 0) + 1
+    return latency, [per_msg[m] for m in sorted(per_msg)]
+
+
 def build(sc: Scenario) -> Built:
     """Assemble the world of a broadcast study."""
     si = sc.si
@@ -151,17 +186,12 @@ def build(sc: Scenario) -> Built:
         world.env.process(flood(b))
 
     def summary() -> dict[str, Any]:
-        tr = world.trace.to_pandas()
         drops = radio.drops()  # equal to the drop rows' reasons (tests/test_mission.py)
-        recv = tr[(tr["kind"] == "recv") & (tr["uav"] != tr["origin"])]
-        first = recv.groupby(["msg", "uav"])["t"].min().reset_index()
-        sent = tr[(tr["kind"] == "send") & (tr["uav"] == tr["origin"])].groupby("msg")["t"].min()
-        latency = first["t"].to_numpy() - sent.reindex(first["msg"]).to_numpy()
-        reach = first.groupby("msg")["uav"].nunique()
+        latency, reach = _reach_and_latency(world.trace.to_arrow())
         out: dict[str, Any] = {k: v for k, v in radio.stats().items() if k != "dropped"}
         out.update({
             "uavs": len(si["uavs"]),
-            "mean_reach": float(reach.mean()) if len(reach) else 0.0,  # receivers per flood
+            "mean_reach": sum(reach) / len(reach) if reach else 0.0,  # receivers per flood
             "mean_latency_s": float(np.mean(latency)) if latency.size else float("nan"),
             "max_latency_s": float(np.max(latency)) if latency.size else float("nan"),
         })

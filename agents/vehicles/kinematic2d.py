@@ -35,7 +35,7 @@ class Kinematic2D:
               np.ascontiguousarray(accel, dtype=np.float64), float(dt))
 
 
-@kernel
+@kernel(interpret_first=True)
 def _step(heading, speed, wmax, pos, vel, slots, accel, dt):  # pragma: no cover - compiled
     """Step 6 of 2.4.1 for each slot, in place (compiled; see :mod:`desim.jit`)."""
     two_pi = 2.0 * math.pi

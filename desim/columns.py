@@ -1,0 +1,73 @@
+"""Arrow arrays from Python values and NumPy arrays, without pandas.
+
+``pyarrow.array`` and ``pyarrow.table`` import pandas (about 0.4 s) the first
+time they are called in a process, to ask whether their input is a pandas
+object. The trace and the state samples never are, so their columns are
+assembled here from raw buffers (:meth:`pyarrow.Array.from_buffers`), which
+gives the same arrays and imports nothing.
+
+>>> import pyarrow as pa
+>>> arrow_array([1.5, 2.0], pa.float64()).to_pylist()
+[1.5, 2.0]
+>>> arrow_array(["a", "bc"], pa.string()).to_pylist()
+['a', 'bc']
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+
+#: Largest total of UTF-8 bytes a ``string`` array (32-bit offsets) holds.
+_STRING_BYTES = 2**31 - 1
+
+_NUMPY = {pa.float64(): np.float64, pa.int64(): np.int64, pa.int8(): np.int8,
+          pa.bool_(): np.bool_}
+
+
+def arrow_array(values: Sequence[Any] | np.ndarray, type: pa.DataType) -> pa.Array:
+    """An Arrow array of ``type`` holding ``values`` (no nulls).
+
+    Parameters
+    ----------
+    values : sequence or ndarray
+        Numbers for a numeric ``type`` (converted as ``numpy.asarray`` would),
+        str for ``pa.string()``.
+    type : pyarrow.DataType
+        ``float64``, ``int64``, ``int8``, ``bool`` or ``string``; any other
+        type goes through :func:`pyarrow.array`.
+
+    Returns
+    -------
+    pyarrow.Array
+        Equal to ``pyarrow.array(values, type=type)``.
+    """
+    n = len(values)
+    if type == pa.string():
+        encoded = [s.encode("utf-8") for s in values]
+        lengths = np.fromiter(map(len, encoded), dtype=np.int64, count=n)
+        if int(lengths.sum()) <= _STRING_BYTES:
+            offsets = np.zeros(n + 1, dtype=np.int32)
+            np.cumsum(lengths, out=offsets[1:])
+            return pa.Array.from_buffers(pa.string(), n, [None, pa.py_buffer(offsets),
+                                                          pa.py_buffer(b"".join(encoded))])
+    elif type == pa.bool_():
+        bits = np.packbits(np.asarray(values, dtype=np.bool_), bitorder="little")
+        return pa.Array.from_buffers(type, n, [None, pa.py_buffer(bits)])
+    elif type in _NUMPY:
+        data = np.ascontiguousarray(np.asarray(values, dtype=_NUMPY[type]))
+        return pa.Array.from_buffers(type, n, [None, pa.py_buffer(data)])
+    return pa.array(values, type=type)  # anything else (or a string column over 2 GiB)
+
+
+def arrow_table(columns: Sequence[Any], schema: pa.Schema) -> pa.Table:
+    """A table of ``schema`` from one sequence of values per field (see :func:`arrow_array`)."""
+    return pa.Table.from_arrays(
+        [c if isinstance(c, pa.Array) else arrow_array(c, f.type)
+         for c, f in zip(columns, schema, strict=True)], schema=schema)
+
+
+__all__ = ["arrow_array", "arrow_table"]
