@@ -65,6 +65,8 @@ def _parser() -> argparse.ArgumentParser:
                     help="print message N's flood as a tree (hop, time, sender -> receiver, "
                          "relayed or why not)")
     _sweep_parsers(sub)
+    sub.add_parser("compile", help="compile every kernel into the on-disk cache (once, after "
+                   "installing: the first run then starts as fast as later ones)")
     return p
 
 
@@ -312,8 +314,16 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "plot-run": _cmd_plot_run,
-            "trace": _cmd_trace, "sweep": _cmd_sweep, "results": _cmd_results, "plot": _cmd_plot}
+def _cmd_compile(args: argparse.Namespace) -> int:
+    from desim.scenarios.warmup import warm_up
+
+    print(warm_up().line())
+    return EXIT_OK
+
+
+COMMANDS = {"compile": _cmd_compile, "run": _cmd_run, "validate": _cmd_validate,
+            "plot-run": _cmd_plot_run, "trace": _cmd_trace, "sweep": _cmd_sweep,
+            "results": _cmd_results, "plot": _cmd_plot}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

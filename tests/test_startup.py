@@ -1,0 +1,163 @@
+"""Start-up loads only what a run needs (no timings: which modules a process imports).
+
+A broadcast study imports neither pandas, SciPy's optimiser or KD-tree, NetworkX
+nor Numba; loading a scenario imports the module of its kind only; the
+flying wing is imported when a scenario flies it. And ``desim compile``
+(:func:`desim.scenarios.warmup.warm_up`) leaves no kernel signature for the
+bundled scenarios to compile.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+ROOT = Path(__file__).resolve().parent.parent
+FLOOD = ROOT / "scenarios" / "files" / "flood.toml"
+
+#: Heavy modules a broadcast run must not import.
+HEAVY = ("pandas", "scipy.optimize", "scipy.spatial", "networkx", "numba", "matplotlib",
+         "dask", "rich")
+
+KIND_MODULES = [f"desim.scenarios.{k}" for k in
+                ("broadcast", "random_flights", "rendezvous", "search_prosecute", "streams")]
+
+
+def _imported(code: str, names: list[str] | tuple[str, ...], cwd: Path) -> dict[str, bool]:
+    """Run ``code`` in a fresh interpreter; which of ``names`` it left in ``sys.modules``."""
+    probe = (f"{code}\nimport json, sys\n"
+             f"print(json.dumps({{n: n in sys.modules for n in {list(names)!r}}}))")
+    out = subprocess.run([sys.executable, "-c", probe], cwd=cwd, capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.splitlines()[-1])
+
+
+def test_a_broadcast_run_imports_no_heavy_module(tmp_path):
+    out = str(tmp_path / "run")
+    code = (f"from desim.cli import main\n"
+            f"assert main(['run', {str(FLOOD)!r}, '--quiet', '--out', {out!r}]) == 0")
+    found = _imported(code, HEAVY, ROOT)
+    assert not any(found.values()), found
+    assert (tmp_path / "run" / "trace.parquet").is_file()
+
+
+def test_the_api_run_of_a_broadcast_imports_pandas_only_for_its_frames(tmp_path):
+    code = (f"import desim\nrun = desim.load({str(FLOOD)!r}).run(out={str(tmp_path / 'r')!r})\n"
+            "assert run.summary['mean_reach'] == 3\n")
+    assert not any(_imported(code, HEAVY, ROOT).values())
+    code += "assert len(run.trace)\n"  # the DataFrame view imports pandas, on demand
+    assert _imported(code, ("pandas",), ROOT) == {"pandas": True}
+
+
+def test_loading_a_scenario_imports_its_kind_only():
+    code = f"import desim.scenarios\ndesim.scenarios.load({str(FLOOD)!r})"
+    found = _imported(code, KIND_MODULES, ROOT)
+    assert found == {m: m.endswith("broadcast") for m in KIND_MODULES}
+
+
+def test_every_kind_is_listed_without_importing_one():
+    code = ("from desim.scenarios import KINDS\n"
+            "assert set(KINDS.builtin_names()) == {'broadcast', 'random_flights', 'rendezvous', "
+            "'search_prosecute', 'streams'}\n"
+            "assert all(KINDS.is_builtin(n) for n in KINDS.names())")
+    assert not any(_imported(code, KIND_MODULES, ROOT).values())
+
+
+def test_the_flying_wing_is_imported_when_a_scenario_flies_it():
+    kinematic = ROOT / "scenarios" / "files" / "table-2.1.toml"
+    wing = ROOT / "scenarios" / "files" / "table-3.4.toml"
+    names = ("desim.agents.vehicles.flying_wing", "scipy.optimize")
+    code = f"import desim\ndesim.load({str(kinematic)!r})"
+    assert _imported(code, names, ROOT) == dict.fromkeys(names, False)
+    code = f"import desim\ndesim.load({str(wing)!r})"  # validation trims it (scipy.optimize)
+    assert _imported(code, names, ROOT) == dict.fromkeys(names, True)
+    code = ("from desim.agents.vehicles import MODELS, FlyingWing3D\n"
+            "assert MODELS['flying_wing3d'] is FlyingWing3D")
+    assert _imported(code, names[:1], ROOT) == {names[0]: True}
+
+
+def test_after_the_warm_up_no_bundled_scenario_compiles_a_new_signature():
+    """Every kernel signature the bundled scenarios need (run shortened, as in
+    tests/golden) is one :data:`~desim.scenarios.warmup.WARM_UP` already made."""
+    code = """
+from desim import jit
+from desim.scenarios.loader import load
+from desim.scenarios.warmup import FILES, shortened, warm_up
+from tests.golden import scenario_files
+
+def signatures():
+    return {(k.__module__, k.__qualname__, str(s)) for k in jit.kernels()
+            if k._dispatcher is not None for s in k._dispatcher.signatures}
+
+warm_up()
+made = signatures()
+for path in scenario_files():
+    load(path, shortened(load(path))).run()
+    new = signatures() - made
+    assert not new, (path.name, sorted(new))
+print("ok")
+"""
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                         timeout=1200)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.split()[-1] == "ok"
+
+
+# -- the kernels a small run interprets give the compiled bits -----------------------
+
+def _interpreted_kernels():
+    from desim import jit
+    from desim.agents.vehicles import kinematic2d  # noqa: F401  (defines its kernels)
+    from desim.network import dyngraph, links  # noqa: F401
+
+    return {k.__name__: k for k in jit.kernels() if k.interpret_first}
+
+
+def test_the_interpreted_kernels_are_those_of_a_broadcast_study():
+    assert sorted(_interpreted_kernels()) == ["_dense_keys", "_dense_pairs", "_fleet_keys",
+                                              "_sorted_diff", "_step"]
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), three_d=st.booleans())
+def test_interpreted_and_compiled_kernels_agree_to_the_bit(seed, n, three_d):
+    """A run may switch from a kernel's Python source to its compiled form mid-run
+    (desim.jit, "Small runs stay interpreted"): both must give the same bits."""
+    ks = _interpreted_kernels()
+    rng = np.random.default_rng(seed)
+    heading = rng.uniform(-4.0, 4.0, n)
+    speed = rng.uniform(0.0, 30.0, n)
+    speed[rng.random(n) < 0.2] = 0.0
+    wmax = rng.uniform(0.0, 0.5, n)
+    pos = rng.uniform(-500.0, 500.0, (n, 3))
+    if not three_d:
+        pos[:, 2] = 0.0
+    vel = rng.normal(0.0, 10.0, (n, 3))
+    slots = np.sort(rng.choice(n, size=rng.integers(1, n + 1), replace=False)).astype(np.int64)
+    accel = rng.normal(0.0, 5.0, (slots.size, 3))
+    dt = float(rng.choice([0.1, 1.0, 0.05]))
+    step = []
+    for fn in (ks["_step"].py_func, ks["_step"]):
+        h, p, v = heading.copy(), pos.copy(), vel.copy()
+        fn(h, speed, wmax, p, v, slots, accel, dt)
+        step.append((h, p, v))
+    for a, b in zip(*step, strict=True):
+        np.testing.assert_array_equal(a, b)
+    r = float(rng.uniform(10.0, 600.0))
+    ids = np.arange(slots.size, dtype=np.int64) * 3 + 1
+    h = float(rng.uniform(0.0, 1.0))
+    py = ks["_fleet_keys"].py_func(pos, vel, h, slots, ids, r)
+    np.testing.assert_array_equal(py, ks["_fleet_keys"](pos, vel, h, slots, ids, r))
+    p = np.ascontiguousarray(pos[slots] + vel[slots] * h)  # what _fleet_keys hands on
+    np.testing.assert_array_equal(ks["_dense_pairs"].py_func(p, r), ks["_dense_pairs"](p, r))
+    a = np.unique(rng.integers(0, 50, rng.integers(0, 30)))
+    b = np.unique(rng.integers(0, 50, rng.integers(0, 30)))
+    for x, y in zip(ks["_sorted_diff"].py_func(a, b), ks["_sorted_diff"](a, b), strict=True):
+        np.testing.assert_array_equal(x, y)
