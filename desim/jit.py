@@ -226,13 +226,20 @@ def _interpret(fn: Callable[..., Any], args: tuple[Any, ...]) -> Any:
         _interpreted_s += time.perf_counter() - t0
 
 
-def _materialise(namespace: dict[str, Any]) -> None:
+def _materialise(namespace: dict[str, Any], done: set[int] | None = None) -> None:
     """Build the dispatcher of every kernel named in a module's ``namespace`` and put
     it there in the kernel's place (Numba resolves the kernels a kernel calls
-    from its module's globals, and needs dispatchers there)."""
+    from its module's globals, and needs dispatchers there); the same for the
+    modules of kernels it imported from elsewhere, whose own calls Numba
+    resolves in their modules."""
+    done = set() if done is None else done
+    if id(namespace) in done:
+        return
+    done.add(id(namespace))
     for name, value in list(namespace.items()):
         if isinstance(value, Kernel):
             namespace[name] = value._build()
+            _materialise(value.py_func.__globals__, done)
 
 
 def kernel(fn: F | None = None, *, interpret_first: bool = False) -> Any:

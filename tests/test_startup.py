@@ -10,6 +10,7 @@ bundled scenarios to compile.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -161,3 +162,20 @@ def test_interpreted_and_compiled_kernels_agree_to_the_bit(seed, n, three_d):
     b = np.unique(rng.integers(0, 50, rng.integers(0, 30)))
     for x, y in zip(ks["_sorted_diff"].py_func(a, b), ks["_sorted_diff"](a, b), strict=True):
         np.testing.assert_array_equal(x, y)
+
+
+def test_a_kernel_calling_an_imported_kernel_that_calls_its_neighbour_compiles(tmp_path):
+    """Kernels swap in for their dispatchers module by module on first use; a kernel
+    imported from a module none of whose kernels ran yet still finds its neighbours."""
+    (tmp_path / "kb.py").write_text(
+        "from desim.jit import kernel\n\n@kernel\ndef inner(x):\n    return x + 1.0\n\n"
+        "@kernel\ndef middle(x):\n    return inner(x) * 2.0\n")
+    (tmp_path / "ka.py").write_text(
+        "from desim.jit import kernel\nfrom kb import middle\n\n"
+        "@kernel\ndef outer(x):\n    return middle(x) - 1.0\n")
+    code = ("import sys\nsys.path.insert(0, '.')\nimport ka\nprint(ka.outer(2.0))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=300,
+                         env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["5.0"]
