@@ -54,8 +54,8 @@ first call.
 **Cold caches.** The first time a process has to compile a kernel (its cache
 holds no matching entry: a new install, an edited source), it prints one line
 ``compiling kernels, once`` on stderr: compiling takes seconds where loading
-takes milliseconds. ``desim compile`` (:func:`compile_all`) fills the cache
-for every kernel ahead of time.
+takes milliseconds. ``desim compile`` (:func:`desim.scenarios.warmup.warm_up`)
+fills the cache for every kernel ahead of time.
 """
 
 from __future__ import annotations
