@@ -11,6 +11,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from desim.agents.avoidance.base import OwnState, _least_tgo, _least_tgo_arrays, most_imminent
 from desim.agents.avoidance.rca2d import _turn_accel
 from desim.agents.avoidance.rca3d import _directions, collision_plane_normal, in_plane, out_of_plane
 from desim.agents.behaviours.homing import (
@@ -271,3 +272,41 @@ def test_kinematic3d_kernel_matches_its_source_and_the_array_formula(seed, n):
         np.testing.assert_allclose(np.sqrt((v[slots] ** 2).sum(axis=1)), speed[slots], atol=1e-9)
         others = np.setdiff1d(np.arange(n), slots)
         assert np.array_equal(p[others], pos[others])
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=seeds, n=st.integers(1, 30), m=st.integers(0, 120))
+def test_least_tgo_kernel_matches_its_source_and_the_array_formulas(seed, n, m):
+    """Steps 2-3 of 2.4.1 in the plane: the kernel gives the array code's bits."""
+    from desim.sensing import Sensed
+
+    rng = np.random.default_rng(seed)
+    i = np.sort(rng.integers(0, n, m)).astype(np.int64)
+    j = ((i + rng.integers(1, max(n, 2), m)) % max(n, 2)).astype(np.int64)
+    dp = rng.normal(0.0, 5000.0, (m, 3))
+    vj = rng.normal(0.0, 50.0, (m, 3))
+    vel = rng.normal(0.0, 50.0, (n, 3))
+    still = rng.random(m) < 0.1  # no relative motion: tgo -inf
+    vj[still] = vel[i[still]]
+    tie = rng.random(m) < 0.2  # equal tgo with another pair of the same UAV
+    dp[tie], vj[tie] = dp[np.maximum(np.flatnonzero(tie) - 1, 0)], vj[
+        np.maximum(np.flatnonzero(tie) - 1, 0)]
+    coop = rng.random(n) < 0.8
+    r_des = rng.uniform(1000.0, 8000.0, n)
+    own = OwnState(pos=np.zeros((n, 3)), vel=vel, heading=np.zeros(n), speed=np.ones(n),
+                   r_min=np.ones(n), cooperative=coop)
+    def level(a):
+        return np.concatenate([a[:, :2], np.zeros((a.shape[0], 1))], axis=1)
+
+    flat = Sensed(i, j, level(dp), level(vj))
+    flat_own = OwnState(pos=own.pos, vel=level(vel), heading=own.heading, speed=own.speed,
+                        r_min=own.r_min, cooperative=coop)
+    want = _least_tgo_arrays(flat_own, flat, r_des)  # the array code, on the plane
+    got = most_imminent(own, Sensed(i, j, dp, vj), r_des, planar=True)
+    for fn in (_least_tgo, py(_least_tgo)):
+        rows, pick = np.empty(n, np.int64), np.empty(n, np.int64)
+        z, t = np.empty(n), np.empty(n)
+        k = fn(i, dp, vj, vel, coop, r_des, rows, pick, z, t)
+        for a, b in ((rows[:k], want.rows), (pick[:k], want.pair), (z[:k], want.zem),
+                     (t[:k], want.tgo), (got.rows, want.rows), (got.zem, want.zem)):
+            assert a.tolist() == b.tolist()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -10,6 +11,7 @@ from typing import Protocol
 import numpy as np
 
 from desim.agents.geometry.conflict import zem_tgo
+from desim.jit import kernel
 from desim.params import REQUIRED, Param
 from desim.sensing import Sensed
 
@@ -199,12 +201,31 @@ def most_imminent(
     empty = np.empty(0, np.int64)
     if len(sensed) == 0:
         return Threats(empty, empty, np.empty(0), np.empty(0))
+    if not planar:
+        return _least_tgo_arrays(own, sensed, r_des)
+    n = own.speed.size
+    rd = np.asarray(r_des, dtype=np.float64)
+    rd = np.full(n, float(rd)) if rd.ndim == 0 else np.ascontiguousarray(
+        np.broadcast_to(rd, (n,)))
+    rows, pick = np.empty(n, np.int64), np.empty(n, np.int64)
+    z, tgo = np.empty(n), np.empty(n)
+    k = _least_tgo(sensed.i, sensed.dp, sensed.vj, own.vel, own.cooperative, rd,
+                   rows, pick, z, tgo)
+    if k == 0:
+        return Threats(empty, empty, np.empty(0), np.empty(0))
+    return Threats(rows[:k], pick[:k], z[:k], tgo[:k])
+
+
+def _least_tgo_arrays(own: OwnState, sensed: Sensed, r_des: np.ndarray | float) -> Threats:
+    """:func:`most_imminent` in space, as array code.
+
+    The sums of three products of ``einsum`` may be taken in another order than
+    a plain loop's (on this machine ``(p0 + p2) + p1``), so the law in space
+    keeps the array code its traces were recorded with.
+    """
+    empty = np.empty(0, np.int64)
     i = sensed.i
-    dp = -sensed.dp  # p_i - p_j
-    dv = own.vel[i] - sensed.vj
-    if planar:
-        dp, dv = dp[:, :2], dv[:, :2]
-    z, tgo = zem_tgo(dp, dv)
+    z, tgo = zem_tgo(-sensed.dp, own.vel[i] - sensed.vj)
     rd = np.broadcast_to(np.asarray(r_des, dtype=float), own.speed.shape)[i]
     threat = np.flatnonzero((z <= rd) & (tgo > 0.0) & own.cooperative[i])
     if threat.size == 0:
@@ -213,3 +234,56 @@ def most_imminent(
     rows, first = np.unique(i[order], return_index=True)
     pick = order[first]
     return Threats(rows.astype(np.int64), pick, z[pick], tgo[pick])
+
+
+@kernel
+def _least_tgo(i, dp, vj, vel, cooperative, r_des, rows, pick, zem, tgo):  # pragma: no cover
+    """Steps 2-3 of 2.4.1 over the sensed pairs; returns the number of UAVs with a threat.
+
+    For pair ``q`` (observer ``i[q]``, ``dp[q] = p_j - p_i``, ``vj[q]`` the
+    neighbour's velocity) in the horizontal plane (x, y): the time to go of
+    Eq. (2.4), ``-dp.dv / |dv|^2`` with ``dp = p_i - p_j`` and ``dv = v_i - v_j``
+    (``-inf`` when ``|dv|^2 <= 1e-12``, :data:`~desim.agents.geometry.conflict._STILL`),
+    and the zero-effort miss of Eq. (2.5), ``|dp + dv tgo|``. A pair is a threat
+    when ``ZEM <= r_des[i]``, ``tgo > 0`` and ``i`` cooperates; each UAV keeps its
+    threat of least ``tgo``, the first in pair order among equal ones. Written, in
+    ascending order of the UAV, into ``rows``, ``pick`` (the pair), ``zem`` (m)
+    and ``tgo`` (s). The sums run over the components in order, as the
+    ``einsum`` of :func:`~desim.agents.geometry.conflict.zem_tgo` (a sum of
+    two products has one order), so the values are its bits.
+    """
+    n = vel.shape[0]
+    best = np.full(n, -1, np.int64)
+    best_z = np.empty(n)
+    best_t = np.empty(n)
+    for q in range(i.size):
+        r = i[q]
+        if not cooperative[r]:
+            continue
+        vv = 0.0
+        pv = 0.0
+        for c in range(2):
+            d = -dp[q, c]
+            w = vel[r, c] - vj[q, c]
+            vv += w * w
+            pv += d * w
+        t = -pv / vv if vv > 1e-12 else -np.inf
+        h = t if math.isfinite(t) else 0.0
+        mm = 0.0
+        for c in range(2):
+            m = -dp[q, c] + (vel[r, c] - vj[q, c]) * h
+            mm += m * m
+        z = math.sqrt(mm)
+        if z <= r_des[r] and t > 0.0 and (best[r] < 0 or t < best_t[r]):
+            best[r] = q
+            best_z[r] = z
+            best_t[r] = t
+    k = 0
+    for r in range(n):
+        if best[r] >= 0:
+            rows[k] = r
+            pick[k] = best[r]
+            zem[k] = best_z[r]
+            tgo[k] = best_t[r]
+            k += 1
+    return k
