@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from desim.fleet import Fleet
-from desim.sensing import Sensed, sense
+from desim.sensing import DENSE_MAX, Sensed, sense
 
 
 @dataclass
@@ -56,12 +56,14 @@ class TickContext:
         if self._sensed is None:
             t0 = time.perf_counter()
             f, s = self.fleet, self.slots
-            tree_slots, tree = f.live_tree()
+            tree = None
+            if s.size > DENSE_MAX:  # a small fleet is searched without a tree
+                tree_slots, tree = f.live_tree()
+                tree = tree if np.array_equal(tree_slots, s) else None
             self._sensed = sense(
                 f.pos[s], f.vel[s], f.sensor_range[s],
                 sigma_pos=self.sigma_pos, sigma_heading=self.sigma_heading,
-                rng=self.sensor_rng,
-                tree=tree if np.array_equal(tree_slots, s) else None,
+                rng=self.sensor_rng, tree=tree,
             )
             self.sensing_wall = time.perf_counter() - t0
         return self._sensed

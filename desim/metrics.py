@@ -6,6 +6,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from desim.sensing import DENSE_MAX, close_pairs
+
 if TYPE_CHECKING:  # pragma: no cover
     from desim.world import World
 
@@ -56,9 +58,11 @@ class NearMissMonitor:
         if slots.size < 2:
             self._inside = np.empty(0, np.int64)
             return
-        slots, tree = f.live_tree()  # the tick's shared tree of live positions
+        tree = None
+        if slots.size > DENSE_MAX:
+            slots, tree = f.live_tree()  # the tick's shared tree of live positions
         pos = f.pos[slots]
-        pairs = tree.query_pairs(self.radius, output_type="ndarray")
+        pairs = close_pairs(pos, self.radius, tree)
         if pairs.size == 0:
             self._inside = np.empty(0, np.int64)
             return
@@ -73,7 +77,7 @@ class NearMissMonitor:
                 self._inside = np.empty(0, np.int64)
                 return
         keys = pair_keys(lo, hi)
-        new = ~np.isin(keys, self._inside)
+        new = _absent(keys, self._inside)
         self._inside = np.sort(keys)
         if not new.any():
             return
@@ -93,6 +97,14 @@ class NearMissMonitor:
     def window_keys(self) -> np.ndarray:
         """The pair (:func:`pair_keys`) of every entry counted in :attr:`count`, in order."""
         return np.concatenate(self._window) if self._window else np.empty(0, np.int64)
+
+
+def _absent(keys: np.ndarray, sorted_keys: np.ndarray) -> np.ndarray:
+    """``~np.isin(keys, sorted_keys)`` for sorted, distinct ``sorted_keys``, by bisection."""
+    if sorted_keys.size == 0:
+        return np.ones(keys.size, dtype=bool)
+    at = np.minimum(np.searchsorted(sorted_keys, keys), sorted_keys.size - 1)
+    return sorted_keys[at] != keys
 
 
 class MinSeparation:

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from desim.jit import kernel
+
 
 @dataclass(frozen=True)
 class Sensed:
@@ -40,6 +42,56 @@ class Sensed:
         return int(self.i.size)
 
 
+#: Fleets of at most this many UAVs are searched by a compiled pass over all pairs
+#: instead of a k-d tree: at that size building the tree costs more than the pass.
+DENSE_MAX = 64
+
+
+def close_pairs(pos: np.ndarray, r: float, tree: cKDTree | None = None) -> np.ndarray:
+    """All pairs ``(a, b)``, ``a < b``, of rows of ``pos`` with ``|p_a - p_b| <= r``.
+
+    The pairs of :meth:`scipy.spatial.cKDTree.query_pairs` (in its order, which
+    is no particular one); for at most :data:`DENSE_MAX` rows the same pairs
+    from one compiled pass, in lexicographic order. Both test the squared
+    distance, summed over the components in order, against ``r**2``.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (n, d), m
+    r : float, m
+    tree : cKDTree, optional
+        A tree already built on ``pos`` (used above :data:`DENSE_MAX` rows).
+
+    Returns
+    -------
+    ndarray of int, shape (k, 2)
+    """
+    if pos.shape[0] <= DENSE_MAX:
+        out = np.empty((pos.shape[0] * (pos.shape[0] - 1) // 2, 2), np.int64)
+        return out[: _all_pairs_within(np.ascontiguousarray(pos, dtype=np.float64),
+                                        float(r), out)]
+    return (tree if tree is not None else cKDTree(pos)).query_pairs(r, output_type="ndarray")
+
+
+@kernel
+def _all_pairs_within(pos, r, out):  # pragma: no cover - compiled
+    """Pairs ``a < b`` with ``sum_c (p_a,c - p_b,c)^2 <= r^2``, into ``out``; their count."""
+    n, dim = pos.shape
+    r2 = r * r
+    k = 0
+    for a in range(n):
+        for b in range(a + 1, n):
+            d2 = 0.0
+            for c in range(dim):
+                e = pos[a, c] - pos[b, c]
+                d2 += e * e
+            if d2 <= r2:
+                out[k, 0] = a
+                out[k, 1] = b
+                k += 1
+    return k
+
+
 def directed_pairs(
     pos: np.ndarray, ranges: np.ndarray, tree: cKDTree | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -51,7 +103,8 @@ def directed_pairs(
     ranges : ndarray, shape (n,), m
         Sensor range of each observer.
     tree : cKDTree, optional
-        A tree already built on ``pos`` (see :meth:`desim.fleet.Fleet.live_tree`).
+        A tree already built on ``pos`` (see :meth:`desim.fleet.Fleet.live_tree`);
+        fleets of at most :data:`DENSE_MAX` UAVs do without (:func:`close_pairs`).
 
     Returns
     -------
@@ -63,19 +116,58 @@ def directed_pairs(
         empty = np.empty(0, dtype=np.int64)
         return empty, empty.copy()
     rmax = float(np.max(ranges))
-    pairs = (tree if tree is not None else cKDTree(pos)).query_pairs(rmax, output_type="ndarray")
+    pairs = close_pairs(pos, rmax, tree)
     if pairs.size == 0:
         empty = np.empty(0, dtype=np.int64)
         return empty, empty.copy()
+    if np.all(ranges == rmax):
+        i = np.empty(2 * pairs.shape[0], np.int64)
+        j = np.empty_like(i)
+        _both_ways_sorted(pairs, n, i, j)
+        return i, j
     a, b = pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
     i = np.concatenate([a, b])
     j = np.concatenate([b, a])
-    if not np.all(ranges == rmax):
-        d = pos[i] - pos[j]
-        keep = np.einsum("ij,ij->i", d, d) <= ranges[i] ** 2
-        i, j = i[keep], j[keep]
+    d = pos[i] - pos[j]
+    keep = np.einsum("ij,ij->i", d, d) <= ranges[i] ** 2
+    i, j = i[keep], j[keep]
     order = np.lexsort((j, i))
     return i[order], j[order]
+
+
+@kernel
+def _both_ways_sorted(pairs, n, i, j):  # pragma: no cover - compiled
+    """Both directions of each unordered pair, sorted by ``i`` then ``j``, into ``i``, ``j``.
+
+    A counting sort on ``i`` (rows ``0..n-1``), then an insertion sort of each
+    row's neighbours (a handful per UAV): the order ``lexsort((j, i))`` gives.
+    """
+    start = np.zeros(n + 1, np.int64)
+    for q in range(pairs.shape[0]):
+        start[pairs[q, 0] + 1] += 1
+        start[pairs[q, 1] + 1] += 1
+    for r in range(n):
+        start[r + 1] += start[r]
+    fill = start[:n].copy()
+    for q in range(pairs.shape[0]):
+        a = pairs[q, 0]
+        b = pairs[q, 1]
+        j[fill[a]] = b
+        fill[a] += 1
+        j[fill[b]] = a
+        fill[b] += 1
+    for r in range(n):
+        lo = start[r]
+        hi = start[r + 1]
+        for k in range(lo, hi):
+            i[k] = r
+        for k in range(lo + 1, hi):
+            v = j[k]
+            m = k - 1
+            while m >= lo and j[m] > v:
+                j[m + 1] = j[m]
+                m -= 1
+            j[m + 1] = v
 
 
 def sense(

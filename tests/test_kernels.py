@@ -253,3 +253,71 @@ def test_interception_kernel_matches_its_source(seed):
             rng.uniform(1, 200), 0.1, 64, 1e-9)
     a, b = _intercept(*args), py(_intercept)(*args)
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(0, 90), r=st.floats(1.0, 800.0), planar=st.booleans())
+def test_close_pairs_are_the_pairs_of_the_tree(seed, n, r, planar):
+    """The compiled pass over all pairs and the k-d tree find the same pairs."""
+    from scipy.spatial import cKDTree
+
+    from desim.sensing import _all_pairs_within, close_pairs
+
+    pos = np.random.default_rng(seed).uniform(0.0, 1000.0, (n, 3))
+    if planar:
+        pos[:, 2] = 0.0
+    want = sorted(map(tuple, cKDTree(pos).query_pairs(r, output_type="ndarray").tolist()))
+    assert sorted(map(tuple, close_pairs(pos, r).tolist())) == want
+    out = np.empty((n * (n - 1) // 2, 2), np.int64)
+    for fn in (_all_pairs_within, py(_all_pairs_within)):
+        k = fn(pos, r, out)
+        assert [tuple(p) for p in out[:k].tolist()] == want  # lexicographic
+
+
+def test_close_pairs_agree_with_the_tree_at_the_boundary():
+    """A pair exactly at the range (to the last bit) is in or out for both alike."""
+    from scipy.spatial import cKDTree
+
+    from desim.sensing import close_pairs
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        pos = rng.uniform(-2e5, 2e5, (int(rng.integers(2, 40)), 3))
+        a, b = rng.choice(len(pos), 2, replace=False)
+        d = pos[a] - pos[b]
+        r = float(np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]))
+        r *= 1 + rng.integers(-2, 3) * 1e-16
+        want = set(map(tuple, cKDTree(pos).query_pairs(r, output_type="ndarray").tolist()))
+        assert set(map(tuple, close_pairs(pos, r).tolist())) == want
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(2, 60), m=st.integers(0, 300))
+def test_both_ways_sorted_is_the_lexsort_of_both_directions(seed, n, m):
+    from desim.sensing import _both_ways_sorted
+
+    rng = np.random.default_rng(seed)
+    a = rng.integers(0, n, m)
+    b = rng.integers(0, n, m)
+    keep = a != b
+    pairs = np.unique(np.sort(np.stack([a[keep], b[keep]], 1), axis=1), axis=0)
+    pairs = pairs[rng.permutation(len(pairs))]  # the tree's order is no particular one
+    i = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    j = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    order = np.lexsort((j, i))
+    for fn in (_both_ways_sorted, py(_both_ways_sorted)):
+        gi, gj = np.empty(i.size, np.int64), np.empty(i.size, np.int64)
+        fn(pairs.astype(np.int64).reshape(-1, 2), n, gi, gj)
+        assert gi.tolist() == i[order].tolist()
+        assert gj.tolist() == j[order].tolist()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(0, 50), m=st.integers(0, 50))
+def test_absent_keys_are_those_not_in_the_sorted_set(seed, n, m):
+    from desim.metrics import _absent
+
+    rng = np.random.default_rng(seed)
+    keys = rng.integers(0, 80, n)
+    known = np.unique(rng.integers(0, 80, m))
+    assert _absent(keys, known).tolist() == (~np.isin(keys, known)).tolist()
