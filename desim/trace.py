@@ -90,16 +90,32 @@ def encode(data: dict[str, Any] | None) -> str:
 def _encode_fields(fields: dict[str, np.ndarray], n: int) -> list[str]:
     """JSON objects, one per row, from columns of numbers (keys sorted, as ``_dumps``)."""
     keys = sorted(fields)
-    cols = [np.asarray(fields[k]).tolist() for k in keys]
+    arrays = [np.asarray(fields[k]) for k in keys]
+    cols = [a.tolist() for a in arrays]
     if any(len(c) != n for c in cols):
         raise ValueError("every field must have one value per event")
-    if not all(isinstance(x, int) or math.isfinite(x) for c in cols for x in c):
+    if not all(_numbers(a, c) for a, c in zip(arrays, cols, strict=True)):
         return [_dumps(dict(zip(keys, row, strict=True))) for row in zip(*cols, strict=True)]
     # float and int repr are what json.dumps writes for finite numbers
     head = ["{" if i == 0 else "," for i in range(len(keys))]
-    parts = [f'{h}"{k}":' for h, k in zip(head, keys, strict=True)]
-    return ["".join(p + repr(x) for p, x in zip(parts, row, strict=True)) + "}"
-            for row in zip(*cols, strict=True)]
+    row_format = "".join(f'{h}"{k}":%r' for h, k in zip(head, keys, strict=True)) + "}"
+    return [row_format % row for row in zip(*cols, strict=True)]
+
+
+def _numbers(array: np.ndarray, values: list[Any]) -> bool:
+    """Every one of ``values`` (``array.tolist()``) an int or a finite float."""
+    if array.dtype.kind in "biu":
+        return True
+    if array.dtype.kind == "f":
+        return bool(np.isfinite(array).all())
+    return all(isinstance(x, int) or math.isfinite(x) for x in values)
+
+
+def _ints(values: Iterable[int]) -> list[int]:
+    """``[int(v) for v in values]``; an integer array converts in one call."""
+    if isinstance(values, np.ndarray) and values.dtype.kind in "iu" and values.ndim == 1:
+        return values.tolist()
+    return [int(v) for v in values]
 
 
 def _plain(obj: Any) -> Any:
@@ -194,11 +210,11 @@ class Trace:
             key, same length as ``uav``. Encoded to the same JSON as ``data``
             would give, much faster.
         """
-        uavs = [int(u) for u in uav]
+        uavs = _ints(uav)
         n = len(uavs)
         if n == 0:
             return
-        others = [-1] * n if other is None else [int(o) for o in other]
+        others = [-1] * n if other is None else _ints(other)
         if fields is not None:
             datas = _encode_fields(fields, n)
         elif data is not None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -70,12 +70,14 @@ class Avoidance:
         avoid one another.
         """
         f, s = ctx.fleet, ctx.slots
-        expected = f.d_ideal[s] if "d_ideal" in f.columns else np.full(s.size, np.nan)
         own = OwnState(
             pos=f.pos[s], vel=f.vel[s], heading=f.heading[s], speed=f.speed[s],
             r_min=f.r_min[s], cooperative=f.cooperative[s],
-            dest=f.dest[s], t_spawn=f.t_spawn[s], t_expected=expected, t=ctx.t,
         )
+        if getattr(self.law, "uses_destination", True):  # the progress fields (SGT)
+            expected = f.d_ideal[s] if "d_ideal" in f.columns else np.full(s.size, np.nan)
+            own = replace(own, dest=f.dest[s], t_spawn=f.t_spawn[s], t_expected=expected,
+                          t=ctx.t)
         res = self.law.decide(own, _outside_groups(f, s, ctx.sensed()), ctx.dt)
         self.last = res
         self._note_conflicts(ctx, res)
