@@ -1,7 +1,9 @@
 """What each UAV perceives of its neighbours (thesis 2.1.1, 2.5.1 noise studies).
 
-Neighbours are found with one :class:`scipy.spatial.cKDTree` per tick, never by
-all-pairs loops. Avoidance laws receive *perceived* relative states (with the
+Neighbours are found with one :class:`scipy.spatial.cKDTree` per tick; a fleet
+of at most :data:`DENSE_MAX` UAVs, for which building the tree costs more than
+the search, by one compiled pass over its pairs, which finds the same pairs
+(:func:`close_pairs`). Avoidance laws receive *perceived* relative states (with the
 optional measurement noise of Tables 2.3-2.4); metrics use the truth.
 """
 
@@ -115,12 +117,13 @@ def directed_pairs(
     if n < 2:
         empty = np.empty(0, dtype=np.int64)
         return empty, empty.copy()
-    rmax = float(np.max(ranges))
+    ranges = np.asarray(ranges)
+    rmax = float(ranges.max())
     pairs = close_pairs(pos, rmax, tree)
     if pairs.size == 0:
         empty = np.empty(0, dtype=np.int64)
         return empty, empty.copy()
-    if np.all(ranges == rmax):
+    if (ranges == rmax).all():
         i = np.empty(2 * pairs.shape[0], np.int64)
         j = np.empty_like(i)
         _both_ways_sorted(pairs, n, i, j)
@@ -205,9 +208,17 @@ def sense(
     -------
     Sensed
     """
-    i, j = directed_pairs(pos, ranges, tree)
-    dp = pos[j] - pos[i]
-    vj = vel[j]
+    k = -1
+    if pos.shape[0] <= DENSE_MAX:
+        k, i, j, dp, vj = _dense_sensed(np.ascontiguousarray(pos, dtype=np.float64),
+                                        np.ascontiguousarray(vel, dtype=np.float64),
+                                        np.ascontiguousarray(ranges, dtype=np.float64))
+    if k >= 0:  # one sensor range: the pairs, their order and values of the lines below
+        i, j, dp, vj = i[:k], j[:k], dp[:k], vj[:k]
+    else:
+        i, j = directed_pairs(pos, ranges, tree)
+        dp = pos[j] - pos[i]
+        vj = vel[j]
     if (sigma_pos > 0 or sigma_heading > 0) and i.size:
         if rng is None:
             raise ValueError("sensing noise needs an rng")
@@ -222,3 +233,47 @@ def sense(
             vj[:, 0] = c * vx - s * vy
             vj[:, 1] = s * vx + c * vy
     return Sensed(i=i, j=j, dp=dp, vj=vj)
+
+
+@kernel
+def _dense_sensed(pos, vel, ranges):  # pragma: no cover - compiled
+    """The sensed pairs of a small fleet with one sensor range, in one pass.
+
+    Returns ``(k, i, j, dp, vj)``: the first ``k`` rows are the directed pairs
+    ``i -> j``, ``i != j``, with ``sum_c (p_i,c - p_j,c)^2 <= r^2`` (the test of
+    :func:`close_pairs`), sorted by ``i`` then ``j``, with ``dp = p_j - p_i`` and
+    ``vj = v_j``. ``k = -1`` when the ranges differ (the caller then uses
+    :func:`directed_pairs`).
+    """
+    n, dim = pos.shape
+    m = n * (n - 1)
+    i = np.empty(m, np.int64)
+    j = np.empty(m, np.int64)
+    dp = np.empty((m, dim))
+    vj = np.empty((m, vel.shape[1]))
+    for a in range(1, n):
+        if ranges[a] != ranges[0]:
+            return -1, i, j, dp, vj
+    if n < 2:
+        return 0, i, j, dp, vj
+    r2 = ranges[0] * ranges[0]
+    k = 0
+    for a in range(n):
+        for b in range(n):
+            if b == a:
+                continue
+            d2 = 0.0
+            lo = min(a, b)
+            hi = max(a, b)
+            for c in range(dim):
+                e = pos[lo, c] - pos[hi, c]
+                d2 += e * e
+            if d2 <= r2:
+                i[k] = a
+                j[k] = b
+                for c in range(dim):
+                    dp[k, c] = pos[b, c] - pos[a, c]
+                for c in range(vel.shape[1]):
+                    vj[k, c] = vel[b, c]
+                k += 1
+    return k, i, j, dp, vj

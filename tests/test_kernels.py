@@ -321,3 +321,29 @@ def test_absent_keys_are_those_not_in_the_sorted_set(seed, n, m):
     keys = rng.integers(0, 80, n)
     known = np.unique(rng.integers(0, 80, m))
     assert _absent(keys, known).tolist() == (~np.isin(keys, known)).tolist()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(0, 64), planar=st.booleans(), mixed=st.booleans())
+def test_dense_sensing_is_the_sensing_by_the_tree(seed, n, planar, mixed):
+    """A small fleet's sensed pairs from one pass equal those of the k-d tree path."""
+    from desim.sensing import _dense_sensed, directed_pairs, sense
+
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(0.0, 1000.0, (n, 3))
+    if planar:
+        pos[:, 2] = 0.0
+    vel = rng.normal(0.0, 20.0, (n, 3))
+    ranges = rng.uniform(50.0, 300.0, n) if mixed else np.full(n, 200.0)
+    i, j = directed_pairs(pos, ranges)
+    got = sense(pos, vel, ranges)
+    assert got.i.tolist() == i.tolist() and got.j.tolist() == j.tolist()
+    assert got.dp.tolist() == (pos[j] - pos[i]).tolist()
+    assert got.vj.tolist() == vel[j].tolist()
+    k, di, dj, ddp, dvj = py(_dense_sensed)(pos, vel, ranges)
+    if mixed and n > 1 and np.ptp(ranges) > 0:
+        assert k == -1
+    else:
+        assert di[:k].tolist() == i.tolist() and dj[:k].tolist() == j.tolist()
+        assert ddp[:k].tolist() == (pos[j] - pos[i]).tolist()
+        assert dvj[:k].tolist() == vel[j].tolist()
