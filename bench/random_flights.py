@@ -14,7 +14,8 @@ Usage::
     python bench/random_flights.py perturbed [--seeds 10] [--workers 2]   # Table 2.7
     python bench/random_flights.py modified  [--seeds 10] [--workers 2]   # Table 2.8
     python bench/random_flights.py density   [--seeds 20] [--workers 2]   # Figs. 2.12-2.14
-    python bench/random_flights.py scaling   [--sizes 20 60 200 1000 5000]
+    python bench/random_flights.py scaling   [--sizes 20 60 200 1000 5000] [--constant-density]
+                                             [--yardstick]
 
 Each prints a Markdown table (the form used in docs/RESULTS.md).
 """
@@ -253,31 +254,92 @@ def fig24(out: Path) -> None:
     print(f"\n{out}")
 
 
-def scaling(sizes: list[int], seeds: int, constant_density: bool = False) -> None:
-    """Cost against fleet size; ``constant_density`` grows the circles as sqrt(n / 200)."""
+def _window(overrides: dict[str, Any]) -> dict[str, float]:
+    """One run, in this process, timed as a whole and over its measurement window.
+
+    The world is built as :func:`desim.scenarios.execute` builds it and run to
+    the moment the density is reached, then through the window; the state is
+    not sampled and nothing is written.
+    """
+    sc = desim.scenarios.load(TABLE, {"trace.sample_every": 0.0, **overrides})
+    t0 = time.perf_counter()
+    built = sc.kind.build(sc)
+    world = built.world
+    rf = sc.si["random_flights"]
+    t_density = (rf["count"] - 1) * rf["spawn_interval"]
+    world.run(t_density)
+    t1, uav_s = time.perf_counter(), world.uav_seconds
+    world.run(built.until)
+    t2 = time.perf_counter()
+    s = built.summary()
+    return {"wall": t2 - t0, "window_wall": t2 - t1, "window_s": built.until - t_density,
+            "window_uav_s": world.uav_seconds - uav_s, "uav_s": world.uav_seconds,
+            "near_misses": s["near_misses"], "efficiency": s["efficiency"]}
+
+
+def _yardstick(n: int, seed: int, overrides: dict[str, Any]) -> float:
+    """µs per UAV-tick of ``bench/reference_numpy.py`` on the same flights (its whole loop)."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    import reference_numpy
+
+    p = reference_numpy.load(TABLE, n, seed)
+    for key, value in overrides.items():
+        name = key.split(".", 1)[1]
+        p[name] = value * (MILE if name.startswith("r_") else 1.0)
+    t0 = time.perf_counter()
+    out = reference_numpy.simulate(p)
+    return (time.perf_counter() - t0) / out["uav_ticks"] * 1e6
+
+
+def scaling(sizes: list[int], seeds: int, constant_density: bool = False,
+            yardstick: bool = False) -> None:
+    """Cost against fleet size; ``constant_density`` grows the circles as sqrt(n / 200).
+
+    Per size: the whole run's wall time and its cost per UAV-tick, and over the
+    measurement window alone (every UAV flying) the cost per UAV-tick and the
+    real-time factor (simulated over wall seconds). The growth exponent ``b``
+    is the least-squares slope of log(window cost per UAV-tick) on log(n): a
+    tick costs as ``n^(1 + b)``. ``yardstick``: also the cost per UAV-tick of
+    the plain NumPy loop of ``bench/reference_numpy.py`` on the same flights,
+    run right after each run, and the ratio of the two whole-run costs.
+    """
     where = ("circles grown as sqrt(n/200): constant density" if constant_density
              else "one sector: r_outer 120 mi, r_inner 100 mi")
     print(f"Scaling (RCA-2D, dt = 1 s, one process, sampling off; {where})\n")
-    print("| UAVs | measured s | spawn interval s | wall s per run | decision µs per UAV per "
-          "sim s | step µs per UAV-tick | near misses | efficiency % |")
-    print("|---|---|---|---|---|---|---|---|")
-    # untimed: load the compiled kernels, or the first run's decision time includes it
+    print("| UAVs | measured s | spawn interval s | wall s per run | step µs per UAV-tick "
+          "| window µs per UAV-tick | real-time factor in the window | near misses "
+          "| efficiency % |" + (" yardstick µs per UAV-tick | step / yardstick |"
+                                 if yardstick else ""))
+    print("|---|---|---|---|---|---|---|---|---|" + ("---|---|" if yardstick else ""))
+    # untimed: load the compiled kernels, or the first run's time includes it
     _one({"random_flights.count": 20, "random_flights.measure": 60.0})
+    costs = []
     for n in sizes:
         measure = 3000.0 if n <= 200 else (600.0 if n <= 1000 else 200.0)
         interval = 5.0 if n <= 200 else 5.0 * 200 / n
         grow = math.sqrt(n / 200) if constant_density and n > 200 else 1.0
-        rows = [_one({"random_flights.count": n, "random_flights.measure": measure,
-                      "random_flights.spawn_interval": interval, "scenario.seed": s,
-                      "random_flights.r_outer": 120.0 * grow,
-                      "random_flights.r_inner": 100.0 * grow})
-                for s in range(1, seeds + 1)]
-        wall = statistics.mean(r["wall_time_s"] for r in rows)
-        dec = statistics.mean(r["decision_time_per_uav_s"] for r in rows) * 1e6
-        step = statistics.mean(r["wall_time_s"] / r["uav_seconds"] for r in rows) * 1e6
-        print(f"| {n} | {measure:.0f} | {interval:.3g} | {wall:.2f} | {dec:.2f} | {step:.2f} | "
+        case = {"random_flights.measure": measure, "random_flights.spawn_interval": interval,
+                "random_flights.r_outer": 120.0 * grow, "random_flights.r_inner": 100.0 * grow}
+        rows, plain = [], []
+        for s in range(1, seeds + 1):
+            rows.append(_window({"random_flights.count": n, "scenario.seed": s, **case}))
+            if yardstick:
+                plain.append(_yardstick(n, s, case))
+        wall = statistics.mean(r["wall"] for r in rows)
+        step = statistics.mean(r["wall"] / r["uav_s"] for r in rows) * 1e6
+        window = statistics.mean(r["window_wall"] / r["window_uav_s"] for r in rows) * 1e6
+        rtf = statistics.mean(r["window_s"] / r["window_wall"] for r in rows)
+        costs.append(window)
+        print(f"| {n} | {measure:.0f} | {interval:.3g} | {wall:.2f} | {step:.2f} | "
+              f"{window:.2f} | {rtf:.1f} | "
               f"{statistics.mean(r['near_misses'] for r in rows):.1f} | "
-              f"{statistics.mean(r['efficiency'] for r in rows):.2f} |")
+              f"{statistics.mean(r['efficiency'] for r in rows):.2f} |"
+              + (f" {statistics.mean(plain):.2f} | {step / statistics.mean(plain):.2f} |"
+                 if yardstick else ""))
+    if len(sizes) > 1:
+        b = float(np.polyfit(np.log(sizes), np.log(costs), 1)[0])
+        print(f"\ngrowth: window cost per UAV-tick ~ n^{b:.3f}, per tick ~ n^{1 + b:.3f} "
+              f"({sizes[0]} to {sizes[-1]} UAVs)")
 
 
 def _cells(jobs: list[dict[str, Any]], res: list[dict[str, Any]], key: tuple[str, ...]):
@@ -559,6 +621,8 @@ def main() -> None:
     p.add_argument("--sizes", type=int, nargs="+", default=[20, 60, 200, 1000, 5000])
     p.add_argument("--constant-density", action="store_true",
                    help="scaling: grow the circles with the fleet (constant density)")
+    p.add_argument("--yardstick", action="store_true",
+                   help="scaling: also time bench/reference_numpy.py on the same flights")
     p.add_argument("--file", type=Path, default=None,
                    help="sign: the random-flights scenario (default table-2.1.toml)")
     p.add_argument("--count", type=int, default=60, help="sign: aircraft (default 60)")
@@ -594,7 +658,7 @@ def main() -> None:
     elif a.study in ("perturbed", "modified"):
         globals()[a.study](a.seeds or 10, a.workers)
     else:
-        scaling(a.sizes, a.seeds or 1, a.constant_density)
+        scaling(a.sizes, a.seeds or 1, a.constant_density, a.yardstick)
 
 
 if __name__ == "__main__":

@@ -123,6 +123,7 @@ def simulate(p: dict[str, float]) -> dict[str, float]:
     near_misses = 0
     ratios: list[float] = []
     spawned = 0
+    uav_ticks = 0  # UAVs integrated, summed over the ticks
 
     def spawn(t: float) -> None:
         nonlocal next_id, spawned
@@ -150,6 +151,7 @@ def simulate(p: dict[str, float]) -> dict[str, float]:
             psi[live] = (psi[live] + dpsi + math.pi) % (2.0 * math.pi) - math.pi
             pos[live, 0] += V * np.cos(psi[live]) * dt
             pos[live, 1] += V * np.sin(psi[live]) * dt
+            uav_ticks += live.size
         while entries < n and entries * p["spawn_interval"] <= t + 1e-9:
             spawn(t)  # the build-up: one entry every spawn_interval
             entries += 1
@@ -211,7 +213,8 @@ def simulate(p: dict[str, float]) -> dict[str, float]:
         k += 1
     return {"near_misses": near_misses,
             "efficiency": 100.0 * float(np.mean(ratios)) if ratios else float("nan"),
-            "finished": len(ratios), "spawned": spawned, "ticks": k + 1}
+            "finished": len(ratios), "spawned": spawned, "ticks": k + 1,
+            "uav_ticks": uav_ticks}
 
 
 def run(args: argparse.Namespace) -> None:
