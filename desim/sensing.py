@@ -1,7 +1,9 @@
 """What each UAV perceives of its neighbours (thesis 2.1.1, 2.5.1 noise studies).
 
-Neighbours are found with one :class:`scipy.spatial.cKDTree` per tick, never by
-all-pairs loops. Avoidance laws receive *perceived* relative states (with the
+Neighbours are found with one :class:`scipy.spatial.cKDTree` per tick; a fleet
+of at most :data:`DENSE_MAX` UAVs, for which building the tree costs more than
+the search, by one compiled pass over its pairs, which finds the same pairs
+(:func:`close_pairs`). Avoidance laws receive *perceived* relative states (with the
 optional measurement noise of Tables 2.3-2.4); metrics use the truth.
 """
 
@@ -14,6 +16,8 @@ import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
     from scipy.spatial import cKDTree
+
+from desim.jit import kernel
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,58 @@ class Sensed:
         return int(self.i.size)
 
 
+#: Fleets of at most this many UAVs are searched by a compiled pass over all pairs
+#: instead of a k-d tree: at that size building the tree costs more than the pass.
+DENSE_MAX = 64
+
+
+def close_pairs(pos: np.ndarray, r: float, tree: cKDTree | None = None) -> np.ndarray:
+    """All pairs ``(a, b)``, ``a < b``, of rows of ``pos`` with ``|p_a - p_b| <= r``.
+
+    The pairs of :meth:`scipy.spatial.cKDTree.query_pairs` (in its order, which
+    is no particular one); for at most :data:`DENSE_MAX` rows the same pairs
+    from one compiled pass, in lexicographic order. Both test the squared
+    distance, summed over the components in order, against ``r**2``.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (n, d), m
+    r : float, m
+    tree : cKDTree, optional
+        A tree already built on ``pos`` (used above :data:`DENSE_MAX` rows).
+
+    Returns
+    -------
+    ndarray of int, shape (k, 2)
+    """
+    if pos.shape[0] <= DENSE_MAX:
+        out = np.empty((pos.shape[0] * (pos.shape[0] - 1) // 2, 2), np.int64)
+        return out[: _all_pairs_within(np.ascontiguousarray(pos, dtype=np.float64),
+                                        float(r), out)]
+    if tree is None:
+        from scipy.spatial import cKDTree
+    return (tree if tree is not None else cKDTree(pos)).query_pairs(r, output_type="ndarray")
+
+
+@kernel
+def _all_pairs_within(pos, r, out):  # pragma: no cover - compiled
+    """Pairs ``a < b`` with ``sum_c (p_a,c - p_b,c)^2 <= r^2``, into ``out``; their count."""
+    n, dim = pos.shape
+    r2 = r * r
+    k = 0
+    for a in range(n):
+        for b in range(a + 1, n):
+            d2 = 0.0
+            for c in range(dim):
+                e = pos[a, c] - pos[b, c]
+                d2 += e * e
+            if d2 <= r2:
+                out[k, 0] = a
+                out[k, 1] = b
+                k += 1
+    return k
+
+
 def directed_pairs(
     pos: np.ndarray, ranges: np.ndarray, tree: cKDTree | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -54,7 +110,8 @@ def directed_pairs(
     ranges : ndarray, shape (n,), m
         Sensor range of each observer.
     tree : cKDTree, optional
-        A tree already built on ``pos`` (see :meth:`desim.fleet.Fleet.live_tree`).
+        A tree already built on ``pos`` (see :meth:`desim.fleet.Fleet.live_tree`);
+        fleets of at most :data:`DENSE_MAX` UAVs do without (:func:`close_pairs`).
 
     Returns
     -------
@@ -65,22 +122,60 @@ def directed_pairs(
     if n < 2:
         empty = np.empty(0, dtype=np.int64)
         return empty, empty.copy()
-    rmax = float(np.max(ranges))
-    if tree is None:
-        from scipy.spatial import cKDTree
-    pairs = (tree if tree is not None else cKDTree(pos)).query_pairs(rmax, output_type="ndarray")
+    ranges = np.asarray(ranges)
+    rmax = float(ranges.max())
+    pairs = close_pairs(pos, rmax, tree)
     if pairs.size == 0:
         empty = np.empty(0, dtype=np.int64)
         return empty, empty.copy()
+    if (ranges == rmax).all():
+        i = np.empty(2 * pairs.shape[0], np.int64)
+        j = np.empty_like(i)
+        _both_ways_sorted(pairs, n, i, j)
+        return i, j
     a, b = pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
     i = np.concatenate([a, b])
     j = np.concatenate([b, a])
-    if not np.all(ranges == rmax):
-        d = pos[i] - pos[j]
-        keep = np.einsum("ij,ij->i", d, d) <= ranges[i] ** 2
-        i, j = i[keep], j[keep]
+    d = pos[i] - pos[j]
+    keep = np.einsum("ij,ij->i", d, d) <= ranges[i] ** 2
+    i, j = i[keep], j[keep]
     order = np.lexsort((j, i))
     return i[order], j[order]
+
+
+@kernel
+def _both_ways_sorted(pairs, n, i, j):  # pragma: no cover - compiled
+    """Both directions of each unordered pair, sorted by ``i`` then ``j``, into ``i``, ``j``.
+
+    A counting sort on ``i`` (rows ``0..n-1``), then an insertion sort of each
+    row's neighbours (a handful per UAV): the order ``lexsort((j, i))`` gives.
+    """
+    start = np.zeros(n + 1, np.int64)
+    for q in range(pairs.shape[0]):
+        start[pairs[q, 0] + 1] += 1
+        start[pairs[q, 1] + 1] += 1
+    for r in range(n):
+        start[r + 1] += start[r]
+    fill = start[:n].copy()
+    for q in range(pairs.shape[0]):
+        a = pairs[q, 0]
+        b = pairs[q, 1]
+        j[fill[a]] = b
+        fill[a] += 1
+        j[fill[b]] = a
+        fill[b] += 1
+    for r in range(n):
+        lo = start[r]
+        hi = start[r + 1]
+        for k in range(lo, hi):
+            i[k] = r
+        for k in range(lo + 1, hi):
+            v = j[k]
+            m = k - 1
+            while m >= lo and j[m] > v:
+                j[m + 1] = j[m]
+                m -= 1
+            j[m + 1] = v
 
 
 def sense(
@@ -118,9 +213,17 @@ def sense(
     -------
     Sensed
     """
-    i, j = directed_pairs(pos, ranges, tree)
-    dp = pos[j] - pos[i]
-    vj = vel[j]
+    k = -1
+    if pos.shape[0] <= DENSE_MAX:
+        k, i, j, dp, vj = _dense_sensed(np.ascontiguousarray(pos, dtype=np.float64),
+                                        np.ascontiguousarray(vel, dtype=np.float64),
+                                        np.ascontiguousarray(ranges, dtype=np.float64))
+    if k >= 0:  # one sensor range: the pairs, their order and values of the lines below
+        i, j, dp, vj = i[:k], j[:k], dp[:k], vj[:k]
+    else:
+        i, j = directed_pairs(pos, ranges, tree)
+        dp = pos[j] - pos[i]
+        vj = vel[j]
     if (sigma_pos > 0 or sigma_heading > 0) and i.size:
         if rng is None:
             raise ValueError("sensing noise needs an rng")
@@ -135,3 +238,47 @@ def sense(
             vj[:, 0] = c * vx - s * vy
             vj[:, 1] = s * vx + c * vy
     return Sensed(i=i, j=j, dp=dp, vj=vj)
+
+
+@kernel
+def _dense_sensed(pos, vel, ranges):  # pragma: no cover - compiled
+    """The sensed pairs of a small fleet with one sensor range, in one pass.
+
+    Returns ``(k, i, j, dp, vj)``: the first ``k`` rows are the directed pairs
+    ``i -> j``, ``i != j``, with ``sum_c (p_i,c - p_j,c)^2 <= r^2`` (the test of
+    :func:`close_pairs`), sorted by ``i`` then ``j``, with ``dp = p_j - p_i`` and
+    ``vj = v_j``. ``k = -1`` when the ranges differ (the caller then uses
+    :func:`directed_pairs`).
+    """
+    n, dim = pos.shape
+    m = n * (n - 1)
+    i = np.empty(m, np.int64)
+    j = np.empty(m, np.int64)
+    dp = np.empty((m, dim))
+    vj = np.empty((m, vel.shape[1]))
+    for a in range(1, n):
+        if ranges[a] != ranges[0]:
+            return -1, i, j, dp, vj
+    if n < 2:
+        return 0, i, j, dp, vj
+    r2 = ranges[0] * ranges[0]
+    k = 0
+    for a in range(n):
+        for b in range(n):
+            if b == a:
+                continue
+            d2 = 0.0
+            lo = min(a, b)
+            hi = max(a, b)
+            for c in range(dim):
+                e = pos[lo, c] - pos[hi, c]
+                d2 += e * e
+            if d2 <= r2:
+                i[k] = a
+                j[k] = b
+                for c in range(dim):
+                    dp[k, c] = pos[b, c] - pos[a, c]
+                for c in range(vel.shape[1]):
+                    vj[k, c] = vel[b, c]
+                k += 1
+    return k, i, j, dp, vj
