@@ -74,3 +74,23 @@ def test_bad_input(edit, key):
     edit(d)
     with pytest.raises(ScenarioError, match=key.replace("[", r"\[").replace("]", r"\]")):
         load_document(d, "bad.toml")
+
+
+def test_grid_floods_cover_the_grid_and_repeat_exactly(tmp_path):
+    """scenarios/files/flood-grid.toml (the network benchmark's grid): 900 UAVs with 4
+    neighbours each, hmax 60 > the 58-hop diameter, so every flood reaches everyone;
+    two runs write the same trace byte for byte."""
+    path = SCENARIOS / "flood-grid.toml"
+    a = run(load(path), tmp_path / "a")
+    run(load(path), tmp_path / "b")
+    assert (tmp_path / "a" / "trace.parquet").read_bytes() == \
+        (tmp_path / "b" / "trace.parquet").read_bytes()
+    s = a.summary
+    links = 2 * 30 * 29  # grid links, each heard both ways per flood
+    assert s["messages"] == 40 and s["mean_reach"] == 899
+    assert s["transmissions"] == 40 * 900 and s["received"] == 40 * 2 * links
+    assert s["accepted"] == s["relays"] == 40 * 899
+    assert s["dropped_duplicate"] == s["received"] - s["accepted"] == s["dropped_total"]
+    # the first flood starts at a corner: the opposite corner is 58 hops of 0.05 s away
+    assert s["max_latency_s"] == pytest.approx(58 * 0.05)
+    assert a.to_pandas()["kind"].value_counts()["recv"] == s["received"]
