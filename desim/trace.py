@@ -13,6 +13,7 @@ import json.encoder
 import math
 import os
 from collections.abc import Iterable
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -122,6 +123,8 @@ class Trace:
     def __init__(self) -> None:
         # one tuple per row (one append per event); columns are formed on export
         self._rows: list[tuple[Any, ...]] = []
+        # the last export, reused while no row was appended (rows are never changed)
+        self._table: pa.Table | None = None
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -212,10 +215,20 @@ class Trace:
                           for u, o, d in zip(uavs, others, datas, strict=True))
 
     def to_arrow(self) -> pa.Table:
-        """The trace as a :class:`pyarrow.Table` with the fixed schema."""
-        cols: list[tuple[Any, ...]] = (list(zip(*self._rows, strict=True)) if self._rows
-                                       else [() for _ in COLUMNS])
-        return pa.table({c: list(v) for c, v in zip(COLUMNS, cols, strict=True)}, schema=SCHEMA)
+        """The trace as a :class:`pyarrow.Table` with the fixed schema.
+
+        Built one column at a time from the rows (a column per pass, typed as
+        the schema says); the table is kept and returned again until a row is
+        appended, so a run that summarises and then writes its trace converts
+        it once.
+        """
+        rows = self._rows
+        table = self._table
+        if table is None or table.num_rows != len(rows):
+            table = self._table = pa.Table.from_arrays(
+                [pa.array(list(map(itemgetter(i), rows)), type=field.type)
+                 for i, field in enumerate(SCHEMA)], schema=SCHEMA)
+        return table
 
     def to_pandas(self) -> pd.DataFrame:
         """The trace as a DataFrame (one row per event)."""

@@ -85,3 +85,15 @@ def test_fast_row_encoding_equals_json_dumps(d):
     expected = json.dumps(d, sort_keys=True, separators=(",", ":"), ensure_ascii=False) if d \
         else "{}"
     assert _dumps(d) == expected
+
+
+def test_export_is_reused_until_a_row_is_appended():
+    tr = Trace()
+    tr.event(0.5, "send", uav=1, msg=7, origin=1, mtype="request", hops_left=2)
+    table = tr.to_arrow()
+    assert tr.to_arrow() is table
+    tr.extend([(1.0, "recv", 2, 1, -1, 7, 1, "request", 2, "{}")])
+    again = tr.to_arrow()
+    assert again.num_rows == 2 and again.schema.equals(SCHEMA)
+    assert again.slice(0, 1).equals(table)
+    assert again.column("kind").to_pylist() == ["send", "recv"]
