@@ -151,13 +151,8 @@ def build(sc: Scenario) -> Built:
         world.env.process(flood(b))
 
     def summary() -> dict[str, Any]:
-        tr = world.trace.to_pandas()
         drops = radio.drops()  # equal to the drop rows' reasons (tests/test_mission.py)
-        recv = tr[(tr["kind"] == "recv") & (tr["uav"] != tr["origin"])]
-        first = recv.groupby(["msg", "uav"])["t"].min().reset_index()
-        sent = tr[(tr["kind"] == "send") & (tr["uav"] == tr["origin"])].groupby("msg")["t"].min()
-        latency = first["t"].to_numpy() - sent.reindex(first["msg"]).to_numpy()
-        reach = first.groupby("msg")["uav"].nunique()
+        reach, latency = _reach_latency(world.trace.to_arrow())
         out: dict[str, Any] = {k: v for k, v in radio.stats().items() if k != "dropped"}
         out.update({
             "uavs": len(si["uavs"]),
@@ -171,6 +166,50 @@ def build(sc: Scenario) -> Built:
         return out
 
     return Built(world=world, until=si["scenario"]["duration"], summary=summary)
+
+
+def _reach_latency(table: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Receivers per flood and first-reception latencies, from a trace table.
+
+    A UAV's first reception of a message is its earliest ``recv`` row of it (the
+    origin's own aside); its latency is that time minus the origin's first
+    ``send`` of the message (NaN without one), hop delays and relays included
+    (Section 5.2.1).
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The run's trace (:meth:`desim.trace.Trace.to_arrow`).
+
+    Returns
+    -------
+    reach : ndarray of int64
+        Per message that anyone received, ascending ``msg``: how many UAVs received it.
+    latency : ndarray of float64, s
+        Per (message, receiver), ascending ``msg`` then ``uav``: first-reception latency.
+    """
+    kind = table.column("kind").to_numpy()
+    t = table.column("t").to_numpy()
+    uav, msg = table.column("uav").to_numpy(), table.column("msg").to_numpy()
+    origin = table.column("origin").to_numpy()
+    r = np.flatnonzero((kind == "recv") & (uav != origin))
+    r = r[np.lexsort((t[r], uav[r], msg[r]))]  # by message, receiver, then time
+    new = np.ones(len(r), dtype=bool)
+    new[1:] = (msg[r][1:] != msg[r][:-1]) | (uav[r][1:] != uav[r][:-1])
+    first = r[new]  # the earliest reception of each (message, receiver)
+    s = np.flatnonzero((kind == "send") & (uav == origin))
+    s = s[np.lexsort((t[s], msg[s]))]
+    keep = np.ones(len(s), dtype=bool)
+    keep[1:] = msg[s][1:] != msg[s][:-1]
+    s = s[keep]  # the origin's first send of each message, ascending msg
+    sent = np.full(len(first), np.nan)
+    at = np.searchsorted(msg[s], msg[first])
+    hit = at < len(s)
+    hit[hit] = msg[s][at[hit]] == msg[first][hit]
+    sent[hit] = t[s][at[hit]]
+    latency = t[first] - sent
+    _msgs, reach = np.unique(msg[first], return_counts=True)
+    return reach, latency
 
 
 def _estimate(sc: Scenario) -> budget.Estimate:
