@@ -5,9 +5,10 @@ until the go-ahead time ``tau_G``: a UAV accepts a message only from a UAV it
 expects to stay within range of. The prediction extrapolates straight-line
 motion; a UAV that turns, or fails, can break it.
 
-The monitor keeps, per flood, its relay tree as a :class:`networkx.Graph`:
-an edge ``sender - receiver`` for every copy accepted (attributes ``sender``,
-``receiver``, ``t_used``). At each fleet tick the dynamic graph
+The monitor keeps, per flood, its relay tree: an edge ``sender - receiver``
+for every copy accepted, with ``sender``, ``receiver`` and ``t_used``, in a
+dict keyed by the link (one insertion per accepted copy; :meth:`InvarianceMonitor.tree`
+gives it as a :class:`networkx.Graph`). At each fleet tick the dynamic graph
 (:class:`~desim.network.dyngraph.DynamicGraph`) applies the link changes to
 its current :class:`networkx.Graph` and hands over the links that went down;
 every tree edge among them that the current graph no longer holds, used
@@ -22,14 +23,19 @@ still in progress.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 import simpy
 
 from desim.network.links import split_key
 from desim.network.timing import LATE, call_at
+
+if TYPE_CHECKING:  # pragma: no cover
+    import networkx as nx
+
+#: A relay tree: link ``(u, v)``, ``u < v`` -> ``(sender, receiver, t_used)``.
+Tree = dict[tuple[int, int], tuple[int, int, float]]
 
 
 class Violation:
@@ -65,7 +71,7 @@ class InvarianceMonitor:
         self.graph = graph
         self.trace = trace
         #: msg -> (flood, relay tree)
-        self.trees: dict[int, tuple[Any, nx.Graph]] = {}
+        self.trees: dict[int, tuple[Any, Tree]] = {}
         # link (u < v) -> floods whose trees hold it, in the order of use
         self._floods_of: dict[tuple[int, int], list[int]] = {}
         #: Every violation seen, in order.
@@ -74,28 +80,47 @@ class InvarianceMonitor:
     def open(self, flood: Any) -> None:
         """Start watching ``flood`` (needs ``msg``, ``origin``, ``mtype``, ``go_ahead``)."""
         msg = flood.msg
-        self.trees[msg] = (flood, nx.Graph())
+        self.trees[msg] = (flood, {})
         call_at(self.env, flood.go_ahead, lambda _ev: self._close(msg), priority=LATE)
 
     def watch(self, flood: Any, sender: int, receiver: int, t: float) -> None:
         """Record that ``receiver`` accepted ``flood`` from ``sender`` at ``t`` (s)."""
-        entry = self.trees.get(flood.msg)
+        msg = flood.msg
+        entry = self.trees.get(msg)
         if entry is None:
             return
-        entry[1].add_edge(sender, receiver, sender=sender, receiver=receiver, t_used=t)
-        self._floods_of.setdefault(_link(sender, receiver), []).append(flood.msg)
+        link = (sender, receiver) if sender < receiver else (receiver, sender)
+        entry[1][link] = (sender, receiver, t)
+        floods = self._floods_of.get(link)
+        if floods is None:
+            self._floods_of[link] = [msg]
+        else:
+            floods.append(msg)
 
     def tree(self, msg: int) -> nx.Graph | None:
-        """The relay tree of a running flood (None once its go-ahead time has passed)."""
+        """The relay tree of a running flood (None once its go-ahead time has passed).
+
+        Returns
+        -------
+        networkx.Graph or None
+            One edge per link a copy was accepted over, in the order of use,
+            with attributes ``sender``, ``receiver`` and ``t_used`` (s).
+        """
+        import networkx as nx
+
         entry = self.trees.get(msg)
-        return None if entry is None else entry[1]
+        if entry is None:
+            return None
+        graph = nx.Graph()
+        for sender, receiver, t_used in entry[1].values():
+            graph.add_edge(sender, receiver, sender=sender, receiver=receiver, t_used=t_used)
+        return graph
 
     def _close(self, msg: int) -> None:
         entry = self.trees.pop(msg, None)
         if entry is None:
             return
-        for u, v in entry[1].edges:
-            link = _link(u, v)
+        for link in entry[1]:
             floods = self._floods_of.get(link)
             if floods is None:
                 continue
@@ -126,10 +151,9 @@ class InvarianceMonitor:
                 continue
             for msg in floods:
                 flood, tree = self.trees[msg]
-                edge = tree.edges[u, v]
-                if edge["t_used"] <= t <= flood.go_ahead:
-                    found.append(Violation(t, flood, edge["sender"], edge["receiver"],
-                                           edge["t_used"]))
+                sender, receiver, t_used = tree[u, v]
+                if t_used <= t <= flood.go_ahead:
+                    found.append(Violation(t, flood, sender, receiver, t_used))
         tr = self.trace
         if tr is not None:
             for x in found:
@@ -143,10 +167,6 @@ class InvarianceMonitor:
     def n_watched(self) -> int:
         """Number of (flood, link) pairs being watched."""
         return sum(len(f) for f in self._floods_of.values())
-
-
-def _link(u: int, v: int) -> tuple[int, int]:
-    return (u, v) if u < v else (v, u)
 
 
 __all__ = ["InvarianceMonitor", "Violation"]

@@ -76,3 +76,25 @@ def test_some_of_those_runs_do_break_links():
     for path, over in _runs()[-4:]:
         total += (short(path, **over).run().trace["kind"] == "invariance_violation").sum()
     assert total > 0
+
+
+def test_tree_holds_the_accepted_links_until_the_go_ahead_time():
+    import simpy
+
+    from desim.fleet import Fleet
+    from desim.network.messages import Request
+    from desim.network.radio import Radio
+
+    env, fleet = simpy.Environment(), Fleet()
+    for i in range(4):  # a chain 1 - 2 - 3 - 4
+        fleet.spawn(0.0, id=i + 1, pos=[100.0 * i, 0, 0])
+    radio = Radio(env, fleet, comm_range=150.0, hop_delay=0.1, hmax=3)
+    msg = radio.broadcast(1, Request(origin=1, target=7, go_ahead=1.0))
+    env.run(until=0.5)
+    tree = radio.monitor.tree(msg)
+    assert [(e["sender"], e["receiver"]) for _u, _v, e in tree.edges(data=True)] == \
+        [(1, 2), (2, 3), (3, 4)]
+    assert [e["t_used"] for _u, _v, e in tree.edges(data=True)] == pytest.approx([0.1, 0.2, 0.3])
+    assert radio.monitor.n_watched == 3
+    env.run(until=2.0)
+    assert radio.monitor.tree(msg) is None and radio.monitor.n_watched == 0
