@@ -217,30 +217,36 @@ class Channel:
         """
         env, f, tr = self.env, self.fleet, self.trace
         t = env.now
-        failed = f.failed
+        at = np.asarray(slots, dtype=np.int64)
+        uids = f.ids[at].tolist()
+        failed = f.failed[at].tolist()
         keep = []
-        for k, (slot, c) in enumerate(zip(slots, copies, strict=True)):
-            if failed[slot]:
+        rows: list[tuple[Any, ...]] = []  # trace rows, appended in one go
+        add = rows.append
+        tf = float(t)
+        for k, (uid, c) in enumerate(zip(uids, copies, strict=True)):
+            if failed[k]:
                 self.n_dropped += 1
                 self.drops["failed"] += 1
-                if tr is not None:
-                    tr.event(t, "drop", uav=int(f.ids[slot]), msg=c.msg, origin=c.origin,
-                             mtype=c.mtype, hops_left=c.hops_left, data={"reason": "failed"})
+                add((tf, "drop", uid, -1, -1, int(c.msg), int(c.origin), c.mtype,
+                     int(c.hops_left), _REASON_JSON[_FAILED]))
                 continue
             keep.append(k)
-            if f.ids[slot] == c.origin:
+            if uid == c.origin:
                 self.n_origin_sent += 1
-            if tr is not None:
-                tr.event(t, "send", uav=int(f.ids[slot]), msg=c.msg, origin=c.origin,
-                         mtype=c.mtype, hops_left=c.hops_left)
+            add((tf, "send", uid, -1, -1, int(c.msg), int(c.origin), c.mtype, int(c.hops_left),
+                 "{}"))
+        if tr is not None:
+            tr.extend(rows)
         if not keep:
             return
         self.n_sent += len(keep)
-        senders = np.asarray([slots[k] for k in keep], dtype=np.int64)
+        senders = at if len(keep) == len(at) else at[keep]
         nbrs, bounds = self.neighbours_many(senders, t)
         nbr_ids = f.ids[nbrs]
         due = self._due
-        sender_ids = f.ids[senders].tolist()
+        sender_ids = uids if len(keep) == len(at) else [uids[k] for k in keep]
+        sender_slots = senders.tolist()
         b = bounds.tolist()
         for j, k in enumerate(keep):
             lo, hi = b[j], b[j + 1]
@@ -251,7 +257,7 @@ class Channel:
             if batch is None:
                 batch = due[ta] = []
                 env.timeout(exact_delay(t, ta), ta).callbacks.append(self._deliver)
-            batch.append(Transmission(copies[k], int(senders[j]), sender_ids[j], nbrs[lo:hi],
+            batch.append(Transmission(copies[k], sender_slots[j], sender_ids[j], nbrs[lo:hi],
                                       nbr_ids[lo:hi], t))
 
     def _deliver(self, event: simpy.Event) -> None:
@@ -302,11 +308,18 @@ class Channel:
         rows: list[tuple[Any, ...]] = []
         add = rows.append
         i = 0
+        every_ok = bool((status == _OK).all())  # no copy dropped: recv rows only
         for tx in txs:
             c = tx.copy
             sid, hl, msg, origin = int(tx.sender), int(c.hops_left), int(c.msg), int(c.origin)
             mtype = c.mtype
-            for _ in range(len(tx.slots)):
+            n = len(tx.slots)
+            if every_ok:
+                rows.extend([(t, "recv", u, sid, -1, msg, origin, mtype, hl, "{}")
+                             for u in uids[i:i + n]])
+                i += n
+                continue
+            for _ in range(n):
                 code = codes[i]
                 if code == _OK:
                     add((t, "recv", uids[i], sid, -1, msg, origin, mtype, hl, "{}"))

@@ -223,11 +223,13 @@ class Flooding:
         drops = self.drops
         rows: list[tuple[Any, ...]] = []  # trace rows, appended in one go
         add = rows.append
+        watch = monitor.watch if monitor is not None else None
+        hop_delay = self.hop_delay
         t = float(t)
         for i, (k, slot, uid) in enumerate(
             zip(rec.tx.tolist(), rec.slots.tolist(), rec.ids.tolist(), strict=True)
         ):
-            if k != last:
+            if k != last:  # the copies of one transmission share all but the receiver
                 last = k
                 copy = txs[k].copy
                 flood = copy.flood
@@ -235,6 +237,8 @@ class Flooding:
                 hl, sender = int(copy.hops_left), int(copy.sender)
                 handled = log.handlers(msg)
                 expired = handled is None or t > flood.go_ahead
+                hop = copy.hop + 1  # of a relay of this copy
+                t_relay = arrival(t, flood.t0 + hop * hop_delay) if hl > 0 else t
             if expired:
                 add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _LATE))
                 drops["ttl"] += 1
@@ -248,14 +252,13 @@ class Flooding:
                 drops["not_invariant"] += 1
                 continue
             handled.add(uid)
-            if monitor is not None:
-                monitor.watch(flood, sender, uid, t)
+            if watch is not None:
+                watch(flood, sender, uid, t)
             if hl > 0:
                 add((t, "relay", uid, sender, -1, msg, origin, mtype, hl - 1, "{}"))
-                hop = copy.hop + 1
                 relays.append(slot)
                 relay_copies.append(Copy(flood, uid, hop))
-                arrivals.append(arrival(t, flood.t0 + hop * self.hop_delay))
+                arrivals.append(t_relay)
             else:
                 add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _TTL))
                 drops["ttl"] += 1
