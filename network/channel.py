@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable, Sequence
+from itertools import repeat
 from typing import Any
 
 import numpy as np
@@ -40,18 +41,33 @@ _REASON = {_FAILED: "failed", _OUT: "out_of_range", _LOST: "lost"}
 _REASON_JSON = {code: encode({"reason": why}) for code, why in _REASON.items()}
 
 
-class Transmission:
-    """One broadcast on the air: the copy, its transmitter and its receivers."""
+class Wave:
+    """Broadcasts made at one instant whose copies arrive together: one hop of a flood.
 
-    __slots__ = ("copy", "ids", "sender", "sender_slot", "slots", "t_sent")
+    Attributes
+    ----------
+    copies : list
+        Per transmission, the copy on the air.
+    sender_slots : ndarray of int64
+        Per transmission, the transmitter's fleet slot.
+    senders : list of int
+        Per transmission, the transmitter's id.
+    counts : ndarray of int64
+        Per transmission, how many receivers it has (at least one).
+    slots, ids : ndarray of int64
+        The receivers' slots and ids, grouped by transmission, ascending slot
+        order within a group.
+    t_sent : float, s
+    """
 
-    def __init__(
-        self, copy: Any, sender_slot: int, sender: int, slots: np.ndarray, ids: np.ndarray,
-        t_sent: float,
-    ) -> None:
-        self.copy = copy
-        self.sender_slot = sender_slot
-        self.sender = sender
+    __slots__ = ("copies", "counts", "ids", "sender_slots", "senders", "slots", "t_sent")
+
+    def __init__(self, copies: list[Any], sender_slots: np.ndarray, senders: list[int],
+                 counts: np.ndarray, slots: np.ndarray, ids: np.ndarray, t_sent: float) -> None:
+        self.copies = copies
+        self.sender_slots = sender_slots
+        self.senders = senders
+        self.counts = counts
         self.slots = slots
         self.ids = ids
         self.t_sent = t_sent
@@ -63,20 +79,25 @@ class Reception:
     Attributes
     ----------
     t : float, s
-    transmissions : list of Transmission
+    copies : list
+        Per transmission of the batch (in the order they were made), its copy.
+    senders : list of int
+        Per transmission, the transmitter's id.
     tx : ndarray of int64
-        Per copy, index into ``transmissions`` (non-decreasing).
+        Per delivered copy, index into ``copies`` (non-decreasing).
     slots, ids : ndarray of int64
         Receivers.
     sender_slots : ndarray of int64
+        Per delivered copy, the transmitter's slot.
     """
 
-    __slots__ = ("ids", "sender_slots", "slots", "t", "transmissions", "tx")
+    __slots__ = ("copies", "ids", "sender_slots", "senders", "slots", "t", "tx")
 
-    def __init__(self, t: float, transmissions: list[Transmission], tx: np.ndarray,
+    def __init__(self, t: float, copies: list[Any], senders: list[int], tx: np.ndarray,
                  slots: np.ndarray, ids: np.ndarray, sender_slots: np.ndarray) -> None:
         self.t = t
-        self.transmissions = transmissions
+        self.copies = copies
+        self.senders = senders
         self.tx = tx
         self.slots = slots
         self.ids = ids
@@ -125,7 +146,7 @@ class Channel:
         self.trace = trace
         self.on_receive = on_receive
         self.index = NeighbourIndex(fleet, comm_range) if self.limited else None
-        self._due: dict[float, list[Transmission]] = {}
+        self._due: dict[float, list[Wave]] = {}
         #: Counters: transmissions, transmissions by a message's origin, copies
         #: delivered, copies dropped, and drops by reason (kept with or without a trace).
         self.n_sent = 0
@@ -243,34 +264,61 @@ class Channel:
         self.n_sent += len(keep)
         senders = at if len(keep) == len(at) else at[keep]
         nbrs, bounds = self.neighbours_many(senders, t)
+        counts = np.diff(bounds)
+        heard = counts > 0
+        if not heard.all():  # a transmitter nobody hears sends nothing on
+            keep = [k for k, h in zip(keep, heard.tolist(), strict=True) if h]
+            senders, counts = senders[heard], counts[heard]
+            if not keep:
+                return
         nbr_ids = f.ids[nbrs]
-        due = self._due
-        sender_ids = uids if len(keep) == len(at) else [uids[k] for k in keep]
-        sender_slots = senders.tolist()
-        b = bounds.tolist()
-        for j, k in enumerate(keep):
-            lo, hi = b[j], b[j + 1]
-            if lo == hi:
-                continue
-            ta = t_arrivals[k]
-            batch = due.get(ta)
-            if batch is None:
-                batch = due[ta] = []
-                env.timeout(exact_delay(t, ta), ta).callbacks.append(self._deliver)
-            batch.append(Transmission(copies[k], sender_slots[j], sender_ids[j], nbrs[lo:hi],
-                                      nbr_ids[lo:hi], t))
+        arrive = [t_arrivals[k] for k in keep]
+        ta = arrive[0]
+        if arrive.count(ta) == len(arrive):  # one arrival time (the usual hop wave)
+            self._wave(ta, [copies[k] for k in keep], senders, [uids[k] for k in keep],
+                       counts, nbrs, nbr_ids, t)
+            return
+        # several arrival times: one wave each, in the order of their first transmission
+        order: dict[float, list[int]] = {}
+        for j, a in enumerate(arrive):
+            order.setdefault(a, []).append(j)
+        owner = np.repeat(np.arange(len(keep)), counts)
+        group = np.empty(len(keep), dtype=np.int64)
+        for g, js in enumerate(order.values()):
+            group[js] = g
+        of_copy = group[owner]
+        for g, (a, js) in enumerate(order.items()):
+            mine = of_copy == g
+            self._wave(a, [copies[keep[j]] for j in js], senders[js],
+                       [uids[keep[j]] for j in js], counts[js], nbrs[mine], nbr_ids[mine], t)
+
+    def _wave(self, ta: float, copies: list[Any], senders: np.ndarray, sender_ids: list[int],
+              counts: np.ndarray, nbrs: np.ndarray, nbr_ids: np.ndarray, t: float) -> None:
+        """Queue a wave of transmissions arriving at ``ta`` (one SimPy event per instant)."""
+        batch = self._due.get(ta)
+        if batch is None:
+            batch = self._due[ta] = []
+            self.env.timeout(exact_delay(t, ta), ta).callbacks.append(self._deliver)
+        batch.append(Wave(copies, senders, sender_ids, counts, nbrs, nbr_ids, t))
 
     def _deliver(self, event: simpy.Event) -> None:
-        txs = self._due.pop(event.value)
+        waves = self._due.pop(event.value)
         t = self.env.now
         f = self.fleet
-        counts = [len(tx.slots) for tx in txs]
-        slots = np.concatenate([tx.slots for tx in txs])
-        ids = np.concatenate([tx.ids for tx in txs])
-        ntx = len(txs)
+        if len(waves) == 1:
+            w = waves[0]
+            copies, senders, counts = w.copies, w.senders, w.counts
+            slots, ids, s_slot = w.slots, w.ids, w.sender_slots
+        else:
+            copies = [c for w in waves for c in w.copies]
+            senders = [s for w in waves for s in w.senders]
+            counts = np.concatenate([w.counts for w in waves])
+            slots = np.concatenate([w.slots for w in waves])
+            ids = np.concatenate([w.ids for w in waves])
+            s_slot = np.concatenate([w.sender_slots for w in waves])
+        ntx = len(copies)
         tx_of = np.repeat(np.arange(ntx), counts)
-        s_slot = np.array([tx.sender_slot for tx in txs], dtype=np.int64)
-        s_id = np.array([tx.sender for tx in txs], dtype=np.int64)
+        s_id = np.array(senders, dtype=np.int64)
         s_ok = f.alive[s_slot] & (f.ids[s_slot] == s_id)
         sender_slots = s_slot[tx_of]
         present = f.alive[slots] & (f.ids[slots] == ids) & s_ok[tx_of]
@@ -292,43 +340,44 @@ class Channel:
         self.n_received += n_ok
         self.n_dropped += len(slots) - n_ok
         if n_ok < len(slots):
-            codes, counts = np.unique(status[~ok], return_counts=True)
-            for code, count in zip(codes.tolist(), counts.tolist(), strict=True):
+            codes, n_code = np.unique(status[~ok], return_counts=True)
+            for code, count in zip(codes.tolist(), n_code.tolist(), strict=True):
                 self.drops[_REASON[code]] += count
         if self.trace is not None:
-            self._trace_arrivals(t, txs, ids, status, present, d2)
+            self._trace_arrivals(t, copies, senders, tx_of, ids, status, present, d2, n_ok)
         if n_ok and self.on_receive is not None:
-            self.on_receive(Reception(t, txs, tx_of[ok], slots[ok], ids[ok], sender_slots[ok]))
+            every = n_ok == len(slots)
+            self.on_receive(Reception(t, copies, senders, tx_of if every else tx_of[ok],
+                                      slots if every else slots[ok],
+                                      ids if every else ids[ok],
+                                      sender_slots if every else sender_slots[ok]))
 
-    def _trace_arrivals(self, t: float, txs: list[Transmission], ids: np.ndarray,
-                        status: np.ndarray, present: np.ndarray, d2: np.ndarray | None) -> None:
+    def _trace_arrivals(self, t: float, copies: list[Any], senders: list[int], tx_of: np.ndarray,
+                        ids: np.ndarray, status: np.ndarray, present: np.ndarray,
+                        d2: np.ndarray | None, n_ok: int) -> None:
         t = float(t)
-        codes = status.tolist()
+        n = len(ids)
         uids = ids.tolist()
-        rows: list[tuple[Any, ...]] = []
-        add = rows.append
-        i = 0
-        every_ok = bool((status == _OK).all())  # no copy dropped: recv rows only
-        for tx in txs:
-            c = tx.copy
-            sid, hl, msg, origin = int(tx.sender), int(c.hops_left), int(c.msg), int(c.origin)
-            mtype = c.mtype
-            n = len(tx.slots)
-            if every_ok:
-                rows.extend([(t, "recv", u, sid, -1, msg, origin, mtype, hl, "{}")
-                             for u in uids[i:i + n]])
-                i += n
-                continue
-            for _ in range(n):
-                code = codes[i]
-                if code == _OK:
-                    add((t, "recv", uids[i], sid, -1, msg, origin, mtype, hl, "{}"))
-                elif code == _OUT and d2 is not None and present[i]:
-                    add((t, "drop", uids[i], sid, -1, msg, origin, mtype, hl,
-                         encode({"reason": _REASON[code], "distance": float(np.sqrt(d2[i]))})))
-                else:
-                    add((t, "drop", uids[i], sid, -1, msg, origin, mtype, hl, _REASON_JSON[code]))
-                i += 1
-        self.trace.extend(rows)
+        txl = tx_of.tolist()
+        hl = [int(c.hops_left) for c in copies]
+        msg = [int(c.msg) for c in copies]
+        origin = [int(c.origin) for c in copies]
+        mtype = [c.mtype for c in copies]
+        columns = ([senders[k] for k in txl], [msg[k] for k in txl], [origin[k] for k in txl],
+                   [mtype[k] for k in txl], [hl[k] for k in txl])
+        if n_ok == n:  # no copy dropped: recv rows only
+            kinds: Any = repeat("recv", n)
+            datas: Any = repeat("{}", n)
+        else:
+            codes = status.tolist()
+            kinds = ["recv" if c == _OK else "drop" for c in codes]
+            datas = ["{}" if c == _OK else _REASON_JSON[c] for c in codes]
+            if d2 is not None:  # out of range while flying: with the distance
+                for i in np.flatnonzero((status == _OUT) & present).tolist():
+                    datas[i] = encode({"reason": _REASON[_OUT],
+                                       "distance": float(np.sqrt(d2[i]))})
+        sid, m, o, mt, h = columns
+        self.trace.extend(zip(repeat(t, n), kinds, uids, sid, repeat(-1, n), m, o, mt, h, datas,
+                              strict=True))
 
-__all__ = ["MODES", "Channel", "Reception", "Transmission"]
+__all__ = ["MODES", "Channel", "Reception", "Wave"]

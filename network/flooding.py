@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from collections.abc import Callable
+from itertools import repeat
 from typing import Any
 
 import numpy as np
@@ -65,6 +66,17 @@ _LATE = encode({"reason": "ttl", "after_go_ahead": True})
 _DUPLICATE = encode({"reason": "duplicate"})
 _NOT_INVARIANT = encode({"reason": "not_invariant"})
 _TTL = encode({"reason": "ttl"})
+
+# What became of a received copy: relayed, or dropped as stale, duplicate, not
+# invariant, or accepted with no hop left. Per code: its trace kind, its data
+# text and the drop counter it adds to.
+_RELAY, _STALE, _DUP, _NOT_INV, _TTL_END = range(5)
+_ACCEPT = _RELAY  # accepted, relayed unless no hop is left (then _TTL_END)
+_N_CODES = 5
+_KIND = ("relay", "drop", "drop", "drop", "drop")
+_DATA = ("{}", _LATE, _DUPLICATE, _NOT_INVARIANT, _TTL)
+_REASON_OF = {_STALE: "ttl", _DUP: "duplicate", _NOT_INV: "not_invariant", _TTL_END: "ttl"}
+_DROP_CODES = (_STALE, _DUP, _NOT_INV, _TTL_END)
 
 
 class Copy:
@@ -208,71 +220,116 @@ class Flooding:
 
     # -- relay decisions -----------------------------------------------------
     def _on_receive(self, rec: Reception) -> None:
-        t = rec.t
-        txs = rec.transmissions
-        go_ahead = np.array([tx.copy.flood.go_ahead for tx in txs])[rec.tx]
-        invariant = self.channel.stays_in_range(rec.sender_slots, rec.slots, t, go_ahead).tolist()
-        tr, monitor, log = self.trace, self.monitor, self.log
-        relays: list[int] = []
-        relay_copies: list[Copy] = []
-        arrivals: list[float] = []
-        handed: list[Delivery] = []
-        listening = bool(self._stores or self._callbacks or self._any)
-        n_acc = 0
-        last = -1
+        """Decide, for every copy of one delivery batch, drop or accept (module notes).
+
+        The rules are applied copy by copy in delivery order; they are evaluated
+        here for the whole batch at once. A copy is *open* when its message is
+        not stale and its receiver had not handled the message before the batch.
+        Among the open copies of one (message, receiver), in order, the first
+        whose link is predicted invariant until the go-ahead time is accepted;
+        those before it are ``not_invariant`` and those after it ``duplicate``
+        (the receiver has handled the message by then). Only the accepted
+        copies -- one per receiver and message -- take a step each in Python.
+        """
+        t = float(rec.t)
+        copies = rec.copies
+        floods = [c.flood for c in copies]
+        tx = rec.tx
+        n = len(tx)
+        go_ahead_tx = np.array([fl.go_ahead for fl in floods])
+        invariant = self.channel.stays_in_range(rec.sender_slots, rec.slots, t, go_ahead_tx[tx])
+        log = self.log
+        handled_tx = [log.handlers(fl.msg) for fl in floods]
+        txl = tx.tolist()
+        uids = rec.ids.tolist()
+        # per copy: stale, or handled by its receiver before this batch
+        stale_tx = np.array([h is None for h in handled_tx]) | (t > go_ahead_tx)
+        stale = stale_tx[tx]
+        before = np.array([h is not None and u in h
+                           for u, h in zip(uids, [handled_tx[k] for k in txl], strict=True)],
+                          dtype=bool)
+        code = np.full(n, _DUP, dtype=np.int8)
+        code[stale] = _STALE
+        open_ = np.flatnonzero(~stale & ~before)
+        if len(open_):
+            msg_tx = np.array([fl.msg for fl in floods], dtype=np.int64)
+            m, u = msg_tx[tx[open_]], rec.ids[open_]
+            order = np.lexsort((open_, u, m))  # by message, receiver, then delivery order
+            o, inv = open_[order], invariant[open_[order]]
+            start = np.ones(len(o), dtype=bool)
+            start[1:] = (m[order][1:] != m[order][:-1]) | (u[order][1:] != u[order][:-1])
+            seen = np.cumsum(inv)  # invariant copies so far, counted within each group
+            first = np.flatnonzero(start)
+            seen -= np.repeat(seen[first] - inv[first], np.diff(np.append(first, len(o))))
+            code[o[inv & (seen == 1)]] = _ACCEPT
+            code[o[~inv & (seen == 0)]] = _NOT_INV
+        hl_tx = [int(c.hops_left) for c in copies]
+        accepted = np.flatnonzero(code == _ACCEPT)
+        if len(accepted):
+            relaying = np.array(hl_tx, dtype=np.int64)[tx[accepted]] > 0
+            code[accepted[~relaying]] = _TTL_END
+        relays, relay_copies, arrivals, handed = self._accept(rec, t, floods, copies, hl_tx,
+                                                               accepted, handled_tx, uids)
         drops = self.drops
-        rows: list[tuple[Any, ...]] = []  # trace rows, appended in one go
-        add = rows.append
-        watch = monitor.watch if monitor is not None else None
-        hop_delay = self.hop_delay
-        t = float(t)
-        for i, (k, slot, uid) in enumerate(
-            zip(rec.tx.tolist(), rec.slots.tolist(), rec.ids.tolist(), strict=True)
-        ):
-            if k != last:  # the copies of one transmission share all but the receiver
-                last = k
-                copy = txs[k].copy
-                flood = copy.flood
-                msg, origin, mtype = int(flood.msg), int(flood.origin), flood.mtype
-                hl, sender = int(copy.hops_left), int(copy.sender)
-                handled = log.handlers(msg)
-                expired = handled is None or t > flood.go_ahead
-                hop = copy.hop + 1  # of a relay of this copy
-                t_relay = arrival(t, flood.t0 + hop * hop_delay) if hl > 0 else t
-            if expired:
-                add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _LATE))
-                drops["ttl"] += 1
-                continue
-            if uid in handled:
-                add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _DUPLICATE))
-                drops["duplicate"] += 1
-                continue
-            if not invariant[i]:
-                add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _NOT_INVARIANT))
-                drops["not_invariant"] += 1
-                continue
-            handled.add(uid)
-            if watch is not None:
-                watch(flood, sender, uid, t)
-            if hl > 0:
-                add((t, "relay", uid, sender, -1, msg, origin, mtype, hl - 1, "{}"))
-                relays.append(slot)
-                relay_copies.append(Copy(flood, uid, hop))
-                arrivals.append(t_relay)
-            else:
-                add((t, "drop", uid, sender, -1, msg, origin, mtype, hl, _TTL))
-                drops["ttl"] += 1
-            n_acc += 1
-            if listening:
-                handed.append(Delivery(t, uid, sender, msg, hl, flood.message))
-        if tr is not None:
-            tr.extend(rows)
-        self.n_accepted += n_acc
+        present = np.bincount(code, minlength=_N_CODES)
+        firsts = sorted((int(np.argmax(code == c)), c) for c in _DROP_CODES if present[c])
+        for _i, c in firsts:  # counters in the order their first copy met them
+            drops[_REASON_OF[c]] += int(present[c])
+        if self.trace is not None:
+            msg = [int(fl.msg) for fl in floods]
+            origin = [int(fl.origin) for fl in floods]
+            mtype = [fl.mtype for fl in floods]
+            sender = [int(c.sender) for c in copies]
+            codes = code.tolist()
+            relayed = (code == _RELAY).astype(np.int64)
+            hl = (np.array(hl_tx, dtype=np.int64)[tx] - relayed).tolist()
+            self.trace.extend(zip(
+                repeat(t, n), [_KIND[c] for c in codes], uids, [sender[k] for k in txl],
+                repeat(-1, n), [msg[k] for k in txl], [origin[k] for k in txl],
+                [mtype[k] for k in txl], hl, [_DATA[c] for c in codes], strict=True))
+        self.n_accepted += len(accepted)
         self.n_relays += len(relays)
         if relays:
             self.channel.transmit_many(relays, relay_copies, arrivals)
         for d in handed:
             self._hand_over(d)
+
+    def _accept(
+        self, rec: Reception, t: float, floods: list[Flood], copies: list[Copy],
+        hl_tx: list[int], accepted: np.ndarray, handled_tx: list[Any], uids: list[int],
+    ) -> tuple[list[int], list[Copy], list[float], list[Delivery]]:
+        """Log and watch the accepted copies, in delivery order.
+
+        Returns the relays to send (slots, copies, arrival times, s) and the
+        deliveries to hand over.
+        """
+        watch = self.monitor.watch if self.monitor is not None else None
+        listening = bool(self._stores or self._callbacks or self._any)
+        hop_delay = self.hop_delay
+        relays: list[int] = []
+        relay_copies: list[Copy] = []
+        arrivals: list[float] = []
+        handed: list[Delivery] = []
+        due: dict[tuple[int, int], float] = {}  # (msg, hop) -> arrival time of a relay
+        slots = rec.slots
+        for i, k in zip(accepted.tolist(), rec.tx[accepted].tolist(), strict=True):
+            uid = uids[i]
+            copy, flood = copies[k], floods[k]
+            sender, hl = int(copy.sender), hl_tx[k]
+            handled_tx[k].add(uid)
+            if watch is not None:
+                watch(flood, sender, uid, t)
+            if hl > 0:
+                hop = copy.hop + 1
+                ta = due.get((flood.msg, hop))
+                if ta is None:
+                    ta = due[flood.msg, hop] = arrival(t, flood.t0 + hop * hop_delay)
+                relays.append(int(slots[i]))
+                relay_copies.append(Copy(flood, uid, hop))
+                arrivals.append(ta)
+            if listening:
+                handed.append(Delivery(t, uid, sender, int(flood.msg), hl, flood.message))
+        return relays, relay_copies, arrivals, handed
 
     def _hand_over(self, d: Delivery) -> None:
         store = self._stores.get(d.uav)
