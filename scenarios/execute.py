@@ -7,6 +7,7 @@ the result is a :class:`desim.runfolder.Run`, written as a run folder when an
 
 from __future__ import annotations
 
+import gc
 import os
 import time
 from typing import TYPE_CHECKING, Any
@@ -61,7 +62,17 @@ def execute(scenario: Scenario, out: str | os.PathLike[str] | None = None, *,
     every = scenario.si["trace"]["sample_every"]
     if every and every > 0:
         world.sample_states(every)
-    world.run(built.until)
+    # The objects alive now (imported modules, the built world) are set aside from
+    # the cyclic collector while the run appends its trace rows: its full
+    # collections then scan only what the run made, not the whole interpreter.
+    frozen = gc.get_freeze_count() == 0  # (unless a caller froze them already)
+    if frozen:
+        gc.freeze()
+    try:
+        world.run(built.until)
+    finally:
+        if frozen:
+            gc.unfreeze()
     t_end = built.until if world.stopped_at is None else world.stopped_at
     world.trace.event(t_end, "mission_end")
     metrics = built.summary()
