@@ -5,18 +5,34 @@
    timeouts per second measured in the same process.
 2. Dynamic-graph memory: bytes per link change over a 1-hour run of 100 UAVs
    on a random walk (bouncing in a square), ticked every second.
+3. With ``--grid``: whole processes on ``scenarios/files/flood-grid.toml`` (900
+   UAVs on a static 30 x 30 grid, 4 neighbours each, hmax 60, 40 floods covering
+   the grid). Each run is a fresh interpreter, timed from its start to its exit:
+   ``desim run`` of the file (every event traced, run folder written), and the
+   radio alone on the file's UAVs and broadcasts with the trace written or
+   without a trace. The unit is delivered copies (``recv`` rows, the radio's
+   ``received``) per second of the whole process, against ``env.timeout``
+   events per second of a fresh interpreter that imports SimPy and processes
+   as many timeouts, also timed from start to exit.
 
 Run from the repository root::
 
     PYTHONPATH=. python bench/flooding.py            # full size
     PYTHONPATH=. python bench/flooding.py --quick    # a smoke run
+    PYTHONPATH=. python bench/flooding.py --grid     # whole processes on the grid file
 """
 
 from __future__ import annotations
 
 import argparse
 import gc
+import resource
+import subprocess
+import sys
+import tempfile
 import time
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import simpy
@@ -26,6 +42,9 @@ from desim.network.dyngraph import DynamicGraph
 from desim.network.messages import Request
 from desim.network.radio import Radio
 from desim.trace import Trace
+
+ROOT = Path(__file__).resolve().parents[1]
+GRID = ROOT / "scenarios" / "files" / "flood-grid.toml"
 
 
 def best_of(repeats: int, fn):
@@ -145,11 +164,131 @@ def walk_memory(n: int = 100, hours: float = 1.0, dt: float = 1.0, side: float =
     }
 
 
+def grid_radio(path: Path, *, traced: bool, out: Path | None = None) -> dict:
+    """The radio alone on a broadcast file's UAVs, network and broadcasts.
+
+    No world and no ticks: the UAVs of the grid file do not move, so no link
+    changes and the radio's per-copy path is all that runs. With ``traced``
+    every ``send``, ``recv``, ``relay`` and ``drop`` is traced and the trace
+    written to ``out / "trace.parquet"``. Returns :meth:`Radio.stats` with
+    ``trace_rows`` and ``wall``, the seconds from the first event to the
+    trace written.
+    """
+    doc = tomllib.loads(path.read_text())  # metres and seconds, the file's units
+    env, fleet = simpy.Environment(), Fleet(capacity=len(doc["uavs"]))
+    for u in doc["uavs"]:
+        fleet.spawn(0.0, id=u["id"], pos=[*u["pos"], 0.0][:3])
+    net = doc["network"]
+    trace = Trace() if traced else None
+    radio = Radio(env, fleet, comm_range=net["comm_range"], hop_delay=net["hop_delay"],
+                  hmax=net["hmax"], loss=net["loss"], trace=trace, seed=doc["scenario"]["seed"])
+
+    def flood(b: dict):
+        yield env.timeout(b["t"])
+        radio.broadcast(b["uav"], Request(origin=b["uav"], target=b.get("target", 0),
+                                          go_ahead=b["t"] + b["go_ahead_after"]))
+
+    for b in doc["broadcasts"]:
+        env.process(flood(b))
+    t0 = time.perf_counter()
+    env.run(until=doc["scenario"]["duration"])
+    if trace is not None and out is not None:
+        trace.write(out / "trace.parquet")
+    stats = radio.stats()
+    stats["trace_rows"] = len(trace) if trace is not None else 0
+    stats["wall"] = time.perf_counter() - t0  # the run and the trace's writing, s
+    return stats
+
+
+_RAW = """
+import simpy, sys
+n = int(sys.argv[1])
+env = simpy.Environment()
+if sys.argv[2] == "process":
+    def proc():
+        for _ in range(n):
+            yield env.timeout(0.001)
+    env.process(proc())
+else:
+    left = [n]
+    def cb(_ev):
+        left[0] -= 1
+        if left[0]:
+            env.timeout(0.001).callbacks.append(cb)
+    env.timeout(0.001).callbacks.append(cb)
+env.run()
+"""
+
+
+def whole_process(cmd: list[str], repeats: int) -> tuple[float, float]:
+    """Smallest wall time and smallest CPU time (user + system), s, of ``repeats``
+    runs of ``cmd``, each from its start to its exit.
+
+    The CPU time is the child's own, so it varies less than the wall time on a
+    machine shared with other jobs.
+    """
+    wall = cpu = float("inf")
+    for _ in range(repeats):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+        wall = min(wall, time.perf_counter() - t0)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = min(cpu, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def raw_whole_process(n: int, repeats: int) -> tuple[float, float]:
+    """:func:`whole_process` of a fresh interpreter doing ``n`` raw SimPy timeouts
+    (the faster of one process yielding them and a chain of callbacks)."""
+    runs = [whole_process([sys.executable, "-c", _RAW, str(n), how], repeats)
+            for how in ("process", "callback")]
+    return min(w for w, _ in runs), min(c for _, c in runs)
+
+
+def grid_main(repeats: int) -> None:
+    """Whole-process flooding rates on the grid file against raw SimPy (section 3 above)."""
+    py = sys.executable
+    with tempfile.TemporaryDirectory() as tmp:
+        cases = [
+            ("desim run, every event traced, run folder written",
+             [py, "-m", "desim", "run", str(GRID), "--out", f"{tmp}/run", "--quiet"]),
+            ("radio alone, every event traced, trace written",
+             [py, str(Path(__file__).resolve()), "--grid-child", "traced", "--out", tmp]),
+            ("radio alone, no trace",
+             [py, str(Path(__file__).resolve()), "--grid-child", "untraced"]),
+            ("(start-up alone: desim run's imports)",
+             [py, "-c", "import desim.cli, desim.scenarios, desim.runfolder"]),
+        ]
+        stats = grid_radio(GRID, traced=True, out=Path(tmp))
+        copies, rows = stats["received"], stats["trace_rows"]
+        print(f"grid file {GRID.name}: {copies:,} delivered copies, {stats['transmissions']:,} "
+              f"transmissions, {rows:,} radio trace rows; best of {repeats}, wall and CPU")
+        raw, raw_cpu = raw_whole_process(copies, repeats)
+        print(f"raw SimPy, fresh interpreter, {copies:,} timeouts: {raw:6.3f} s "
+              f"({raw_cpu:6.3f} s CPU) = {copies / raw:10,.0f} timeouts/s")
+        for label, cmd in cases:
+            wall, cpu = whole_process(cmd, repeats)
+            print(f"{label:50s}: {wall:6.3f} s ({cpu:6.3f} s CPU) = {copies / wall:9,.0f} "
+                  f"copies/s = {100 * raw / wall:5.1f} % of raw ({100 * raw_cpu / cpu:5.1f} % "
+                  "by CPU time)")
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, for a smoke run")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--grid", action="store_true",
+                    help="whole processes on scenarios/files/flood-grid.toml")
+    ap.add_argument("--grid-child", choices=("traced", "untraced"), help=argparse.SUPPRESS)
+    ap.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.grid_child:
+        grid_radio(GRID, traced=args.grid_child == "traced", out=args.out)
+        return
+    if args.grid:
+        grid_main(args.repeats)
+        return
     n_raw = 20_000 if args.quick else 1_000_000
     floods = 10 if args.quick else 200
     repeats = 1 if args.quick else args.repeats
@@ -169,6 +308,15 @@ def main(argv: list[str] | None = None) -> None:
               f"= {100 * rate / raw:5.1f} % of raw ({s['received']:,} copies, "
               f"{s['transmissions']:,} transmissions, {s['accepted']:,} accepted, "
               f"{s['trace_rows']:,} trace rows, {w:.2f} s)")
+    with tempfile.TemporaryDirectory() as tmp:
+        for traced in (True, False):
+            s = best_of(repeats, lambda traced=traced: (
+                (st := grid_radio(GRID, traced=traced, out=Path(tmp)))["wall"], st))[1]
+            rate = s["received"] / s["wall"]
+            label = "with trace" if traced else "no trace  "
+            print(f"flooding the 30 x 30 grid x 40 floods, {label}: {rate:12,.0f} copies/s "
+                  f"= {100 * rate / raw:5.1f} % of raw ({s['received']:,} copies, "
+                  f"{s['trace_rows']:,} trace rows written, {s['wall']:.2f} s)")
     m = walk_memory(hours=0.05 if args.quick else 1.0)
     print(f"dynamic graph, {m['uavs']} UAVs, {m['ticks']:,} ticks of 1 s: "
           f"{m['changes']:,} link changes, {m['bytes_allocated']:,} bytes allocated "
