@@ -1,8 +1,9 @@
 """Benchmarks of the network layer.
 
-1. Flooding throughput: delivered copies per second of wall time in a
-   1000-node static unit-disk formation flooded many times, against raw SimPy
-   timeouts per second measured in the same process.
+1. Flooding throughput: delivered copies per second of CPU time in a
+   1000-node static unit-disk formation flooded many times, and on the
+   30 x 30 grid of ``scenarios/files/flood-grid.toml`` (the trace written),
+   against raw SimPy timeouts per second measured in the same process.
 2. Dynamic-graph memory: bytes per link change over a 1-hour run of 100 UAVs
    on a random walk (bouncing in a square), ticked every second.
 3. With ``--grid``: whole processes on ``scenarios/files/flood-grid.toml`` (900
@@ -43,12 +44,16 @@ from desim.network.messages import Request
 from desim.network.radio import Radio
 from desim.trace import Trace
 
+#: The in-process timer: CPU time of this process, s. The machine the figures come
+#: from is shared with other jobs, which stretch wall time but not CPU time.
+clock = time.process_time
+
 ROOT = Path(__file__).resolve().parents[1]
 GRID = ROOT / "scenarios" / "files" / "flood-grid.toml"
 
 
 def best_of(repeats: int, fn):
-    """Smallest wall time of ``repeats`` calls of ``fn() -> (seconds, result)``."""
+    """Smallest time of ``repeats`` calls of ``fn() -> (seconds, result)``."""
     best = None
     for _ in range(repeats):
         gc.collect()
@@ -67,9 +72,9 @@ def raw_timeouts_process(n: int) -> tuple[float, int]:
             yield env.timeout(0.001)
 
     env.process(proc())
-    t0 = time.perf_counter()
+    t0 = clock()
     env.run()
-    return time.perf_counter() - t0, n
+    return clock() - t0, n
 
 
 def raw_timeouts_callbacks(n: int) -> tuple[float, int]:
@@ -83,9 +88,9 @@ def raw_timeouts_callbacks(n: int) -> tuple[float, int]:
             env.timeout(0.001).callbacks.append(cb)
 
     env.timeout(0.001).callbacks.append(cb)
-    t0 = time.perf_counter()
+    t0 = clock()
     env.run()
-    return time.perf_counter() - t0, n
+    return clock() - t0, n
 
 
 def formation(n: int, side: float, seed: int) -> np.ndarray:
@@ -94,7 +99,7 @@ def formation(n: int, side: float, seed: int) -> np.ndarray:
 
 
 def flood_run(n: int, floods: int, *, traced: bool, seed: int = 1) -> tuple[float, dict]:
-    """Flood a static formation ``floods`` times; returns wall time and counters."""
+    """Flood a static formation ``floods`` times; returns the CPU time, s, and counters."""
     env, fleet = simpy.Environment(), Fleet(capacity=n)
     pos = formation(n, 6000.0, seed)
     for i in range(n):
@@ -112,9 +117,9 @@ def flood_run(n: int, floods: int, *, traced: bool, seed: int = 1) -> tuple[floa
             radio.broadcast(o, Request(origin=o, target=k, go_ahead=env.now + 2.0))
 
     env.process(leaders())
-    t0 = time.perf_counter()
+    t0 = clock()
     env.run()
-    wall = time.perf_counter() - t0
+    wall = clock() - t0
     stats = radio.stats()
     stats["trace_rows"] = len(trace) if trace is not None else 0
     return wall, stats
@@ -131,7 +136,7 @@ def walk_memory(n: int = 100, hours: float = 1.0, dt: float = 1.0, side: float =
     graph = DynamicGraph(fleet, comm_range=comm_range)
     ticks = round(hours * 3600 / dt)
     links_per_tick = 0
-    t0 = time.perf_counter()
+    t0 = clock()
     for k in range(ticks + 1):
         graph.update(k * dt)
         links_per_tick += graph.n_links
@@ -148,7 +153,7 @@ def walk_memory(n: int = 100, hours: float = 1.0, dt: float = 1.0, side: float =
         v[:, 0], v[:, 1] = c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]
         fleet.pos[live], fleet.vel[live] = p, v
         fleet.t_tick = (k + 1) * dt
-    wall = time.perf_counter() - t0
+    wall = clock() - t0
     changes = graph.n_changes
     return {
         "uavs": n,
@@ -171,7 +176,7 @@ def grid_radio(path: Path, *, traced: bool, out: Path | None = None) -> dict:
     changes and the radio's per-copy path is all that runs. With ``traced``
     every ``send``, ``recv``, ``relay`` and ``drop`` is traced and the trace
     written to ``out / "trace.parquet"``. Returns :meth:`Radio.stats` with
-    ``trace_rows`` and ``wall``, the seconds from the first event to the
+    ``trace_rows`` and ``wall``, the CPU seconds from the first event to the
     trace written.
     """
     doc = tomllib.loads(path.read_text())  # metres and seconds, the file's units
@@ -190,13 +195,13 @@ def grid_radio(path: Path, *, traced: bool, out: Path | None = None) -> dict:
 
     for b in doc["broadcasts"]:
         env.process(flood(b))
-    t0 = time.perf_counter()
+    t0 = clock()
     env.run(until=doc["scenario"]["duration"])
     if trace is not None and out is not None:
         trace.write(out / "trace.parquet")
     stats = radio.stats()
     stats["trace_rows"] = len(trace) if trace is not None else 0
-    stats["wall"] = time.perf_counter() - t0  # the run and the trace's writing, s
+    stats["wall"] = clock() - t0  # the run and the trace's writing, CPU s
     return stats
 
 
