@@ -70,4 +70,22 @@ def arrow_table(columns: Sequence[Any], schema: pa.Schema) -> pa.Table:
          for c, f in zip(columns, schema, strict=True)], schema=schema)
 
 
-__all__ = ["arrow_array", "arrow_table"]
+def numpy_column(column: pa.ChunkedArray | pa.Array) -> np.ndarray:
+    """A numeric Arrow column without nulls as a NumPy array (a copy), without pandas.
+
+    ``to_numpy`` of pyarrow imports pandas the first time it runs; this reads
+    the value buffers of each chunk instead.
+
+    >>> numpy_column(arrow_array([1.5, 2.0], pa.float64()))
+    array([1.5, 2. ])
+    """
+    chunks = column.chunks if isinstance(column, pa.ChunkedArray) else [column]
+    dtype = _NUMPY.get(column.type)
+    if dtype is None or column.type == pa.bool_() or column.null_count:
+        raise TypeError(f"not a numeric column without nulls: {column.type}")
+    parts = [np.frombuffer(c.buffers()[1], dtype=dtype, count=len(c), offset=c.offset
+                           * np.dtype(dtype).itemsize) for c in chunks]
+    return np.concatenate(parts) if parts else np.empty(0, dtype=dtype)
+
+
+__all__ = ["arrow_array", "arrow_table", "numpy_column"]

@@ -13,6 +13,7 @@ import json.encoder
 import math
 import os
 from collections.abc import Iterable
+from operator import itemgetter
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -140,6 +141,8 @@ class Trace:
     def __init__(self) -> None:
         # one tuple per row (one append per event); columns are formed on export
         self._rows: list[tuple[Any, ...]] = []
+        # the last export, reused while no row was appended (rows are never changed)
+        self._table: pa.Table | None = None
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -230,10 +233,20 @@ class Trace:
                           for u, o, d in zip(uavs, others, datas, strict=True))
 
     def to_arrow(self) -> pa.Table:
-        """The trace as a :class:`pyarrow.Table` with the fixed schema."""
-        cols: list[tuple[Any, ...]] = (list(zip(*self._rows, strict=True)) if self._rows
-                                       else [() for _ in COLUMNS])
-        return arrow_table(cols, SCHEMA)  # as pa.table would build it, without pandas
+        """The trace as a :class:`pyarrow.Table` with the fixed schema.
+
+        Built one column at a time from the rows (a column per pass, typed as
+        the schema says); the table is kept and returned again until a row is
+        appended, so a run that summarises and then writes its trace converts
+        it once.
+        """
+        rows = self._rows
+        table = self._table
+        if table is None or table.num_rows != len(rows):
+            # as pa.table would build it, without importing pandas (desim.columns)
+            table = self._table = arrow_table(
+                [list(map(itemgetter(i), rows)) for i in range(len(SCHEMA))], SCHEMA)
+        return table
 
     def to_pandas(self) -> pd.DataFrame:
         """The trace as a DataFrame (one row per event)."""

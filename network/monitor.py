@@ -84,12 +84,17 @@ class InvarianceMonitor:
 
     def watch(self, flood: Any, sender: int, receiver: int, t: float) -> None:
         """Record that ``receiver`` accepted ``flood`` from ``sender`` at ``t`` (s)."""
-        entry = self.trees.get(flood.msg)
+        msg = flood.msg
+        entry = self.trees.get(msg)
         if entry is None:
             return
-        link = _link(sender, receiver)
-        entry[1][link] = (sender, receiver, t)  # a later copy over the link replaces it
-        self._floods_of.setdefault(link, []).append(flood.msg)
+        link = (sender, receiver) if sender < receiver else (receiver, sender)
+        entry[1][link] = (sender, receiver, t)
+        floods = self._floods_of.get(link)
+        if floods is None:
+            self._floods_of[link] = [msg]
+        else:
+            floods.append(msg)
 
     def tree(self, msg: int) -> nx.Graph | None:
         """The relay tree of a running flood (None once its go-ahead time has passed).
@@ -161,10 +166,6 @@ class InvarianceMonitor:
     def n_watched(self) -> int:
         """Number of (flood, link) pairs being watched."""
         return sum(len(f) for f in self._floods_of.values())
-
-
-def _link(u: int, v: int) -> tuple[int, int]:
-    return (u, v) if u < v else (v, u)
 
 
 __all__ = ["InvarianceMonitor", "Violation"]

@@ -120,41 +120,6 @@ def _message(mtype: str, origin: int, go_ahead: float, hmax: int | None, target:
     return make_message(mtype, origin=origin, go_ahead=go_ahead, hmax=hmax, **extra)
 
 
-def _reach_and_latency(trace: Any) -> tuple[np.ndarray, list[int]]:
-    """First-reception latencies and receivers per flood, from the trace rows.
-
-    Parameters
-    ----------
-    trace : pyarrow.Table
-        The run's trace (:meth:`desim.trace.Trace.to_arrow`).
-
-    Returns
-    -------
-    latency : ndarray, s
-        Per (message, receiver other than the origin), ordered by message then
-        receiver: the first ``recv`` minus the origin's first ``send`` (NaN
-        without one).
-    reach : list of int
-        Per message received at all, in message order: how many UAVs other
-        than the origin received it.
-    """
-    cols = (trace.column(c).to_pylist() for c in ("t", "kind", "uav", "msg", "origin"))
-    first: dict[tuple[int, int], float] = {}
-    sent: dict[int, float] = {}
-    for t, kind, uav, msg, origin in zip(*cols, strict=True):
-        if kind == "recv" and uav != origin:
-            if t < first.get((msg, uav), math.inf):
-                first[msg, uav] = t
-        elif kind == "send" and uav == origin and t < sent.get(msg, math.inf):
-            sent[msg] = t
-    keys = sorted(first)
-    latency = np.array([first[k] - sent.get(k[0], math.nan) for k in keys], dtype=np.float64)
-    per_msg: dict[int, int] = {}
-    for msg, _uav in keys:
-        per_msg[msg] = per_msg.get(msg, 0) + 1
-    return latency, [per_msg[m] for m in sorted(per_msg)]
-
-
 def build(sc: Scenario) -> Built:
     """Assemble the world of a broadcast study."""
     si = sc.si
@@ -187,11 +152,11 @@ def build(sc: Scenario) -> Built:
 
     def summary() -> dict[str, Any]:
         drops = radio.drops()  # equal to the drop rows' reasons (tests/test_mission.py)
-        latency, reach = _reach_and_latency(world.trace.to_arrow())
+        reach, latency = _reach_latency(world.trace.to_arrow())
         out: dict[str, Any] = {k: v for k, v in radio.stats().items() if k != "dropped"}
         out.update({
             "uavs": len(si["uavs"]),
-            "mean_reach": sum(reach) / len(reach) if reach else 0.0,  # receivers per flood
+            "mean_reach": float(reach.mean()) if len(reach) else 0.0,  # receivers per flood
             "mean_latency_s": float(np.mean(latency)) if latency.size else float("nan"),
             "max_latency_s": float(np.max(latency)) if latency.size else float("nan"),
         })
@@ -201,6 +166,51 @@ def build(sc: Scenario) -> Built:
         return out
 
     return Built(world=world, until=si["scenario"]["duration"], summary=summary)
+
+
+def _reach_latency(table: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Receivers per flood and first-reception latencies, from a trace table.
+
+    A UAV's first reception of a message is its earliest ``recv`` row of it (the
+    origin's own aside); its latency is that time minus the origin's first
+    ``send`` of the message (NaN without one), hop delays and relays included
+    (Section 5.2.1).
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The run's trace (:meth:`desim.trace.Trace.to_arrow`).
+
+    Returns
+    -------
+    reach : ndarray of int64
+        Per message that anyone received, ascending ``msg``: how many UAVs received it.
+    latency : ndarray of float64, s
+        Per (message, receiver), ascending ``msg`` then ``uav``: first-reception latency.
+    """
+    from desim.columns import numpy_column  # Arrow's to_numpy would import pandas
+
+    kind = np.array(table.column("kind").to_pylist(), dtype=object)
+    is_recv, is_send = kind == "recv", kind == "send"
+    t, uav, msg, origin = (numpy_column(table.column(c)) for c in ("t", "uav", "msg", "origin"))
+    r = np.flatnonzero(is_recv & (uav != origin))
+    r = r[np.lexsort((t[r], uav[r], msg[r]))]  # by message, receiver, then time
+    new = np.ones(len(r), dtype=bool)
+    new[1:] = (msg[r][1:] != msg[r][:-1]) | (uav[r][1:] != uav[r][:-1])
+    first = r[new]  # the earliest reception of each (message, receiver)
+    s = np.flatnonzero(is_send & (uav == origin))
+    s = s[np.lexsort((t[s], msg[s]))]
+    keep = np.ones(len(s), dtype=bool)
+    keep[1:] = msg[s][1:] != msg[s][:-1]
+    s = s[keep]  # the origin's first send of each message, ascending msg
+    sent = np.full(len(first), np.nan)
+    at = np.searchsorted(msg[s], msg[first])
+    hit = at < len(s)
+    hit[hit] = msg[s][at[hit]] == msg[first][hit]
+    sent[hit] = t[s][at[hit]]
+    latency = t[first] - sent
+    _msgs, reach = np.unique(msg[first], return_counts=True)
+    return reach, latency
 
 
 def _estimate(sc: Scenario) -> budget.Estimate:
