@@ -200,7 +200,8 @@ class RandomFlights:
                     best = (float(gaps.min()), start, dest, gaps)
             gap, start, dest, gaps = best
             self.crowded += gap < self.spawn_clearance
-        d = float(np.linalg.norm(dest - start))
+        e = dest - start
+        d = float(np.sqrt(np.add.reduce(e * e)))  # not linalg.norm: its dot is BLAS, by CPU
         v, w = self.uav.draw(self._rng)
         steps = max(0, math.ceil(self._straight(start, dest, d) / (v * world.dt) - 1e-9))
         slot = world.spawn(

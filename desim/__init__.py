@@ -23,8 +23,11 @@ from importlib import import_module
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from desim import _source
-from desim.version import __version__
+from desim import _source, simd
+
+simd.pin()  # before anything imports NumPy: the same bits on every x86-64 CPU (desim/simd.py)
+
+from desim.version import __version__  # noqa: E402
 
 _source.install(Path(__file__).resolve().parent)
 

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+import desim  # noqa: F401  (before NumPy: it keeps NumPy off its AVX-512 paths, desim/simd.py)
+
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios" / "files"
 
