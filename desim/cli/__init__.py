@@ -59,6 +59,11 @@ def _parser() -> argparse.ArgumentParser:
     what.add_argument("--uav", type=int, metavar="ID",
                       help="draw that UAV's state against time (the flying wing: bank, "
                            "altitude, airspeed and surfaces, as Fig. 3.8)")
+    vw = sub.add_parser("view", help="write a run's interactive viewer: one self-contained "
+                        "HTML file (map, time slider, message floods, coalition timeline, trace)")
+    vw.add_argument("run_dir", type=Path, help="a run folder")
+    vw.add_argument("--out", type=Path, metavar="FILE.html",
+                    help="file to write (default RUN_DIR/view.html)")
     tr = sub.add_parser("trace", help="print a run's coalitions, messages and relay depths")
     tr.add_argument("run_dir", type=Path, help="a run folder")
     tr.add_argument("--msg", type=int, metavar="N",
@@ -236,6 +241,13 @@ def _cmd_plot_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_view(args: argparse.Namespace) -> int:
+    from desim.viewer import write_page
+
+    print(write_page(args.run_dir, args.out))
+    return EXIT_OK
+
+
 def _cmd_trace(args: argparse.Namespace) -> int:
     from desim.analysis import flood_tree, is_run_dir, load, report
     from desim.errors import RunFolderError
@@ -313,7 +325,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "plot-run": _cmd_plot_run,
-            "trace": _cmd_trace, "sweep": _cmd_sweep, "results": _cmd_results, "plot": _cmd_plot}
+            "trace": _cmd_trace, "sweep": _cmd_sweep, "results": _cmd_results, "plot": _cmd_plot,
+            "view": _cmd_view}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
