@@ -71,3 +71,12 @@ def test_plot_run_names_the_uavs_and_marks_the_targets(tmp_path):
     assert texts[:2] == ["T1", "T2"]
     assert texts[2] == "T1 by U3, 4.0 s"
     assert len(texts) == 2 + int((r.trace["kind"] == "detect").sum())
+
+
+def test_timeline_of_a_run_without_coalitions_exits_2_and_writes_nothing(tmp_path, capsys):
+    run(load(SCENARIOS / "table-2.1.toml", {"random_flights.count": 4,
+                                            "random_flights.measure": 100.0}), tmp_path / "r")
+    assert main(["plot-run", str(tmp_path / "r"), "--timeline"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "trace.parquet" in err and "coalition processes" in err
+    assert not (tmp_path / "r" / "timeline.png").exists()

@@ -2,7 +2,8 @@
 
 ``plot_timeline`` draws one horizontal lane per coalition process of
 :func:`desim.analysis.coalitions`: request -> proposals -> decision ->
-go-ahead -> strikes -> target destroyed. ``animate_run`` draws the UAVs of
+go-ahead deadline, go-ahead -> strikes -> target destroyed, with a red cross
+at the deadline a member missed. ``animate_run`` draws the UAVs of
 ``states.parquet`` moving (with a short tail), the radio links between UAVs
 within ``network.comm_range`` when the radio is limited, and the targets the
 scenario file places (random targets are not in the run folder, so they are
@@ -25,17 +26,20 @@ import numpy as np
 import pandas as pd
 from matplotlib.animation import FuncAnimation, PillowWriter
 
-from desim.analysis import coalitions, load
+from desim.analysis import TraceError, coalitions, load
 from desim.atomic import atomic_path, write_bytes
+from desim.runfolder import TRACE_FILE
 
 #: Marker, colour and label per step of a coalition process.
 _STEPS = (
     ("request_t", "o", "tab:blue", "request"),
     ("proposal", "|", "tab:cyan", "proposal"),
     ("decision_t", "s", "tab:purple", "decision"),
+    ("go_ahead", "|", "black", "go-ahead deadline"),
     ("go_ahead_t", ">", "tab:orange", "go-ahead"),
     ("strike", "x", "tab:red", "strike"),
     ("destroyed_t", "*", "black", "target destroyed"),
+    ("missed", "X", "red", "deadline missed"),
 )
 
 
@@ -62,10 +66,19 @@ def plot_timeline(
     -------
     Path
         The PNG written.
+
+    Raises
+    ------
+    TraceError
+        When the run has no coalition process (a run of another kind).
     """
     run = load(run_dir)
     tr = run.trace
     co = coalitions(tr).reset_index(drop=True)
+    if not len(co):
+        raise TraceError(str(run.path / TRACE_FILE), "", "a run with coalition processes "
+                         "(this one has no coalition_request or coalition_decision rows; "
+                         "search-and-prosecute runs have them)")
     co["pid"] = np.arange(len(co))
     if len(co) > max_lanes:
         formed = co[co["members"].map(len) > 0]
@@ -101,8 +114,11 @@ def plot_timeline(
                 mark(own["t"].tolist(), y, step)
             elif key == "strike":
                 mark(struck, y, step)
-            elif key == "request_t" and r.alone:
+            elif key in ("request_t", "go_ahead") and r.alone:
                 continue
+            elif key == "missed":  # a member had not accepted the decision by the deadline
+                if r.deadline_met is not None and not r.deadline_met and r.members:
+                    mark([r.go_ahead], y, step)
             else:
                 mark([getattr(r, key)], y, step)
     ax.set_yticks(range(lanes))
@@ -113,12 +129,7 @@ def plot_timeline(
     ax.grid(True, axis="x", lw=0.3)
     if seen:
         ax.legend(loc="upper right", fontsize=7, ncols=2)
-    title = f"{run.path.name}: {len(co)} coalition processes"
-    if not lanes:
-        ax.text(0.5, 0.5, "no coalition process in this run", ha="center", va="center",
-                transform=ax.transAxes)
-        title = f"{run.path.name}: no coalition process"
-    ax.set_title(title)
+    ax.set_title(f"{run.path.name}: {len(co)} coalition processes")
     fig.tight_layout()
     dest = Path(out) if out is not None else run.path / "timeline.png"
     with atomic_path(dest) as tmp:

@@ -339,7 +339,7 @@
       ["go-ahead sent", "triangle-right", "#ff7f0e", (c) => [c.go_ahead_t]],
       ["strike", "x", "#d62728", (c) => c.strikes],
       ["target destroyed", "star", "#000", (c) => [c.destroyed_t]],
-      ["missed deadline", "x-open", "#ff0000", (c) => (c.deadline_met === false ? [c.go_ahead_t !== null ? c.go_ahead_t : c.window] : [])],
+      ["missed deadline", "x-open", "#ff0000", (c) => (c.deadline_met === false && c.members.length ? [c.window] : [])],
     ];
     const tl = [];
     const bx = [], by = [], bc = [];
