@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import struct
 
 import pytest
@@ -80,3 +81,19 @@ def test_timeline_of_a_run_without_coalitions_exits_2_and_writes_nothing(tmp_pat
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "trace.parquet" in err and "coalition processes" in err
     assert not (tmp_path / "r" / "timeline.png").exists()
+
+
+def test_animation_of_a_mission_moves_and_shows_its_floods(tmp_path):
+    from PIL import Image, ImageChops
+
+    from desim.plots.timeline import animate_run
+
+    run(load(SCENARIOS / "ex-5.5.1.toml"), tmp_path / "r")
+    out = animate_run(tmp_path / "r", tmp_path / "a.gif", frames=20)
+    im = Image.open(out)
+    assert im.size == (360, 360) and im.n_frames == 20
+    frames = []
+    for k in range(im.n_frames):
+        im.seek(k)
+        frames.append(im.convert("RGB"))
+    assert all(ImageChops.difference(a, b).getbbox() for a, b in itertools.pairwise(frames))

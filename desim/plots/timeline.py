@@ -4,10 +4,11 @@
 :func:`desim.analysis.coalitions`: request -> proposals -> decision ->
 go-ahead deadline, go-ahead -> strikes -> target destroyed, with a red cross
 at the deadline a member missed. ``animate_run`` draws the UAVs of
-``states.parquet`` moving (with a short tail), the radio links between UAVs
-within ``network.comm_range`` when the radio is limited, and the targets the
-scenario file places (random targets are not in the run folder, so they are
-not drawn); a target turns grey once the trace says it was destroyed.
+``states.parquet`` moving (with their ids and a short tail), the radio links
+between UAVs within ``network.comm_range`` when the radio is limited, the
+copies of messages received between frames (coloured by hop), and the targets
+the run's instance (or scenario file) places, moving as the viewer moves them,
+pale until detected and grey once destroyed.
 """
 
 from __future__ import annotations
@@ -24,7 +25,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-from matplotlib.animation import FuncAnimation, PillowWriter
+from matplotlib.collections import LineCollection, PathCollection
+from matplotlib.path import Path as MplPath
+from matplotlib.textpath import TextPath
+from matplotlib.transforms import IdentityTransform
 
 from desim.analysis import TraceError, coalitions, load
 from desim.atomic import atomic_path, write_bytes
@@ -141,8 +145,15 @@ def plot_timeline(
 def animate_run(
     run_dir: str | os.PathLike[str], out: str | os.PathLike[str] | None = None, *,
     frames: int = 100, fps: int = 10, dpi: int = 60, size: float = 6.0, tail: int = 10,
+    labels: int = 30,
 ) -> Path:
-    """Write a GIF of a run: UAVs, radio links and the scenario's targets.
+    """Write a GIF of a run: UAVs, radio links, targets and the messages on the air.
+
+    The frames are blitted: the axes, grid and region are drawn once, and each
+    frame restores them and draws only what moves (UAVs with their ids and
+    tails, links, targets, the copies received since the previous frame
+    coloured by hop). Targets and floods come from the same data as the viewer
+    page (:mod:`desim.viewer.data`).
 
     Parameters
     ----------
@@ -158,6 +169,8 @@ def animate_run(
         Figure side (``size * dpi`` pixels).
     tail : int
         Samples of track drawn behind each UAV.
+    labels : int
+        UAV ids are written while a frame has at most this many UAVs.
 
     Returns
     -------
@@ -169,71 +182,145 @@ def animate_run(
     FileNotFoundError
         When the run has no fleet samples.
     """
+    from PIL import Image, ImageDraw
+
+    from desim.viewer.data import floods, radio_ranges, run_region, run_targets, target_position
+
     run = load(run_dir)
     st = run.states
     if st is None:
         raise FileNotFoundError(f"{run.path / 'states.parquet'} has no samples")
     times = np.sort(st["t"].unique())
-    pick = times[np.unique(np.linspace(0, len(times) - 1, min(frames, len(times))).astype(int))]
-    uavs = np.sort(st["uav"].unique())
-    xy = {u: g.set_index("t")[["x", "y"]] for u, g in st.groupby("uav")}
-    params = run.summary.get("parameters", {})
-    net = params.get("network", {})
-    comm = net.get("comm_range") if net.get("mode") == "limited" else None
-    placed = (run.summary.get("instance") or {}).get("targets") or params.get("targets", [])
-    targets = [(int(t["id"]), *map(float, t["pos"][:2])) for t in placed if "pos" in t]
-    dead = run.trace[run.trace["kind"] == "target_destroyed"]
-    t_dead = dict(zip(dead["target"].astype(int), dead["t"], strict=True))
+    pick = np.unique(np.linspace(0, len(times) - 1, min(frames, len(times))).astype(int))
+    X = st.pivot_table(index="t", columns="uav", values="x", aggfunc="last").reindex(times)
+    Y = st.pivot_table(index="t", columns="uav", values="y", aggfunc="last").reindex(times)
+    uavs = X.columns.to_numpy()
+    X, Y = X.to_numpy(float), Y.to_numpy(float)
+    comm = radio_ranges(run.summary)["comm_range"]
+    region = run_region(run.summary)
+    targets = run_targets(run)
+    msgs, _ = floods(run.trace, limit=10_000)
+    recv = np.array([(e[0], e[1], e[2], e[3]) for m in msgs for e in m["recv"]], dtype=float)
+    recv = recv[np.argsort(recv[:, 0], kind="stable")] if len(recv) else np.empty((0, 4))
+    col = {int(u): k for k, u in enumerate(uavs)}
 
-    fig, ax = plt.subplots(figsize=(size, size))
-    lo = st[["x", "y"]].min().to_numpy()
-    hi = st[["x", "y"]].max().to_numpy()
+    fig, ax = plt.subplots(figsize=(size, size), dpi=dpi)
+    lo = np.array([np.nanmin(X), np.nanmin(Y)])
+    hi = np.array([np.nanmax(X), np.nanmax(Y)])
     if targets:
-        txy = np.array([t[1:] for t in targets])
+        txy = np.array([[t["x"], t["y"]] for t in targets])
         lo, hi = np.minimum(lo, txy.min(0)), np.maximum(hi, txy.max(0))
+    if region:
+        lo, hi = np.minimum(lo, 0.0), np.maximum(hi, region)
+        ax.plot([0, region[0], region[0], 0, 0], [0, 0, region[1], region[1], 0],
+                lw=0.6, ls=":", color="0.6")
     pad = 0.05 * max(float(np.max(hi - lo)), 1.0)
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
+    ax.set_title(f"{run.path.name}", fontsize=9)
     colours = plt.cm.tab10(np.arange(len(uavs)) % 10)
-    dots = ax.scatter(np.zeros(len(uavs)), np.zeros(len(uavs)), c=colours, s=20, zorder=3)
-    tails = [ax.plot([], [], lw=0.8, color=c)[0] for c in colours]
-    links = ax.plot([], [], lw=0.4, color="0.5", zorder=1)[0]
-    tgt = (ax.scatter([t[1] for t in targets], [t[2] for t in targets], marker="^", s=40,
-                      c="tab:red", zorder=2) if targets else None)
-    title = ax.set_title("")
+    hop_colours = plt.cm.Dark2(np.arange(8))
+    moving = []  # every artist drawn per frame, animated so the background leaves them out
 
-    def draw(t: float) -> list:
-        pos = np.array([xy[u].loc[:t].iloc[-1].to_numpy() if (xy[u].index <= t).any()
-                        else [np.nan, np.nan] for u in uavs])
-        dots.set_offsets(pos)
-        for line, u in zip(tails, uavs, strict=True):
-            seg = xy[u].loc[:t].tail(tail)
-            line.set_data(seg["x"], seg["y"])
-        if comm:
-            i, j = np.triu_indices(len(uavs), 1)
-            d = np.hypot(*(pos[i] - pos[j]).T)
-            near = d <= comm
-            segs = [(pos[a], pos[b], (np.nan, np.nan)) for a, b in zip(i[near], j[near],
-                                                                     strict=True)]
-            pts = np.array([p for s in segs for p in s]) if segs else np.empty((0, 2))
-            links.set_data(pts[:, 0], pts[:, 1])
-        if tgt is not None:
-            tgt.set_color(["0.7" if t_dead.get(k, np.inf) <= t else "tab:red"
-                           for k, _, _ in targets])
-        title.set_text(f"{run.path.name}  t = {t:.0f} s")
-        return [dots, links, title, *tails]
+    def anim(artist):
+        artist.set_animated(True)
+        moving.append(artist)
+        return artist
 
-    anim = FuncAnimation(fig, draw, frames=pick, blit=False)
+    tails = anim(LineCollection([], linewidths=0.8, colors=colours))
+    ax.add_collection(tails)
+    links = anim(ax.plot([], [], lw=0.4, color="0.5", zorder=1)[0])
+    spread = anim(LineCollection([], linewidths=1.6, zorder=2))
+    ax.add_collection(spread)
+    dots = anim(ax.scatter([], [], s=20, zorder=3))
+    tgt = anim(ax.scatter([], [], marker="D", s=28, zorder=2, edgecolors="darkred",
+                          linewidths=0.6))
+    names = anim(_labels([str(u) for u in uavs], 6.5 * dpi / 72.0, "k", ax))
+    tnames = anim(_labels([f"T{t['id']}" for t in targets], 6.5 * dpi / 72.0, "darkred", ax))
+    shift = np.array([0.02, 0.015]) * (hi - lo + 2 * pad)  # labels beside their glyphs
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    t_prev = -np.inf
+    for i in pick:
+        t = float(times[i])
+        px, py = X[i], Y[i]
+        here = np.isfinite(px) & np.isfinite(py)
+        dots.set_offsets(np.column_stack([px[here], py[here]]))
+        dots.set_color(colours[here])
+        a = max(0, i - tail)
+        segs = [np.column_stack([X[a:i + 1, k], Y[a:i + 1, k]]) for k in range(len(uavs))]
+        tails.set_segments([sg[np.isfinite(sg).all(1)] for sg in segs])
+        show = here.sum() <= labels
+        names.set_visible(bool(show))
+        names.set_offsets(np.column_stack([px, py]) + shift)  # NaN: that UAV is not drawn
+        if comm and here.sum() > 1:
+            p = np.column_stack([px[here], py[here]])
+            u, v = np.triu_indices(len(p), 1)
+            near = np.hypot(*(p[u] - p[v]).T) <= comm
+            pts = np.stack([p[u[near]], p[v[near]], np.full((near.sum(), 2), np.nan)], 1)
+            links.set_data(pts[..., 0].ravel(), pts[..., 1].ravel())
+        # copies received since the previous frame, sender -> receiver, by hop
+        now = recv[(recv[:, 0] > t_prev) & (recv[:, 0] <= t)] if len(recv) else recv
+        lines, cs = [], []
+        for _, rx, tx, h in now:
+            a_, b_ = col.get(int(tx)), col.get(int(rx))
+            if a_ is None or b_ is None or not (here[a_] and here[b_]):
+                continue
+            lines.append([(px[a_], py[a_]), (px[b_], py[b_])])
+            cs.append(hop_colours[(max(int(h), 1) - 1) % len(hop_colours)])
+        spread.set_segments(lines)
+        spread.set_color(cs if cs else "k")
+        if targets:
+            pos = [target_position(tg, t, region) for tg in targets]
+            tgt.set_offsets(pos)
+            tgt.set_facecolor(["0.75" if tg["destroyed"] is not None and tg["destroyed"] <= t
+                               else ("tab:red" if tg["detected"] is not None
+                                     and tg["detected"] <= t else "mistyrose")
+                               for tg in targets])
+            tnames.set_offsets(np.asarray(pos) + shift * (1.0, -1.5))
+        canvas.restore_region(background)
+        for artist in moving:
+            ax.draw_artist(artist)
+        canvas.blit(fig.bbox)
+        rgb = Image.frombuffer("RGBA", canvas.get_width_height(),
+                               bytes(canvas.buffer_rgba())).convert("RGB")
+        # the clock by Pillow, in the frame's corner: a text artist would cost more
+        # than everything else of the frame
+        ImageDraw.Draw(rgb).text((4, 2), f"t = {t:.0f} s" + (
+            f"  {len(lines)} copies received" if lines else ""), fill=(0, 0, 0))
+        images.append(rgb.quantize(colors=64, method=Image.Quantize.FASTOCTREE))
+        t_prev = t
+    plt.close(fig)
     dest = Path(out) if out is not None else run.path / "run.gif"
     with tempfile.TemporaryDirectory() as scratch:  # Pillow picks the format by extension
         gif = Path(scratch) / "run.gif"
-        anim.save(gif, writer=PillowWriter(fps=fps), dpi=dpi)
+        images[0].save(gif, save_all=True, append_images=images[1:],
+                       duration=round(1000 / fps), loop=0)
         write_bytes(dest, gif.read_bytes())
-    plt.close(fig)
     return dest
+
+
+def _labels(texts: list[str], px: float, colour: str, ax) -> PathCollection:
+    """One collection of text-shaped paths (``px`` pixels high, in polygons), placed by
+    their offsets in data coordinates: each frame draws it as one artist, much faster
+    than as many text artists."""
+    paths = []
+    for text in texts:
+        tp = TextPath((0.0, 0.0), text, size=px)
+        parts = [MplPath(p) for p in tp.to_polygons(closed_only=True)]
+        paths.append(MplPath.make_compound_path(*parts) if parts
+                     else MplPath(np.zeros((1, 2))))
+    coll = PathCollection(paths, facecolors=colour, edgecolors="none", zorder=4,
+                          offsets=np.full((len(paths), 2), np.nan),
+                          offset_transform=ax.transData)
+    coll.set_transform(IdentityTransform())
+    ax.add_collection(coll, autolim=False)
+    return coll
 
 
 __all__ = ["animate_run", "plot_timeline"]

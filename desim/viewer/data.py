@@ -62,14 +62,29 @@ def _num(v: Any) -> Any:
 
 
 def _length_factor(params: dict[str, Any]) -> float:
+    """Metres per length unit of the scenario file the run's parameters echo."""
+    unit = (params.get("units") or {}).get("length", "m")
+    if unit == "m":
+        return 1.0
     from desim.scenarios.units import LENGTH
 
-    unit = (params.get("units") or {}).get("length", "m")
     return float(LENGTH.get(unit, 1.0))
 
 
-def _ranges(summary: dict[str, Any]) -> dict[str, Any]:
-    """Sensor range and radio range in metres (None when the run has none)."""
+def radio_ranges(summary: dict[str, Any]) -> dict[str, Any]:
+    """Sensor range and radio range of a run, in metres.
+
+    Parameters
+    ----------
+    summary : dict
+        The run's ``summary.json``.
+
+    Returns
+    -------
+    dict
+        ``sensor_range``, ``comm_range`` (None unless the radio is limited) and
+        ``radio_mode``.
+    """
     params = summary.get("parameters") or {}
     scale = _length_factor(params)
     sensor = (params.get("uav") or {}).get("sensor_range")
@@ -135,9 +150,22 @@ def _frames(states: pd.DataFrame | None, max_samples: int) -> tuple[dict[str, An
             "three_d": three_d, "extent": extent, "uavs": len(np.unique(uav))}, notes
 
 
-def _targets(run: Run) -> list[dict[str, Any]]:
-    """The targets the run knows the place of: the instance's (mission runs) or the
-    scenario file's, with their motion and the time each was destroyed."""
+def run_targets(run: Run) -> list[dict[str, Any]]:
+    """The targets whose place the run records, with their motion and fate.
+
+    Parameters
+    ----------
+    run : Run
+
+    Returns
+    -------
+    list of dict
+        One per target of the run's ``instance`` (mission runs) or, for runs of
+        older versions, of the scenario file: ``id``, ``x``, ``y`` (m), ``vx``,
+        ``vy`` (m/s; zero unless its motion is constant), ``motion``,
+        ``requires``, ``destroyed`` and ``detected`` (first detection) times
+        (None when never).
+    """
     summary = run.summary
     params = summary.get("parameters") or {}
     scale = _length_factor(params)
@@ -170,15 +198,44 @@ def _targets(run: Run) -> list[dict[str, Any]]:
     return out
 
 
-def _region(summary: dict[str, Any]) -> list[float] | None:
+def target_position(target: dict[str, Any], t: float,
+                    region: list[float] | None) -> tuple[float, float]:
+    """Where a target of :func:`run_targets` is at ``t``: its constant motion, turned
+    back at the region's edges, stopped once destroyed.
+
+    >>> target_position({"x": 90.0, "y": 0.0, "vx": 10.0, "vy": 0.0, "destroyed": None},
+    ...                 3.0, [100.0, 100.0])
+    (80.0, 0.0)
+    """
+    stop = target["destroyed"]
+    tt = max(0.0, t if stop is None else min(t, stop))
+    x, y = target["x"] + target["vx"] * tt, target["y"] + target["vy"] * tt
+    if region:
+        x, y = _fold(x, region[0]), _fold(y, region[1])
+    return x, y
+
+
+def _fold(v: float, w: float) -> float:
+    p = v % (2 * w)
+    return 2 * w - p if p > w else p
+
+
+def run_region(summary: dict[str, Any]) -> list[float] | None:
+    """The region ``[width, height]`` (m) of a mission run, or None."""
     reg = (summary.get("instance") or {}).get("region")
     if isinstance(reg, list) and len(reg) == 2:
         return [float(reg[0]), float(reg[1])]
     return None
 
 
-def _messages(trace: pd.DataFrame, limit: int) -> tuple[list[dict[str, Any]], list[str]]:
+def floods(trace: pd.DataFrame, limit: int) -> tuple[list[dict[str, Any]], list[str]]:
     """Every flood, hop by hop, from the network rows of the trace.
+
+    Returns one dict per message (its ``msg``, ``origin``, ``mtype``, send time
+    ``t``, ``hmax``, ``hops``, ``reached``, ``accepted``; ``recv`` rows
+    ``[t, uav, sender, hop]``, ``drop`` rows ``[t, uav, sender, hop, reason]``,
+    ``relay`` rows ``[t, uav]``), at most ``limit`` of them, and notes on what
+    was left out.
 
     A copy received with ``hops_left`` has made ``hmax - hops_left`` hops, ``hmax``
     from the origin's ``send`` row (:func:`desim.analysis.message_hmax`); the
@@ -329,7 +386,7 @@ def page_data(run_dir: str | os.PathLike[str], *, max_samples: int = MAX_SAMPLES
                    "scenario with trace.sample_every > 0 to see them; the trace, messages "
                    "and coalitions are shown below.")
     trace = run.trace
-    msgs, more = _messages(trace, max_messages)
+    msgs, more = floods(trace, max_messages)
     notes += more
     rows, more = _trace_rows(trace, max_trace_rows)
     notes += more
@@ -341,8 +398,8 @@ def page_data(run_dir: str | os.PathLike[str], *, max_samples: int = MAX_SAMPLES
         "kind": summary.get("kind"),
         "seed": summary.get("seed"),
         "frames": frames,
-        "targets": _targets(run),
-        "region": _region(summary),
+        "targets": run_targets(run),
+        "region": run_region(summary),
         "near_misses": _near_misses(trace),
         "messages": msgs,
         "coalitions": _coalitions(trace),
@@ -350,8 +407,9 @@ def page_data(run_dir: str | os.PathLike[str], *, max_samples: int = MAX_SAMPLES
         "events": events,
         "notes": notes,
         "missing": missing,
-        **_ranges(summary),
+        **radio_ranges(summary),
     }
 
 
-__all__ = ["MAX_MESSAGES", "MAX_SAMPLES", "MAX_TRACE_ROWS", "page_data"]
+__all__ = ["MAX_MESSAGES", "MAX_SAMPLES", "MAX_TRACE_ROWS", "floods", "page_data",
+           "radio_ranges", "run_region", "run_targets", "target_position"]
