@@ -120,3 +120,23 @@ def test_metric_units():
     assert metric_unit("miss_distance_m") == "m"
     assert metric_unit("efficiency") == "%"
     assert metric_unit("near_misses") == ""
+
+
+def test_plot_dodges_the_hue_lines_and_gives_n(results, tmp_path, monkeypatch):
+    import matplotlib.figure
+
+    from desim.plots.sweeps import plot_sweep
+
+    seen = []
+    save = matplotlib.figure.Figure.savefig
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig",
+                        lambda fig, *a, **k: (seen.append(fig), save(fig, *a, **k))[1])
+    plot_sweep(results, "random_flights.count", "conflicts", hue="avoidance.method",
+               out=tmp_path / "p.png")
+    ax = seen[0].axes[0]
+    xs = [np.asarray(c.lines[0].get_xdata()) for c in ax.containers]  # the errorbar lines
+    assert len(xs) == 2  # one line per method, at counts 4 and 6 but set apart
+    left, right = xs
+    assert np.all(left < right) and np.all(np.abs(left - right) <= 0.3 * 2 + 1e-9)
+    assert np.allclose((left + right) / 2, [4, 6])
+    assert "n = 3 runs per point" in ax.get_title()

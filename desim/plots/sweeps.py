@@ -69,6 +69,31 @@ def grid_ticks(values: Any, max_ticks: int = 12, min_gap: float = 0.04) -> np.nd
     return ticks
 
 
+def dodge(groups: int, gap: float, width: float = 0.3) -> np.ndarray:
+    """Horizontal offsets that set ``groups`` series apart at each x, so that their error
+    bars do not overlap: spread evenly over ``width`` of the smallest ``gap`` between
+    x values, centred on the true x.
+
+    Examples
+    --------
+    >>> dodge(1, 10.0).tolist()
+    [0.0]
+    >>> dodge(3, 10.0).tolist()
+    [-1.0, 0.0, 1.0]
+    """
+    if groups <= 1:
+        return np.zeros(max(groups, 1))
+    step = width * gap / groups
+    return (np.arange(groups) - (groups - 1) / 2.0) * step
+
+
+def _min_gap(values: Any) -> float:
+    v = np.unique(np.asarray(values, dtype=float))
+    if v.size < 2:
+        return max(abs(float(v[0])) if v.size else 1.0, 1.0) * 0.1
+    return float(np.diff(v).min())
+
+
 def plot_sweep(
     folder: str | os.PathLike[str],
     x: str,
@@ -82,6 +107,10 @@ def plot_sweep(
     dpi: int = 100,
 ) -> Path:
     """Draw mean and 95% CI of metric ``y`` against grid key ``x``, one line per ``hue``.
+
+    The ``hue`` lines are dodged (:func:`dodge`) so that their error bars stand
+    apart; the number of runs behind each point is in the title when it is the
+    same for all, else beside each point.
 
     Parameters
     ----------
@@ -136,19 +165,32 @@ def plot_sweep(
     fig, ax = plt.subplots(figsize=(width / dpi, height / dpi), dpi=dpi)
     series = [(None, agg)] if hue is None else list(agg.groupby(hue, sort=True))
     categorical = not pd.api.types.is_numeric_dtype(df[x]) or pd.api.types.is_bool_dtype(df[x])
-    for value, g in series:
+    cats = sorted(df[x].astype(str).unique()) if categorical else []
+    offsets = dodge(len(series), 1.0 if categorical else _min_gap(df[x].unique()))
+    counts = agg["n_runs"].to_numpy()
+    same_n = len(np.unique(counts)) <= 1
+    for (value, g), shift in zip(series, offsets, strict=True):
         g = g.sort_values(x)
-        xs = g[x].astype(str) if categorical else g[x]
+        at = (g[x].astype(str).map(cats.index) if categorical else g[x]).to_numpy(float)
         label = None if hue is None else f"{value}"
-        ax.errorbar(xs, g[f"{y}_mean"], yerr=g[f"{y}_ci95"].fillna(0.0), marker="o",
-                    capsize=4, lw=1.2, label=label)
+        bars = ax.errorbar(at + shift, g[f"{y}_mean"], yerr=g[f"{y}_ci95"].fillna(0.0),
+                           marker="o", capsize=4, lw=1.2, label=label)
+        if not same_n:  # each point's n beside it, in its line's colour
+            for xv, yv, n in zip(at + shift, g[f"{y}_mean"], g["n_runs"], strict=True):
+                if np.isfinite(yv):
+                    ax.annotate(f"n={n}", (xv, yv), xytext=(4, 4), textcoords="offset points",
+                                fontsize=7, color=bars[0].get_color())
+    if categorical:
+        ax.set_xticks(range(len(cats)))
+        ax.set_xticklabels(cats)
     ticks = None if categorical else grid_ticks(df[x].unique())
     if ticks is not None:
         ax.set_xticks(ticks)
     ax.set_xlabel(_label(x, units.get(x, "")))
     ax.set_ylabel(_label(y, metric_unit(y)))
     fixed = "".join(f", {k} = {v}" for k, v in (where or {}).items())
-    ax.set_title(f"{df.attrs['sweep']}: {y}, mean ± 95% CI{fixed}", fontsize=10)
+    n_text = f", n = {counts[0]} runs per point" if same_n and len(counts) else ""
+    ax.set_title(f"{df.attrs['sweep']}: {y}, mean ± 95% CI{fixed}{n_text}", fontsize=10)
     if hue is not None:
         ax.legend(title=_label(hue, units.get(hue, "")), fontsize=8)
     ax.grid(True, lw=0.3)
