@@ -217,3 +217,27 @@ def test_page_in_chromium_plays_and_replays_a_flood(mission, tmp_path):
             assert errors == []
         finally:
             browser.close()
+
+
+def test_a_large_run_plays_in_chromium(tmp_path):
+    sync_playwright = _browser()
+    out = write_page(big_run(tmp_path / "big", n=200, seconds=3000), tmp_path / "big.html")
+    with sync_playwright() as p:
+        browser, page, errors = _open(p, out)
+        try:
+            assert "downsampled" in page.inner_text("#notes")
+            before = page.evaluate("desimViewer.uavPositions()")
+            assert len(before) == 200
+            page.evaluate("desimViewer.setPlaying(true)")
+            page.wait_for_function("desimViewer.state.fps !== null", timeout=30_000)
+            page.wait_for_timeout(1500)
+            fps = page.evaluate("desimViewer.state.fps")
+            page.evaluate("desimViewer.setPlaying(false)")
+            after = page.evaluate("desimViewer.uavPositions()")
+            assert len(after) == 200 and after != before
+            # headless Chromium on a shared machine: well below a desktop's rate, but
+            # a page that re-plotted everything per frame would not reach this
+            assert fps >= 5, f"{fps:.1f} frames/s"
+            assert errors == []
+        finally:
+            browser.close()

@@ -16,8 +16,8 @@
     failed: "diamond-open", not_invariant: "star-open",
   };
   const TAIL = 10;       // samples of track behind each UAV
-  const GL_FROM = 50;    // UAVs in a frame beyond which the map draws with WebGL
-  const MAX_LABELS = 60; // UAVs in a frame beyond which their ids are only in the hover text
+  const GL_FROM = 1000;  // UAVs in a frame beyond which the map draws with WebGL
+  const MAX_LABELS = 60; // UAVs in a frame (the most of any) beyond which ids are only hovered
   const MAX_LINKS = 400; // UAVs beyond which radio links are not drawn
 
   function unpack(b64, Type) {
@@ -81,8 +81,8 @@
   const GL = most > GL_FROM;
   const DYN = GL ? "scattergl" : "scatter";
   if (R && nF) {
-    if (most > 60) D.notes.push(`up to ${most} UAVs in a frame: ids are drawn for at most 60 ` +
-      "(hover over a UAV for its id)");
+    if (most > MAX_LABELS) D.notes.push(`up to ${most} UAVs in a frame: ids are not drawn ` +
+      `beyond ${MAX_LABELS} (hover over a UAV for its id)`);
     if (D.comm_range && most > 400) D.notes.push("radio links are drawn for at most 400 UAVs");
   }
   for (const n of D.notes) {
@@ -157,7 +157,8 @@
     glyph.cmin = ext[4]; glyph.cmax = ext[5]; glyph.colorscale = "Viridis";
     glyph.colorbar = { title: { text: "altitude (m)" }, len: 0.6, thickness: 12 };
   }
-  data[I.uavs] = { type: DYN, mode: "markers+text", name: "UAVs", x: [], y: [],
+  data[I.uavs] = { type: DYN, mode: most <= MAX_LABELS ? "markers+text" : "markers",
+    name: "UAVs", x: [], y: [],
     text: [], textposition: "top right", textfont: { size: 9 }, marker: glyph,
     customdata: [], hovertext: [], hoverinfo: "text" };
   data[I.drops] = { type: DYN, mode: "markers", name: "drops", x: [], y: [],
@@ -214,7 +215,6 @@
   for (let h = 0; h < maxHop; h++) DYNAMIC.push(I.hop0 + h);
   function drawMap() {
     const f = state.frame, t = state.t;
-    const labels = nF && off[f + 1] - off[f] <= MAX_LABELS;
     const G = {};
     for (const k of DYNAMIC) G[k] = {};
     // UAVs and tails
@@ -225,7 +225,7 @@
         ux.push(R.x[i]); uy.push(R.y[i]); ua.push(R.angle[i]);
         const mode = modeNames[R.mode[i]];
         uc.push(threeD ? R.z[i] : (MODE_COLOURS[mode] || "#000"));
-        ut.push(labels ? String(R.uav[i]) : ""); ud.push(R.uav[i]);
+        ut.push(String(R.uav[i])); ud.push(R.uav[i]);
         uh.push(`U${R.uav[i]} ${mode}` + (threeD ? ` z=${R.z[i].toFixed(1)} m` : ""));
         let j = i, k = 0;
         tx.push(R.x[i]); ty.push(R.y[i]);
@@ -233,7 +233,8 @@
         tx.push(null); ty.push(null);
       }
     }
-    G[I.uavs].x = ux; G[I.uavs].y = uy; G[I.uavs].text = ut; G[I.uavs].customdata = ud;
+    G[I.uavs].x = ux; G[I.uavs].y = uy; G[I.uavs].customdata = ud;
+    if (most <= MAX_LABELS) G[I.uavs].text = ut; // else the trace draws no text at all
     G[I.uavs].hovertext = uh;
     G[I.uavs].marker = { angle: ua, color: uc };
     G[I.tails].x = tx; G[I.tails].y = ty;
@@ -302,21 +303,38 @@
     for (let h = 0; h < maxHop; h++) { G[I.hop0 + h].x = hx[h]; G[I.hop0 + h].y = hy[h]; }
     G[I.drops].x = dx; G[I.drops].y = dy; G[I.drops].hovertext = dh;
     G[I.drops].marker = { symbol: ds };
-    // WebGL: one restyle of the moving traces (their buffers are replaced, nothing else
-    // is drawn again); an undefined entry leaves that trace's attribute as it is
-    const upd = {};
-    if (GL)
-    DYNAMIC.forEach((k, n) => {
+    // only the traces whose data differ from what was last sent
+    const changed = DYNAMIC.filter((k) => !same(sent.get(k), G[k]));
+    if (!changed.length) return;
+    for (const k of changed) sent.set(k, G[k]);
+    if (GL) {
+      // WebGL: one restyle of those traces (their buffers are replaced, nothing else is
+      // drawn again); an undefined entry leaves that trace's attribute as it is
+      const upd = {};
+      changed.forEach((k, n) => {
         for (const [attr, v] of Object.entries(flat(G[k]))) {
-          if (!upd[attr]) upd[attr] = new Array(DYNAMIC.length).fill(undefined);
+          if (!upd[attr]) upd[attr] = new Array(changed.length).fill(undefined);
           upd[attr][n] = v;
         }
       });
-    if (GL) Plotly.restyle(mapDiv, upd, DYNAMIC);
-    else { // SVG: the animation path redraws only these traces' points
-      Plotly.animate(mapDiv, { data: DYNAMIC.map((k) => G[k]), traces: DYNAMIC },
+      Plotly.restyle(mapDiv, upd, changed);
+    } else { // SVG: the animation path redraws only those traces' points
+      Plotly.animate(mapDiv, { data: changed.map((k) => G[k]), traces: changed },
         { transition: { duration: 0 }, frame: { duration: 0, redraw: false }, mode: "immediate" });
     }
+  }
+  const sent = new Map();
+  function same(a, b) { // equal update objects: the same keys, arrays equal element by element
+    if (a === b) return true;
+    if (!a || !b || typeof a !== "object" || typeof b !== "object") return false;
+    if (Array.isArray(a) !== Array.isArray(b)) return false;
+    if (Array.isArray(a)) {
+      if (a.length !== b.length) return false;
+      for (let i = 0; i < a.length; i++) if (a[i] !== b[i] && !same(a[i], b[i])) return false;
+      return true;
+    }
+    const ka = Object.keys(a), kb = Object.keys(b);
+    return ka.length === kb.length && ka.every((k) => same(a[k], b[k]));
   }
   function flat(obj, prefix = "", out = {}) {
     for (const [k, v] of Object.entries(obj)) {
