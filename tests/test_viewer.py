@@ -211,6 +211,24 @@ def test_page_in_chromium_plays_and_replays_a_flood(mission, tmp_path):
             assert len(drawn) >= depth[msg] and all(k > 0 for k in drawn[:depth[msg]])
             table = page.inner_text("#table-info")
             assert f"of message #{msg}" in table
+            # clicking a coalition lane replays its request; clicking a UAV selects it
+            co = page.evaluate("desimViewer.data.coalitions")
+            lane = next(k for k, c in enumerate(co) if c["msg"] >= 0 and c["msg"] != msg)
+            page.evaluate(f"""document.getElementById('timeline').emit('plotly_click',
+                {{points: [{{customdata: {lane}, x: 0}}]}})""")
+            assert page.evaluate("desimViewer.state.msg") == co[lane]["msg"]
+            assert f"message #{co[lane]['msg']} " in page.inner_text("#msg-info")
+            page.click("#clear")
+            uav = int(later[0][0])
+            page.evaluate(f"""() => {{ const I = desimViewer.traces;
+                document.getElementById('map').emit('plotly_click',
+                    {{points: [{{curveNumber: I.uavs, customdata: {uav}}}]}}); }}""")
+            assert f"selected UAV {uav}" in page.inner_text("#sel-info")
+            assert f"of UAV {uav};" in page.inner_text("#table-info")
+            ring = page.evaluate("""() => { const I = desimViewer.traces;
+                return document.getElementById('map').data[I.circles].x
+                    .filter((v) => v !== null).length; }""")
+            assert ring == 2 * 49  # the sensor circle and the radio circle
             shot = tmp_path / "viewer.png"
             page.screenshot(path=str(shot))
             assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
