@@ -90,6 +90,11 @@ def test_page_carries_every_sample_and_each_flood_as_deliveries_counts_it(missio
         assert m["hops"] == (int(d["hop"].max()) if len(d) else 0)
         assert m["reached"] == len(d)
         assert m["accepted"] == int(d["accepted"].sum())
+        rows = r.trace[(r.trace["msg"] == m["msg"]) & (r.trace["kind"] == "drop")]
+        assert sorted(e[4] for e in m["drop"]) == sorted(
+            json.loads(x)["reason"] for x in rows["data"])
+        hmax = m["hmax"]  # a dropped copy with hops_left had made hmax - hops_left hops
+        assert [e[3] for e in m["drop"]] == (hmax - rows["hops_left"]).tolist()
     assert data["coalitions"] and all(c["request_t"] is not None or c["alone"]
                                       for c in data["coalitions"])
     assert len(data["trace"]["t"]) == len(r.trace)
@@ -232,6 +237,27 @@ def test_page_in_chromium_plays_and_replays_a_flood(mission, tmp_path):
             shot = tmp_path / "viewer.png"
             page.screenshot(path=str(shot))
             assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+            assert errors == []
+        finally:
+            browser.close()
+
+
+def test_a_page_without_samples_says_so_in_chromium(tmp_path):
+    sync_playwright = _browser()
+    tr = Trace()
+    tr.event(0.0, "spawn", uav=1)
+    tr.event(5.0, "mission_end")
+    folder = Run({"seed": 1, "parameters": {"trace": {"sample_every": 0.0}}},
+                 tr.to_arrow(), None).write(tmp_path / "r")
+    out = write_page(folder, tmp_path / "v.html")
+    with sync_playwright() as p:
+        browser, page, errors = _open(p, out)
+        try:
+            assert "sampled no UAV states" in page.inner_text("#missing")
+            assert page.evaluate("desimViewer.uavPositions()") == []
+            page.keyboard.press("ArrowRight")  # steps through the event times instead
+            assert page.evaluate("desimViewer.state.t") == 5.0
+            assert "2 trace rows of the run" in page.inner_text("#table-info")
             assert errors == []
         finally:
             browser.close()

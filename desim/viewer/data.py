@@ -269,7 +269,7 @@ def floods(trace: pd.DataFrame, limit: int) -> tuple[list[dict[str, Any]], list[
         if kind == "recv":
             ent["recv"].append([round(float(t), 4), int(u), int(o), int(h)])
         elif kind == "drop":
-            ent["drop"].append([round(float(t), 4), int(u), int(o), int(h) + 1, why])
+            ent["drop"].append([round(float(t), 4), int(u), int(o), int(h), why])
         elif kind == "relay":
             ent["relay"].append([round(float(t), 4), int(u)])
     out = []
