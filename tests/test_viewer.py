@@ -167,7 +167,7 @@ def _browser():
 
 def _open(p, page_file: Path):
     browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-    page = browser.new_page(viewport={"width": 1300, "height": 1000})
+    page = browser.new_page(viewport={"width": 1240, "height": 980})
     errors: list[str] = []
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: errors.append(str(e)))
@@ -214,6 +214,17 @@ def test_page_in_chromium_plays_and_replays_a_flood(mission, tmp_path):
                 const d = document.getElementById('map').data;
                 return d.slice(I.hop0).map((tr) => tr.x.filter((v) => v !== null).length); }""")
             assert len(drawn) >= depth[msg] and all(k > 0 for k in drawn[:depth[msg]])
+            # the picture of the docs (DESIM_VIEWER_SCREENSHOT=docs/figures/viewer.png
+            # writes it there, in 64 colours)
+            shot = tmp_path / "viewer.png"
+            page.screenshot(path=str(shot))
+            assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+            if os.environ.get("DESIM_VIEWER_SCREENSHOT"):
+                from PIL import Image
+
+                with Image.open(shot) as im:
+                    im.convert("RGB").quantize(colors=64).save(
+                        os.environ["DESIM_VIEWER_SCREENSHOT"], optimize=True)
             table = page.inner_text("#table-info")
             assert f"of message #{msg}" in table
             # clicking a coalition lane replays its request; clicking a UAV selects it
@@ -234,9 +245,6 @@ def test_page_in_chromium_plays_and_replays_a_flood(mission, tmp_path):
                 return document.getElementById('map').data[I.circles].x
                     .filter((v) => v !== null).length; }""")
             assert ring == 2 * 49  # the sensor circle and the radio circle
-            shot = tmp_path / "viewer.png"
-            page.screenshot(path=str(shot))
-            assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
             assert errors == []
         finally:
             browser.close()
