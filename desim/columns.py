@@ -47,13 +47,18 @@ def arrow_array(values: Sequence[Any] | np.ndarray, type: pa.DataType) -> pa.Arr
     """
     n = len(values)
     if type == pa.string():
-        encoded = [s.encode("utf-8") for s in values]
-        lengths = np.fromiter(map(len, encoded), dtype=np.int64, count=n)
-        if int(lengths.sum()) <= _STRING_BYTES:
+        text = "".join(values)
+        data = text.encode("utf-8")
+        if len(data) == len(text):  # all ASCII: a value's bytes are its characters
+            lengths = np.fromiter(map(len, values), dtype=np.int64, count=n)
+        else:
+            encoded = [s.encode("utf-8") for s in values]
+            lengths = np.fromiter(map(len, encoded), dtype=np.int64, count=n)
+        if len(data) <= _STRING_BYTES:
             offsets = np.zeros(n + 1, dtype=np.int32)
             np.cumsum(lengths, out=offsets[1:])
             return pa.Array.from_buffers(pa.string(), n, [None, pa.py_buffer(offsets),
-                                                          pa.py_buffer(b"".join(encoded))])
+                                                          pa.py_buffer(data)])
     elif type == pa.bool_():
         bits = np.packbits(np.asarray(values, dtype=np.bool_), bitorder="little")
         return pa.Array.from_buffers(type, n, [None, pa.py_buffer(bits)])
