@@ -29,7 +29,7 @@ import numpy as np
 import simpy
 
 from desim.network.faults import Faults
-from desim.network.links import stays_in_range, within
+from desim.network.links import link_key, stays_in_range, within
 from desim.network.neighbours import NeighbourIndex
 from desim.network.timing import exact_delay
 from desim.trace import encode
@@ -119,6 +119,11 @@ class Channel:
     on_receive : callable, optional
         ``on_receive(reception)`` with a :class:`Reception`, once per delivery
         batch that reached anyone; set by :class:`~desim.network.flooding.Flooding`.
+    link : desim.network.pathloss.UnitDisk or LogDistance, optional
+        Link model (default: unit disk of ``comm_range``). With another model,
+        ``comm_range`` is ignored: the model's :attr:`range` is the range of the
+        invariance prediction, its :attr:`reach` that of the neighbour queries,
+        and a copy is received when the model decodes it.
     """
 
     def __init__(
@@ -131,7 +136,10 @@ class Channel:
         faults: Faults,
         trace: Any = None,
         on_receive: Callable[[Reception], None] | None = None,
+        link: Any = None,
     ) -> None:
+        if link is not None and mode == "limited":
+            comm_range = link.range
         if mode not in MODES:
             raise ValueError(f"network mode must be one of {MODES}, got {mode!r}")
         comm_range = float(comm_range)
@@ -145,7 +153,10 @@ class Channel:
         self.faults = faults
         self.trace = trace
         self.on_receive = on_receive
-        self.index = NeighbourIndex(fleet, comm_range) if self.limited else None
+        #: Link model, or None for the unit disk of ``comm_range``.
+        self.link = link if link is not None and link.name != "unit_disk" else None
+        reach = self.link.reach if self.link is not None else comm_range
+        self.index = NeighbourIndex(fleet, reach) if self.limited else None
         self._due: dict[float, list[Wave]] = {}
         #: Counters: transmissions, transmissions by a message's origin, copies
         #: delivered, copies dropped, and drops by reason (kept with or without a trace).
@@ -236,9 +247,19 @@ class Channel:
         ``hops_left`` (for the trace). A failed transmitter sends nothing
         (``drop``, reason ``failed``); the others are traced as ``send``.
         """
-        env, f, tr = self.env, self.fleet, self.trace
-        t = env.now
+        t = self.env.now
         at = np.asarray(slots, dtype=np.int64)
+        keep, uids = self._log_sends(at, copies, t)
+        if not keep:
+            return
+        self.n_sent += len(keep)
+        senders = at if len(keep) == len(at) else at[keep]
+        self._launch(keep, senders, uids, copies, t_arrivals, t)
+
+    def _log_sends(self, at: np.ndarray, copies: Sequence[Any], t: float
+                   ) -> tuple[list[int], list[int]]:
+        """Trace ``send`` (or ``drop``, ``failed``) per transmission; the indices that go out."""
+        f, tr = self.fleet, self.trace
         uids = f.ids[at].tolist()
         failed = f.failed[at].tolist()
         keep = []
@@ -259,10 +280,12 @@ class Channel:
                  "{}"))
         if tr is not None:
             tr.extend(rows)
-        if not keep:
-            return
-        self.n_sent += len(keep)
-        senders = at if len(keep) == len(at) else at[keep]
+        return keep, uids
+
+    def _launch(self, keep: list[int], senders: np.ndarray, uids: list[int],
+                copies: Sequence[Any], t_arrivals: Sequence[float], t: float) -> None:
+        """Queue the copies of the transmissions ``keep`` for their arrival times."""
+        f = self.fleet
         nbrs, bounds = self.neighbours_many(senders, t)
         counts = np.diff(bounds)
         heard = counts > 0
@@ -330,7 +353,10 @@ class Channel:
         if self.limited:
             d = f.positions_at(t, slots) - f.positions_at(t, sender_slots)
             d2 = np.einsum("ij,ij->i", d, d)
-            cand &= within(d2, self.comm_range)
+            if self.link is None:
+                cand &= within(d2, self.comm_range)
+            else:
+                cand &= self.link.decodable(d2, link_key(ids, f.ids[sender_slots]))
         status[cand] = _OK
         if self.faults.loss > 0.0:
             idx = np.flatnonzero(cand)

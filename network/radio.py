@@ -74,8 +74,23 @@ class Radio:
         ``invariance_violation`` events.
     trace_copies : bool
         False: leave out the rows written per copy (``send``, ``recv``,
-        ``relay``, ``drop``) and keep ``failure`` and ``invariance_violation``;
-        :meth:`stats` and :meth:`drops` count the copies either way.
+        ``relay``, ``drop``, and the MAC's ``transmit``, ``backoff``,
+        ``collision``, ``capture``) and keep ``failure`` and
+        ``invariance_violation``; :meth:`stats` and :meth:`drops` count the
+        copies either way.
+    link : desim.network.pathloss.UnitDisk or LogDistance, optional
+        Link model (default: the unit disk of ``comm_range``); with a model,
+        ``comm_range`` is the model's :attr:`range` (:mod:`desim.network.pathloss`).
+    access : desim.network.mac.Csma or desim.network.mac.Aloha, optional
+        Channel access; ``None`` is the thesis' fixed hop delay. With one, copies
+        take the time the frames' contention gives (:mod:`desim.network.contention`)
+        and ``hop_delay`` only sets the protocol's deadlines.
+    bitrate : float, bit/s
+        Channel bit rate (with ``access``).
+    capture_db : float, dB
+        Capture threshold (with ``access`` and a power-based link model).
+    mac_seed : None, int or numpy.random.Generator
+        The MAC's random stream (with ``access``).
     """
 
     def __init__(
@@ -92,6 +107,11 @@ class Radio:
         seed: SeedLike = None,
         trace: Any = None,
         trace_copies: bool = True,
+        link: Any = None,
+        access: Any = None,
+        bitrate: float = 1e6,
+        capture_db: float = 10.0,
+        mac_seed: SeedLike = None,
     ) -> None:
         self.env = env
         self.fleet = fleet
@@ -99,9 +119,17 @@ class Radio:
         self.trace = trace
         self.faults = Faults(env, fleet, loss=loss, failures=failures, seed=seed, trace=trace)
         copies = trace if trace_copies else None
-        self.channel = Channel(env, fleet, comm_range=comm_range, mode=mode, faults=self.faults,
-                               trace=copies)
-        self.graph = DynamicGraph(fleet, comm_range=comm_range, mode=mode)
+        if access is None:
+            self.channel = Channel(env, fleet, comm_range=comm_range, mode=mode,
+                                   faults=self.faults, trace=copies, link=link)
+        else:
+            from desim.network.contention import ContentionChannel
+
+            self.channel = ContentionChannel(
+                env, fleet, comm_range=comm_range, mode=mode, faults=self.faults,
+                trace=copies, link=link, access=access, bitrate=bitrate,
+                capture_db=capture_db, seed=mac_seed)
+        self.graph = DynamicGraph(fleet, comm_range=self.channel.comm_range, mode=mode)
         self.monitor = InvarianceMonitor(env, graph=self.graph, trace=trace)
         self.log = RelayLog(env)
         self.flooding = Flooding(env, self.channel, hmax=hmax, hop_delay=hop_delay, log=self.log,
@@ -240,6 +268,17 @@ class Radio:
             "link_changes": self.graph.n_changes,
             "violations": len(self.monitor.violations),
         }
+
+    def mac_stats(self) -> dict[str, float]:
+        """Counters of a contending MAC (empty with the fixed hop delay): frames on
+        the air, backoffs drawn, carrier sensed busy, copies lost to collisions,
+        copies that captured, total airtime (s)."""
+        c = self.channel
+        if not hasattr(c, "n_frames"):
+            return {}
+        return {"frames": c.n_frames, "backoffs": c.n_backoffs, "busy": c.n_busy,
+                "collisions": c.n_collisions, "captures": c.n_captures,
+                "airtime_s": c.airtime}
 
 
 __all__ = ["Radio"]

@@ -1,0 +1,355 @@
+"""A shared channel: frames with airtime, channel access, collisions and capture.
+
+With ``network.mac = "csma"`` or ``"aloha"`` the radio replaces the fixed hop
+delay of :class:`~desim.network.channel.Channel` by this channel. A
+transmission (``send``) is queued as a *frame* at its sender; the access
+strategy (:mod:`desim.network.mac`) decides when it goes on the air
+(``transmit`` row); it occupies the channel for its airtime
+``8 * frame_bytes / bitrate`` s; at its end every UAV within the link model's
+reach is considered a receiver, in ascending fleet-slot order, and
+receives the copy unless, in this order,
+
+1. it is not flying or has failed (``drop``, ``failed``);
+2. the link model does not decode it alone (``drop``, ``out_of_range``, with
+   ``data.distance``);
+3. it was itself transmitting during any part of the frame (``drop``,
+   ``transmitting``: the radio is half duplex);
+4. another frame overlapped it in time and
+   - (unit disk) that frame's sender is within range of the receiver: the
+     copy collides (``collision`` row; both frames are lost there, each at its
+     own end);
+   - (log distance) with ``S`` the copy's power and ``I`` the summed power of
+     every overlapping frame at the receiver (the same frozen shadowing), the
+     ``SINR = S / (N0 + I)``: if any overlapping frame is audible on its own
+     there (its SNR clears ``snr_threshold_db``) the copy survives only if
+     ``SINR >= capture_db`` (``capture`` row, then ``recv``); otherwise it
+     survives if ``SINR >= snr_threshold_db``; a copy that does not survive
+     is a ``collision``;
+5. the loss draw drops it (``drop``, ``lost``).
+
+Positions are those at the frame's end (UAVs move millimetres during an
+airtime of milliseconds). The hop delay is whatever these events give:
+backoff, queueing behind the node's earlier frames, airtime. The protocol's
+``hop_delay`` still sets its deadlines (go-ahead times); a copy arriving after
+its go-ahead time is stale (:mod:`desim.network.flooding`).
+
+Every draw (backoff slots) comes from the generator given, the radio's MAC
+stream derived from the run seed; events are taken in SimPy's order, so the
+same seed gives a byte-identical trace. Frame times are whole nanoseconds.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import simpy
+
+from desim.network.channel import _REASON_JSON, Channel, Reception
+from desim.network.faults import Faults, SeedLike, as_generator
+from desim.network.links import link_key, within
+from desim.network.mac import Aloha, Csma, frame_bytes
+from desim.network.pathloss import dbm_to_mw, mw_to_db
+from desim.network.timing import call_at
+from desim.trace import encode
+
+_NS = 1_000_000_000
+_OK, _FAILED, _OUT, _LOST, _HALF, _COLLIDED = 0, 1, 2, 3, 4, 5
+_REASONS = {_FAILED: "failed", _OUT: "out_of_range", _LOST: "lost", _HALF: "transmitting"}
+_HALF_JSON = encode({"reason": "transmitting"})
+
+
+def _ns(t: float) -> int:
+    return round(t * _NS)
+
+
+class Frame:
+    """One copy on its way through the MAC: queued, then on the air ``[start, end)`` ns."""
+
+    __slots__ = ("copy", "end", "nbytes", "overlaps", "slot", "start", "uid")
+
+    def __init__(self, copy: Any, slot: int, uid: int, nbytes: int) -> None:
+        self.copy = copy
+        self.slot = slot
+        self.uid = uid
+        self.nbytes = nbytes
+        self.start = -1
+        self.end = -1
+        #: Frames on the air during part of this one.
+        self.overlaps: list[Frame] = []
+
+
+class ContentionChannel(Channel):
+    """Broadcast channel with airtime, channel access and collisions (module notes).
+
+    Parameters
+    ----------
+    env, fleet, comm_range, mode, faults, trace, link
+        As for :class:`~desim.network.channel.Channel`.
+    access : desim.network.mac.Csma or desim.network.mac.Aloha
+    bitrate : float, bit/s
+    capture_db : float, dB
+        SINR at which a copy survives an audible overlapping frame (log distance only).
+    seed : None, int or numpy.random.Generator
+        The MAC's random stream (backoff draws).
+    """
+
+    def __init__(self, env: simpy.Environment, fleet: Any, *, comm_range: float,
+                 mode: str = "limited", faults: Faults, access: Csma | Aloha,
+                 bitrate: float, capture_db: float = 10.0, seed: SeedLike = None,
+                 trace: Any = None, link: Any = None) -> None:
+        super().__init__(env, fleet, comm_range=comm_range, mode=mode, faults=faults,
+                         trace=trace, link=link)
+        if not (np.isfinite(bitrate) and bitrate > 0):
+            raise ValueError(f"bitrate must be > 0 bit/s, got {bitrate}")
+        self.access = access
+        self.bitrate = float(bitrate)
+        self.capture_db = float(capture_db)
+        self.rng = as_generator(seed)
+        self._slot_ns = max(1, _ns(access.slot))
+        self._queues: dict[int, deque[Frame]] = {}
+        self._cw: dict[int, int] = {}
+        self._on_air: list[Frame] = []
+        #: Counters: frames put on the air, backoffs drawn, carrier sensed busy,
+        #: copies lost to collisions, copies that captured, airtime, s.
+        self.n_frames = 0
+        self.n_backoffs = 0
+        self.n_busy = 0
+        self.n_collisions = 0
+        self.n_captures = 0
+        self.airtime = 0.0
+
+    # -- queueing --------------------------------------------------------------
+    def transmit_many(
+        self, slots: Sequence[int], copies: Sequence[Any], t_arrivals: Sequence[float]
+    ) -> None:
+        """Queue ``copies[k]`` at ``slots[k]`` (``t_arrivals`` is not used: the MAC decides)."""
+        t = self.env.now
+        at = np.asarray(slots, dtype=np.int64)
+        keep, uids = self._log_sends(at, copies, t)
+        self.n_sent += len(keep)
+        for k in keep:
+            slot = int(at[k])
+            q = self._queues.get(slot)
+            if q is None:
+                q = self._queues[slot] = deque()
+            q.append(Frame(copies[k], slot, uids[k], frame_bytes(copies[k])))
+            if len(q) == 1:
+                self._begin(slot)
+
+    def _now_ns(self) -> int:
+        return _ns(self.env.now)
+
+    def _at(self, t_ns: int, fn: Any, slot: int) -> None:
+        call_at(self.env, max(t_ns / _NS, self.env.now), lambda _ev: fn(slot))
+
+    def _row(self, kind: str, fr: Frame, data: str, t: float | None = None) -> None:
+        if self.trace is not None:
+            c = fr.copy
+            self.trace.extend([(float(self.env.now if t is None else t), kind, fr.uid, -1, -1,
+                                int(c.msg), int(c.origin), c.mtype, int(c.hops_left), data)])
+
+    def _begin(self, slot: int) -> None:
+        """Start the access procedure for the frame at the head of ``slot``'s queue."""
+        acc = self.access
+        if isinstance(acc, Csma):
+            self._cw[slot] = acc.cw
+            self._backoff(slot, busy=False)
+        elif acc.slotted:
+            now = self._now_ns()
+            self._at(-(-now // self._slot_ns) * self._slot_ns, self._start, slot)
+        else:
+            self._start(slot)
+
+    def _backoff(self, slot: int, *, busy: bool) -> None:
+        cw = self._cw[slot]
+        k = int(self.rng.integers(cw))
+        self.n_backoffs += 1
+        self._row("backoff", self._queues[slot][0],
+                  encode({"slots": k, "cw": cw, "busy": busy}))
+        self._at(self._now_ns() + k * self._slot_ns, self._sense, slot)
+
+    def _sense(self, slot: int) -> None:
+        if not self._sender_ok(slot):
+            return
+        now = self._now_ns()
+        air = [g for g in self._on_air if g.start < now < g.end and g.slot != slot]
+        if air:
+            if self.limited:
+                f = self.fleet
+                d = f.positions_at(self.env.now, np.array([g.slot for g in air])) - \
+                    f.positions_at(self.env.now, slot)
+                busy = bool(within(np.einsum("ij,ij->i", d, d), self.comm_range).any())
+            else:
+                busy = True
+            if busy:
+                self.n_busy += 1
+                self._cw[slot] = self.access.widen(self._cw[slot])
+                self._backoff(slot, busy=True)
+                return
+        self._start(slot)
+
+    def _sender_ok(self, slot: int) -> bool:
+        """Whether the head frame's sender can still send; if not, drop its queue."""
+        f = self.fleet
+        q = self._queues[slot]
+        fr = q[0]
+        if f.alive[slot] and f.ids[slot] == fr.uid and not f.failed[slot]:
+            return True
+        for g in q:
+            self.n_dropped += 1
+            self.drops["failed"] += 1
+            self._row("drop", g, _REASON_JSON[1])
+        del self._queues[slot]
+        return False
+
+    def _start(self, slot: int) -> None:
+        if not self._sender_ok(slot):
+            return
+        fr = self._queues[slot][0]
+        now = self._now_ns()
+        fr.start = now
+        fr.end = now + max(1, round(8 * fr.nbytes / self.bitrate * _NS))
+        on_air = [g for g in self._on_air if g.end > now]
+        for g in on_air:
+            g.overlaps.append(fr)
+            fr.overlaps.append(g)
+        on_air.append(fr)
+        self._on_air = on_air
+        self.n_frames += 1
+        self.airtime += (fr.end - fr.start) / _NS
+        self._row("transmit", fr, encode({"end": fr.end / _NS, "bytes": fr.nbytes}))
+        call_at(self.env, max(fr.end / _NS, self.env.now), lambda _ev: self._end(fr))
+
+    def _end(self, fr: Frame) -> None:
+        self._on_air = [g for g in self._on_air if g is not fr]
+        q = self._queues[fr.slot]
+        q.popleft()
+        self._receive(fr)
+        fr.overlaps = []
+        if q:
+            self._begin(fr.slot)
+        else:
+            del self._queues[fr.slot]
+
+    # -- reception --------------------------------------------------------------
+    def _receive(self, fr: Frame) -> None:
+        t = self.env.now
+        f = self.fleet
+        s = fr.slot
+        nbrs, _bounds = self.neighbours_many(np.array([s]), t)
+        n = len(nbrs)
+        if n == 0:
+            return
+        ids = f.ids[nbrs]
+        s_ok = bool(f.alive[s]) and int(f.ids[s]) == fr.uid
+        present = f.alive[nbrs] & s_ok
+        failed = present & f.failed[nbrs]
+        status = np.full(n, _OUT, dtype=np.int8)
+        status[failed] = _FAILED
+        cand = present & ~failed
+        link = self.link
+        d2 = None
+        keys = link_key(ids, np.full(n, fr.uid, dtype=np.int64))
+        if self.limited:
+            d = f.positions_at(t, nbrs) - f.positions_at(t, s)
+            d2 = np.einsum("ij,ij->i", d, d)
+            cand &= within(d2, self.comm_range) if link is None else link.decodable(d2, keys)
+        status[cand] = _OK
+        captured = np.zeros(n, dtype=bool)
+        sinr = None
+        if fr.overlaps and cand.any():
+            g_slots = np.array([g.slot for g in fr.overlaps], dtype=np.int64)
+            half = cand & np.isin(nbrs, g_slots)
+            status[half] = _HALF
+            cand &= ~half
+            if cand.any():
+                collided, captured, sinr = self._interference(fr, nbrs, ids, d2, keys, cand,
+                                                              g_slots)
+                status[collided] = _COLLIDED
+                cand &= ~collided
+        if self.faults.loss > 0.0:
+            idx = np.flatnonzero(cand)
+            status[idx[self.faults.lost(len(idx))]] = _LOST
+        ok = status == _OK
+        n_ok = int(np.count_nonzero(ok))
+        n_col = int(np.count_nonzero(status == _COLLIDED))
+        captured &= ok
+        self.n_received += n_ok
+        self.n_collisions += n_col
+        self.n_captures += int(np.count_nonzero(captured))
+        self.n_dropped += n - n_ok - n_col
+        for code in np.unique(status[~ok & (status != _COLLIDED)]).tolist():
+            self.drops[_REASONS[code]] += int(np.count_nonzero(status == code))
+        if self.trace is not None:
+            self._trace(fr, t, ids, status, captured, present, d2, sinr)
+        if n_ok and self.on_receive is not None:
+            self.on_receive(Reception(t, [fr.copy], [fr.uid], np.zeros(n_ok, dtype=np.int64),
+                                      nbrs[ok], ids[ok], np.full(n_ok, s, dtype=np.int64)))
+
+    def _interference(self, fr: Frame, nbrs: np.ndarray, ids: np.ndarray,
+                      d2: np.ndarray | None, keys: np.ndarray, cand: np.ndarray,
+                      g_slots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Collided and captured copies among ``cand`` (module notes, rule 4), and SINRs (dB)."""
+        n = len(nbrs)
+        collided = np.zeros(n, dtype=bool)
+        captured = np.zeros(n, dtype=bool)
+        if not self.limited:  # everyone hears everyone
+            collided[cand] = True
+            return collided, captured, None
+        f, t = self.fleet, self.env.now
+        r = np.flatnonzero(cand)
+        dg = f.positions_at(t, nbrs[r])[:, None, :] - f.positions_at(t, g_slots)[None, :, :]
+        dg2 = np.einsum("ijk,ijk->ij", dg, dg)
+        link = self.link
+        if link is None:
+            collided[r] = within(dg2, self.comm_range).any(axis=1)
+            return collided, captured, None
+        g_ids = np.array([g.uid for g in fr.overlaps], dtype=np.int64)
+        p_g = link.rx_dbm(dg2, link_key(ids[r][:, None], g_ids[None, :]))
+        audible = (p_g - link.noise_dbm >= link.snr_threshold_db).any(axis=1)
+        p_s = dbm_to_mw(link.rx_dbm(d2[r], keys[r]))
+        sinr_r = mw_to_db(p_s / (dbm_to_mw(link.noise_dbm) + dbm_to_mw(p_g).sum(axis=1)))
+        survive = np.where(audible, sinr_r >= self.capture_db,
+                           sinr_r >= link.snr_threshold_db)
+        collided[r] = ~survive
+        captured[r] = survive & audible
+        sinr = np.full(n, np.nan)
+        sinr[r] = sinr_r
+        return collided, captured, sinr
+
+    def _trace(self, fr: Frame, t: float, ids: np.ndarray, status: np.ndarray,
+               captured: np.ndarray, present: np.ndarray, d2: np.ndarray | None,
+               sinr: np.ndarray | None) -> None:
+        c = fr.copy
+        msg, origin, mtype, hl = int(c.msg), int(c.origin), c.mtype, int(c.hops_left)
+        n_over = len(fr.overlaps)
+        rows = []
+        t = float(t)
+        for i, (uid, code) in enumerate(zip(ids.tolist(), status.tolist(), strict=True)):
+            if code == _OK:
+                if captured[i]:
+                    rows.append((t, "capture", uid, fr.uid, -1, msg, origin, mtype, hl,
+                                 encode({"overlaps": n_over, "sinr_db": float(sinr[i])})))
+                rows.append((t, "recv", uid, fr.uid, -1, msg, origin, mtype, hl, "{}"))
+                continue
+            if code == _COLLIDED:
+                data: dict[str, Any] = {"overlaps": n_over}
+                if sinr is not None:
+                    data["sinr_db"] = float(sinr[i])
+                rows.append((t, "collision", uid, fr.uid, -1, msg, origin, mtype, hl,
+                             encode(data)))
+                continue
+            if code == _OUT and present[i] and d2 is not None:
+                text = encode({"reason": "out_of_range", "distance": float(np.sqrt(d2[i]))})
+            elif code == _HALF:
+                text = _HALF_JSON
+            else:
+                text = _REASON_JSON[code]
+            rows.append((t, "drop", uid, fr.uid, -1, msg, origin, mtype, hl, text))
+        self.trace.extend(rows)
+
+
+__all__ = ["ContentionChannel", "Frame"]
