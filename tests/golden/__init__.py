@@ -19,9 +19,9 @@ import json
 import sys
 import tomllib
 from pathlib import Path
+from typing import Any
 
-import numpy as np
-import pyarrow as pa
+import desim  # noqa: F401  (before NumPy: it keeps NumPy off its AVX-512 paths, desim/simd.py)
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "scenarios" / "files"
@@ -49,8 +49,11 @@ def short(path: Path, **extra):
     return load(path, {**over, **extra})
 
 
-def digest(table: pa.Table) -> str:
-    """SHA-256 of a table's column names, types and values (floats bit for bit)."""
+def digest(table: Any) -> str:
+    """SHA-256 of a ``pyarrow.Table``'s column names, types and values (floats bit for bit)."""
+    import numpy as np  # here, not above: ``python -m tests.golden`` imports desim first
+    import pyarrow as pa
+
     h = hashlib.sha256()
     for name, col in zip(table.column_names, table.columns, strict=True):
         h.update(f"{name}:{col.type}:{len(col)}\n".encode())
