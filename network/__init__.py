@@ -3,8 +3,11 @@
 Range-limited (unit-disk) or global links, flooding with hop delay, TTL
 (``hmax``) and relay logs, the invariant sub-network rule, the messages of
 Section 5.2.3, a dynamic graph kept as a change log with an invariance
-monitor, and faults (loss, UAV failures). :class:`~desim.network.radio.Radio`
-puts them together; see ``docs/NETWORK.md``.
+monitor, and faults (loss, UAV failures); beyond the thesis, link models with
+path loss and shadowing (:mod:`~desim.network.pathloss`) and a shared channel
+with CSMA or ALOHA access and collisions (:mod:`~desim.network.mac`,
+:mod:`~desim.network.contention`). :class:`~desim.network.radio.Radio` puts them
+together; see ``docs/NETWORK.md``.
 """
 
 from desim.network.messages import (

@@ -14,18 +14,17 @@ receives the copy unless, in this order,
    ``data.distance``);
 3. it was itself transmitting during any part of the frame (``drop``,
    ``transmitting``: the radio is half duplex);
-4. another frame overlapped it in time and
-   - (unit disk) that frame's sender is within range of the receiver: the
-     copy collides (``collision`` row; both frames are lost there, each at its
-     own end);
-   - (log distance) with ``S`` the copy's power and ``I`` the summed power of
-     every overlapping frame at the receiver (the same frozen shadowing), the
-     ``SINR = S / (N0 + I)``: if any overlapping frame is audible on its own
-     there (its SNR clears ``snr_threshold_db``) the copy survives only if
-     ``SINR >= capture_db`` (``capture`` row, then ``recv``); otherwise it
-     survives if ``SINR >= snr_threshold_db``; a copy that does not survive
-     is a ``collision``;
+4. another frame overlapped it in time (``collision`` row, below);
 5. the loss draw drops it (``drop``, ``lost``).
+
+Overlap, rule 4: with the unit disk, a copy collides when an overlapping
+frame's sender is within range of the receiver (both frames are lost there,
+each at its own end). With log distance, with ``S`` the copy's power and ``I``
+the summed power of every overlapping frame at the receiver (the same frozen
+shadowing), ``SINR = S / (N0 + I)``: if any overlapping frame is audible on its
+own there (its SNR clears ``snr_threshold_db``) the copy survives only if
+``SINR >= capture_db`` (``capture`` row, then ``recv``); otherwise it survives
+if ``SINR >= snr_threshold_db``. A copy that does not survive is a ``collision``.
 
 Positions are those at the frame's end (UAVs move millimetres during an
 airtime of milliseconds). The hop delay is whatever these events give:

@@ -18,6 +18,7 @@ from desim.errors import ScenarioError
 from desim.network.messages import MESSAGE_TYPES, make_message
 from desim.network.radio import Radio
 from desim.scenarios import budget
+from desim.scenarios import radio as radio_models
 from desim.scenarios.common import (
     BEHAVIOURS_SLOT,
     TRACE,
@@ -36,11 +37,13 @@ NETWORK = Section(
         "mode": Field("str", "limited", choices=("limited", "global"),
                       doc="limited: unit-disk links; global: all pairs, one hop"),
         "comm_range": Field("length", None, positive=True,
-                            doc="communication range (required when limited)"),
+                            doc="communication range (required when limited with the "
+                                "unit-disk link)"),
         "hmax": Field("int", 1, positive=True, doc="hop limit of a flood (TTL)"),
         "hop_delay": Field("time", 0.0, nonnegative=True, doc="delay per hop, s"),
         "loss": Field("float", 0.0, nonnegative=True, maximum=1.0,
                       doc="drop probability of each delivered copy"),
+        **radio_models.FIELDS,
     },
     doc="the radio (5.2.1)",
     required=True,
@@ -93,7 +96,8 @@ def _validate(c: Checked, src: str) -> None:
     if not c.given["uavs"]:
         raise ScenarioError(src, "uavs", "at least one [[uavs]] table", c.given["uavs"])
     net = c.given["network"]
-    if net["mode"] == "limited" and net["comm_range"] is None:
+    radio_models.validate(c, src)
+    if net["mode"] == "limited" and net["comm_range"] is None and net["link"] == "unit_disk":
         raise ScenarioError(src, "network.comm_range",
                             'a positive length (network.mode = "limited" needs it)')
     ids: dict[int, int] = {}
@@ -111,6 +115,9 @@ def _validate(c: Checked, src: str) -> None:
             if b["t"] > duration:
                 raise ScenarioError(src, f"{name}[{k}].t",
                                     f"a time within scenario.duration ({duration:g} s)", b["t"])
+    uavs = c.si["uavs"]
+    radio_models.warn_unreachable(c, src, np.array([[*u["pos"], 0.0][:3] for u in uavs]),
+                                  moving=any(u["speed"] > 0 for u in uavs))
 
 
 def _message(mtype: str, origin: int, go_ahead: float, hmax: int | None, target: int):
@@ -138,6 +145,7 @@ def build(sc: Scenario) -> Built:
         hop_delay=net["hop_delay"], hmax=net["hmax"], loss=net["loss"],
         failures=[(f["uav"], f["t"]) for f in si["failures"]],
         seed=world.rng.get("network"), trace=world.trace,
+        **radio_models.radio_options(net, world),
     )
     world.add_hook(lambda w, t: radio.on_tick(t))
     add_behaviours(world, si, sc.source)
@@ -163,6 +171,7 @@ def build(sc: Scenario) -> Built:
         for reason in ("duplicate", "ttl", "not_invariant", "out_of_range", "lost", "failed"):
             out[f"dropped_{reason}"] = int(drops.get(reason, 0))
         out["dropped_total"] = int(sum(drops.values()))
+        out.update(radio_models.mac_summary(radio))
         return out
 
     return Built(world=world, until=si["scenario"]["duration"], summary=summary)

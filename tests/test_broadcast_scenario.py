@@ -94,3 +94,88 @@ def test_grid_floods_cover_the_grid_and_repeat_exactly(tmp_path):
     # the first flood starts at a corner: the opposite corner is 58 hops of 0.05 s away
     assert s["max_latency_s"] == pytest.approx(58 * 0.05)
     assert a.to_pandas()["kind"].value_counts()["recv"] == s["received"]
+
+
+# -- link models and channel access (network.link, network.mac) --------------------
+
+CSMA = SCENARIOS / "flood-csma.toml"
+
+
+def _csma_doc() -> dict:
+    return tomllib.loads(CSMA.read_text())
+
+
+@pytest.mark.parametrize(("edit", "key", "says"), [
+    (lambda d: d["network"].update(tx_power_dbm=20.0), "network.tx_power_dbm", "unit_disk"),
+    (lambda d: d["network"].update(shadowing_db=4.0), "network.shadowing_db", "unit_disk"),
+    (lambda d: d["network"].update(link="two_ray"), "network.link", "log_distance"),
+    (lambda d: d["network"].update(mac="tdma"), "network.mac", "csma"),
+    (lambda d: d["network"].update(cw=8), "network.cw", "ideal"),
+    (lambda d: d["network"].update(capture_db=6.0, mac="aloha"), "network.capture_db",
+     "no power model"),
+    (lambda d: d["network"].update(mac="aloha", slot=1e-3), "network.slot", "slotted"),
+])
+def test_model_keys_the_models_do_not_take_are_refused(edit, key, says):
+    d = _doc()
+    edit(d)
+    with pytest.raises(ScenarioError, match=key) as ei:
+        load_document(d, "bad.toml")
+    assert says in str(ei.value) and str(ei.value).startswith("bad.toml: ")
+
+
+@pytest.mark.parametrize(("edit", "key"), [
+    (lambda d: d["network"].update(comm_range=300.0), "network.comm_range"),
+    (lambda d: d["network"].update(tx_power_dbm=-80.0), "network.tx_power_dbm"),
+    (lambda d: d["network"].update(slotted=True), "network.slotted"),
+    (lambda d: d["network"].update(cw=64, cw_max=32), "network.cw_max"),
+    (lambda d: d["network"].update(path_loss_exponent=0.0), "network.path_loss_exponent"),
+    (lambda d: d["network"].update(mode="global"), "network.mode"),
+])
+def test_bad_log_distance_and_csma_keys(edit, key):
+    d = _csma_doc()
+    edit(d)
+    with pytest.raises(ScenarioError, match=key):
+        load_document(d, "bad.toml")
+
+
+def test_a_budget_that_reaches_no_neighbour_is_an_error_when_static_a_warning_when_moving():
+    d = _csma_doc()
+    d["network"].update(snr_threshold_db=60.0, shadowing_db=0.0)  # reach 3.2 m < 80 m
+    with pytest.raises(ScenarioError, match=r"network\.tx_power_dbm.*nearest spacing"):
+        load_document(d, "bad.toml")
+    for u in d["uavs"]:
+        u["speed"] = 10.0
+    with pytest.warns(UserWarning, match="no UAV can hear another"):
+        load_document(d, "moving.toml")
+
+
+def test_bad_model_key_exits_2_with_one_line(tmp_path, capsys):
+    from desim.cli import main
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text(FLOOD.read_text().replace('loss = 0.0', 'loss = 0.0\nnoise_dbm = -90.0'))
+    assert main(["validate", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "network.noise_dbm = -90" in err[0]
+
+
+def test_csma_file_contends_and_repeats_exactly(tmp_path):
+    a = run(load(CSMA), tmp_path / "a")
+    run(load(CSMA), tmp_path / "b")
+    assert (tmp_path / "a" / "trace.parquet").read_bytes() == \
+        (tmp_path / "b" / "trace.parquet").read_bytes()
+    s = a.summary
+    tr = a.to_pandas()
+    kinds = tr["kind"].value_counts()
+    assert s["mac_frames"] == kinds["transmit"] == s["transmissions"]
+    assert s["mac_backoffs"] == kinds["backoff"] and s["mac_collisions"] == kinds["collision"]
+    assert s["mac_captures"] == kinds.get("capture", 0)
+    assert s["mac_collisions"] > 0 and s["mac_busy"] > 0  # two floods at once do contend
+    # the hop delay is what the events give: no copy arrives before one airtime
+    recv = tr[tr["kind"] == "recv"]
+    assert (recv["t"] >= 0.5 + 8 * 111 / 1e6 - 1e-9).all()
+    other = copy.deepcopy(_csma_doc())
+    other["scenario"]["seed"] = 2
+    b = run(load_document(other, "s2.toml")).to_pandas()
+    backoffs = tr[tr["kind"] == "backoff"]["data"].tolist()
+    assert b[b["kind"] == "backoff"]["data"].tolist() != backoffs  # other seed, other draws

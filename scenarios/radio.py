@@ -1,0 +1,217 @@
+"""The [network] keys of the link model and of channel access, and the radio they make.
+
+``network.link`` picks the link model (:mod:`desim.network.pathloss`),
+``network.mac`` the channel access (:mod:`desim.network.mac`); each model's
+keys are accepted only with that model (a link-model key with
+``link = "unit_disk"``, a MAC key with ``mac = "ideal"``, is an error naming the
+key). With both defaults the radio is the thesis' and every run is what it was.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from desim.errors import ScenarioError
+from desim.network.mac import MACS, Aloha, Csma
+from desim.network.pathloss import LINK_MODELS, LogDistance
+from desim.scenarios.schema import Checked, Field
+
+#: Keys of ``network.link = "log_distance"`` and their defaults (file units).
+LOG_DISTANCE = {
+    "tx_power_dbm": Field("float", None, doc="transmit power, dBm (log_distance; 20)"),
+    "path_loss_exponent": Field("float", None, positive=True,
+                                doc="path-loss exponent n (log_distance; 3)"),
+    "ref_loss_db": Field("float", None, doc="path loss at ref_distance, dB (log_distance; "
+                                            "40, free space at 1 m and 2.4 GHz)"),
+    "ref_distance": Field("length", None, positive=True,
+                          doc="reference distance d0 (log_distance; 1 m)"),
+    "noise_dbm": Field("float", None, doc="noise floor, dBm (log_distance; -95)"),
+    "shadowing_db": Field("float", None, nonnegative=True,
+                          doc="std. dev. of the per-link log-normal shadowing, dB "
+                              "(log_distance; 0)"),
+    "snr_threshold_db": Field("float", None,
+                              doc="SNR a copy needs, dB (log_distance; 10)"),
+}
+LOG_DISTANCE_DEFAULTS = {"tx_power_dbm": 20.0, "path_loss_exponent": 3.0,
+                         "ref_loss_db": 40.0, "ref_distance": 1.0, "noise_dbm": -95.0,
+                         "shadowing_db": 0.0, "snr_threshold_db": 10.0}
+
+#: Keys of a contending MAC; per key, the MACs that accept it.
+MAC_KEYS = {
+    "bitrate": (Field("float", None, positive=True,
+                      doc="channel bit rate, bit/s (csma, aloha; 1e6)"), ("csma", "aloha")),
+    "slot": (Field("time", None, positive=True,
+                   doc="slot time, s (csma; slotted aloha: the slot; 20e-6)"),
+             ("csma", "aloha")),
+    "cw": (Field("int", None, positive=True,
+                 doc="contention window, slots (csma; 32)"), ("csma",)),
+    "cw_max": (Field("int", None, positive=True,
+                     doc="largest window the doubling on a busy channel reaches, slots "
+                         "(csma; cw: fixed)"), ("csma",)),
+    "slotted": (Field("bool", None, doc="slotted ALOHA (aloha; false)"), ("aloha",)),
+    "capture_db": (Field("float", None,
+                         doc="SINR at which a copy survives an audible overlapping frame, "
+                             "dB (csma, aloha with log_distance; 10)"), ("csma", "aloha")),
+}
+MAC_DEFAULTS = {"bitrate": 1e6, "slot": 20e-6, "cw": 32, "slotted": False, "capture_db": 10.0}
+
+#: The fixed keys [network] gains: the two model names.
+FIELDS = {
+    "link": Field("str", "unit_disk", choices=tuple(LINK_MODELS),
+                  doc="link model: unit_disk (the thesis') or log_distance (path loss, "
+                      "shadowing, SNR threshold)"),
+    "mac": Field("str", "ideal", choices=MACS,
+                 doc="channel access: ideal (fixed hop delay), csma or aloha (frames with "
+                     "airtime, collisions)"),
+    **LOG_DISTANCE,
+    **{k: f for k, (f, _macs) in MAC_KEYS.items()},
+}
+
+
+def validate(c: Checked, src: str) -> None:
+    """Refuse model keys the chosen models do not take, and link budgets with no link."""
+    net = c.given["network"]
+    link, mac = net["link"], net["mac"]
+    if link == "unit_disk":
+        for k in LOG_DISTANCE:
+            if net[k] is not None:
+                raise ScenarioError(src, f"network.{k}",
+                                    'no link-model key with network.link = "unit_disk" '
+                                    '(set link = "log_distance")', net[k])
+    else:
+        if net["comm_range"] is not None:
+            raise ScenarioError(src, "network.comm_range", "no comm_range with network.link = "
+                                '"log_distance" (the range follows from the link budget)',
+                                net["comm_range"])
+        if net["mode"] != "limited":
+            raise ScenarioError(src, "network.mode", '"limited" with network.link = '
+                                '"log_distance"', net["mode"])
+        try:
+            make_link(c.si["network"], None)
+        except ValueError as exc:
+            key = "tx_power_dbm" if net["tx_power_dbm"] is not None else "snr_threshold_db"
+            raise ScenarioError(src, f"network.{key}", f"a link budget with a link at some "
+                                f"distance ({exc})", net[key]) from None
+    for k, (_f, macs) in MAC_KEYS.items():
+        if net[k] is not None and mac not in macs:
+            raise ScenarioError(src, f"network.{k}",
+                                f"no {k} with network.mac = \"{mac}\" (it is a key of "
+                                + " or ".join(f'"{m}"' for m in macs) + ")", net[k])
+    if net["capture_db"] is not None and link == "unit_disk":
+        raise ScenarioError(src, "network.capture_db", 'no capture threshold with network.link'
+                            ' = "unit_disk" (no power model: an overlap always collides)',
+                            net["capture_db"])
+    if mac == "aloha" and net["slot"] is not None and not net["slotted"]:
+        raise ScenarioError(src, "network.slot", "no slot with pure ALOHA (set slotted = true)",
+                            net["slot"])
+    if mac == "csma":
+        try:
+            make_access(c.si["network"])
+        except ValueError as exc:
+            raise ScenarioError(src, "network.cw_max", f"a window at least cw ({exc})",
+                                net["cw_max"]) from None
+
+
+def warn_unreachable(c: Checked, src: str, positions: np.ndarray, moving: bool) -> None:
+    """Refuse (static fleet) or warn (moving fleet) when no UAV can hear any other at t = 0.
+
+    ``positions`` are the UAVs' start positions (m). The farthest distance a copy is
+    ever decoded at is the link model's reach; when every UAV's nearest neighbour is
+    beyond it, no copy is delivered at the start.
+    """
+    net = c.si["network"]
+    if c.given["network"]["link"] == "unit_disk" or len(positions) < 2:
+        return
+    reach = make_link(net, None).reach
+    from scipy.spatial import cKDTree
+
+    nearest = float(cKDTree(positions).query(positions, k=2)[0][:, 1].min())
+    if nearest <= reach:
+        return
+    given = c.given["network"]
+    key = "tx_power_dbm" if given["tx_power_dbm"] is not None else "snr_threshold_db"
+    what = (f"a link budget whose reach ({reach:.6g} m) covers the nearest spacing of the "
+            f"UAVs ({nearest:.6g} m)")
+    if not moving:
+        raise ScenarioError(src, f"network.{key}", what + ": no copy can be delivered",
+                            given[key])
+    warnings.warn(f"{src}: network.{key}: no UAV can hear another at t = 0 (reach "
+                  f"{reach:.6g} m, nearest spacing {nearest:.6g} m)", stacklevel=2)
+
+
+def _value(net: Mapping[str, Any], key: str, defaults: Mapping[str, Any]) -> Any:
+    v = net.get(key)
+    return defaults[key] if v is None else v
+
+
+def make_link(net: Mapping[str, Any], seed: Any) -> Any:
+    """The link model of a checked [network] (SI values); ``None`` for the unit disk."""
+    if net["link"] == "unit_disk":
+        return None
+    d = LOG_DISTANCE_DEFAULTS
+    return LogDistance(
+        tx_power_dbm=_value(net, "tx_power_dbm", d),
+        exponent=_value(net, "path_loss_exponent", d),
+        ref_loss_db=_value(net, "ref_loss_db", d),
+        ref_distance=_value(net, "ref_distance", d),
+        noise_dbm=_value(net, "noise_dbm", d),
+        shadowing_db=_value(net, "shadowing_db", d),
+        snr_threshold_db=_value(net, "snr_threshold_db", d),
+        seed=seed,
+    )
+
+
+def make_access(net: Mapping[str, Any]) -> Csma | Aloha | None:
+    """The access strategy of a checked [network]; ``None`` for the fixed hop delay."""
+    d = MAC_DEFAULTS
+    if net["mac"] == "csma":
+        return Csma(cw=_value(net, "cw", d), cw_max=net.get("cw_max"),
+                    slot=_value(net, "slot", d))
+    if net["mac"] == "aloha":
+        return Aloha(slotted=_value(net, "slotted", d), slot=_value(net, "slot", d))
+    return None
+
+
+def radio_options(net: Mapping[str, Any], world: Any) -> dict[str, Any]:
+    """Keyword arguments of :class:`~desim.network.radio.Radio` for the models of [network].
+
+    Empty for the thesis' radio (so nothing is drawn and no stream is made). The
+    shadowing salt comes from the stream ``network.shadowing``, backoffs from
+    ``network.mac``, both derived from the run seed.
+    """
+    out: dict[str, Any] = {}
+    if net["link"] != "unit_disk":
+        out["link"] = make_link(net, world.rng.get("network.shadowing"))
+    access = make_access(net)
+    if access is not None:
+        out.update(access=access, bitrate=_value(net, "bitrate", MAC_DEFAULTS),
+                   capture_db=_value(net, "capture_db", MAC_DEFAULTS),
+                   mac_seed=world.rng.get("network.mac"))
+    return out
+
+
+def mac_summary(radio: Any) -> dict[str, Any]:
+    """Summary entries of a contending MAC (none with the fixed hop delay)."""
+    st = radio.mac_stats()
+    if not st:
+        return {}
+    out = {f"mac_{k}": v for k, v in st.items()}
+    out["dropped_transmitting"] = int(radio.drops().get("transmitting", 0))
+    return out
+
+
+__all__ = [
+    "FIELDS",
+    "LOG_DISTANCE",
+    "MAC_KEYS",
+    "mac_summary",
+    "make_access",
+    "make_link",
+    "radio_options",
+    "validate",
+    "warn_unreachable",
+]
