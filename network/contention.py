@@ -261,7 +261,12 @@ class ContentionChannel(Channel):
         sinr = None
         if fr.overlaps and cand.any():
             g_slots = np.array([g.slot for g in fr.overlaps], dtype=np.int64)
-            half = cand & np.isin(nbrs, g_slots)
+            at = np.searchsorted(nbrs, g_slots)  # nbrs ascending: which of them transmit
+            hit = at < n
+            hit[hit] = nbrs[at[hit]] == g_slots[hit]
+            half = np.zeros(n, dtype=bool)
+            half[at[hit]] = True
+            half &= cand
             status[half] = _HALF
             cand &= ~half
             if cand.any():
@@ -280,8 +285,11 @@ class ContentionChannel(Channel):
         self.n_collisions += n_col
         self.n_captures += int(np.count_nonzero(captured))
         self.n_dropped += n - n_ok - n_col
-        for code in np.unique(status[~ok & (status != _COLLIDED)]).tolist():
-            self.drops[_REASONS[code]] += int(np.count_nonzero(status == code))
+        if n_ok + n_col < n:
+            per_code = np.bincount(status, minlength=6).tolist()
+            for code in (_FAILED, _OUT, _LOST, _HALF):
+                if per_code[code]:
+                    self.drops[_REASONS[code]] += per_code[code]
         if self.trace is not None:
             self._trace(fr, t, ids, status, captured, present, d2, sinr)
         if n_ok and self.on_receive is not None:
