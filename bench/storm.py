@@ -23,12 +23,19 @@ Per density, over ``--runs`` runs, the mean of:
 - ``busy/frame``: carrier sensed busy per frame sent (contention);
 - ``collided``: of the copies a receiver could decode alone, the fraction lost
   to an overlapping frame;
-- ``latency``: time of the last first reception, ms.
+- ``latency``: time of the last first reception, ms;
+- ``saved``: hosts that received the message but did not rebroadcast it, over
+  hosts that received it (the paper's SRB; 0 for plain flooding).
+
+``--relay probabilistic --p P`` and ``--relay counter --c C`` run the paper's
+probabilistic and counter-based schemes (its Sections 3.1-3.2) instead of plain
+flooding.
 
 Run from the repository root::
 
     PYTHONPATH=. python bench/storm.py                 # 11 densities x 20 runs
     PYTHONPATH=. python bench/storm.py --runs 5        # quicker
+    PYTHONPATH=. python bench/storm.py --relay counter --c 3
 """
 
 from __future__ import annotations
@@ -60,14 +67,17 @@ def connected_to(pos: np.ndarray, source: int) -> int:
     return int(np.count_nonzero(label == label[source])) - 1
 
 
-def one_run(side: float, n: int, seed: int) -> dict[str, float]:
+def one_run(side: float, n: int, seed: int, relay: str = "flood", p: float = 1.0,
+            c: int = 3) -> dict[str, float]:
     rng = np.random.default_rng(seed)
     pos = rng.uniform(0.0, side, size=(n, 2))
     env, fleet = simpy.Environment(), Fleet()
-    for i, p in enumerate(pos):
-        fleet.spawn(0.0, id=i + 1, pos=[p[0], p[1], 0.0])
+    for i, xy in enumerate(pos):
+        fleet.spawn(0.0, id=i + 1, pos=[xy[0], xy[1], 0.0])
     radio = Radio(env, fleet, comm_range=RANGE, hmax=n, access=Csma(cw=32, slot=20e-6),
-                  bitrate=1e6, mac_seed=rng)
+                  bitrate=1e6, mac_seed=rng, relay_seed=rng,
+                  relay_p=p if relay == "probabilistic" else 1.0,
+                  relay_counter=c if relay == "counter" else None)
     first: dict[int, float] = {}
     radio.subscribe(None, lambda d: first.setdefault(d.uav, d.t))
     source = int(rng.integers(n))
@@ -84,6 +94,7 @@ def one_run(side: float, n: int, seed: int) -> dict[str, float]:
         if mac["collisions"] + decoded else 0.0,
         "latency_ms": 1e3 * max(first.values()) if first else float("nan"),
         "frames": mac["frames"],
+        "saved": 1.0 - (mac["frames"] - 1) / len(first) if first else float("nan"),
     }
 
 
@@ -93,14 +104,20 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=20)
     ap.add_argument("--sides", type=str, default="1,2,3,4,5,6,7,8,9,10,11",
                     help="square sides, in radio ranges")
+    ap.add_argument("--relay", choices=("flood", "probabilistic", "counter"), default="flood")
+    ap.add_argument("--p", type=float, default=0.5, help="probabilistic: rebroadcast probability")
+    ap.add_argument("--c", type=int, default=3, help="counter: threshold")
     a = ap.parse_args()
     t0 = time.process_time()
-    print(f"plain flooding, {a.nodes} hosts, range {RANGE:g} m, CSMA cw 32 x 20 us, "
+    scheme = {"flood": "plain flooding", "probabilistic": f"probabilistic p = {a.p:g}",
+              "counter": f"counter-based C = {a.c}"}[a.relay]
+    print(f"{scheme}, {a.nodes} hosts, range {RANGE:g} m, CSMA cw 32 x 20 us, "
           f"1 Mbit/s, {a.runs} runs per density (mean +- 95% CI)")
     print(f"{'side':>5} {'hosts/range^2':>13} {'reach':>14} {'redundant':>14} "
-          f"{'busy/frame':>14} {'collided':>14} {'latency ms':>14}")
+          f"{'busy/frame':>14} {'collided':>14} {'latency ms':>14} {'saved':>14}")
     for m in [int(s) for s in a.sides.split(",")]:
-        rows = [one_run(m * RANGE, a.nodes, 1000 * m + k) for k in range(a.runs)]
+        rows = [one_run(m * RANGE, a.nodes, 1000 * m + k, a.relay, a.p, a.c)
+                for k in range(a.runs)]
 
         def cell(key: str, rows=rows) -> str:
             v = np.array([r[key] for r in rows], dtype=float)
@@ -109,7 +126,8 @@ def main() -> None:
             return f"{v.mean():7.3f} +-{ci:5.3f}"
 
         print(f"{m:>5} {a.nodes / m ** 2:>13.2f} {cell('reach'):>14} {cell('redundant'):>14} "
-              f"{cell('busy_per_frame'):>14} {cell('collided'):>14} {cell('latency_ms'):>14}")
+              f"{cell('busy_per_frame'):>14} {cell('collided'):>14} {cell('latency_ms'):>14} "
+              f"{cell('saved'):>14}")
     print(f"CPU time {time.process_time() - t0:.1f} s")
 
 

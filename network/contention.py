@@ -67,7 +67,7 @@ def _ns(t: float) -> int:
 class Frame:
     """One copy on its way through the MAC: queued, then on the air ``[start, end)`` ns."""
 
-    __slots__ = ("copy", "end", "nbytes", "overlaps", "slot", "start", "uid")
+    __slots__ = ("copy", "end", "heard", "nbytes", "overlaps", "slot", "start", "uid")
 
     def __init__(self, copy: Any, slot: int, uid: int, nbytes: int) -> None:
         self.copy = copy
@@ -76,6 +76,8 @@ class Frame:
         self.nbytes = nbytes
         self.start = -1
         self.end = -1
+        #: Copies of this message its sender decoded before the frame went on the air.
+        self.heard = 1
         #: Frames on the air during part of this one.
         self.overlaps: list[Frame] = []
 
@@ -93,17 +95,29 @@ class ContentionChannel(Channel):
         SINR at which a copy survives an audible overlapping frame (log distance only).
     seed : None, int or numpy.random.Generator
         The MAC's random stream (backoff draws).
+    counter : int, optional
+        The counter-based scheme (Ni, Tseng, Chen and Sheu, MobiCom 1999, Section
+        3.2): a relay's frame is cancelled when, by the time its backoff ends and it
+        would go on the air, its sender has decoded ``counter`` copies of the
+        message (the one it accepted included): ``drop``, ``suppressed``. The
+        backoff is the random assessment delay. ``None``: every relay is sent.
     """
 
     def __init__(self, env: simpy.Environment, fleet: Any, *, comm_range: float,
                  mode: str = "limited", faults: Faults, access: Csma | Aloha,
                  bitrate: float, capture_db: float = 10.0, seed: SeedLike = None,
-                 trace: Any = None, link: Any = None) -> None:
+                 trace: Any = None, link: Any = None, counter: int | None = None) -> None:
         super().__init__(env, fleet, comm_range=comm_range, mode=mode, faults=faults,
                          trace=trace, link=link)
         if not (np.isfinite(bitrate) and bitrate > 0):
             raise ValueError(f"bitrate must be > 0 bit/s, got {bitrate}")
         self.access = access
+        if counter is not None and int(counter) < 2:
+            raise ValueError(f"counter threshold must be >= 2 copies, got {counter}")
+        self.counter = None if counter is None else int(counter)
+        self._pending: dict[tuple[int, int], Frame] = {}  # (slot, msg) -> relay not on air
+        #: Relay frames the counter-based scheme cancelled.
+        self.n_suppressed = 0
         self.bitrate = float(bitrate)
         self.capture_db = float(capture_db)
         self.rng = as_generator(seed)
@@ -134,7 +148,10 @@ class ContentionChannel(Channel):
             q = self._queues.get(slot)
             if q is None:
                 q = self._queues[slot] = deque()
-            q.append(Frame(copies[k], slot, uids[k], frame_bytes(copies[k])))
+            fr = Frame(copies[k], slot, uids[k], frame_bytes(copies[k]))
+            q.append(fr)
+            if self.counter is not None and fr.uid != fr.copy.origin:
+                self._pending[slot, int(fr.copy.msg)] = fr
             if len(q) == 1:
                 self._begin(slot)
 
@@ -208,6 +225,19 @@ class ContentionChannel(Channel):
         if not self._sender_ok(slot):
             return
         fr = self._queues[slot][0]
+        if self._pending and self._pending.pop((slot, int(fr.copy.msg)), None) is fr \
+                and fr.heard >= self.counter:
+            self.n_suppressed += 1
+            self.drops["suppressed"] += 1
+            self._row("drop", fr, encode({"reason": "suppressed", "scheme": "counter",
+                                          "heard": fr.heard}))
+            q = self._queues[slot]
+            q.popleft()
+            if q:
+                self._begin(slot)
+            else:
+                del self._queues[slot]
+            return
         now = self._now_ns()
         fr.start = now
         fr.end = now + max(1, round(8 * fr.nbytes / self.bitrate * _NS))
@@ -281,6 +311,12 @@ class ContentionChannel(Channel):
         n_ok = int(np.count_nonzero(ok))
         n_col = int(np.count_nonzero(status == _COLLIDED))
         captured &= ok
+        if self._pending and n_ok:
+            pending, msg = self._pending, int(fr.copy.msg)
+            for r in nbrs[ok].tolist():
+                waiting = pending.get((r, msg))
+                if waiting is not None:
+                    waiting.heard += 1
         self.n_received += n_ok
         self.n_collisions += n_col
         self.n_captures += int(np.count_nonzero(captured))

@@ -21,7 +21,10 @@ order (trace ``drop`` with the reason, else ``relay``):
    from another UAV;
 4. otherwise it *accepts* the message: logs it, hands it to its protocol code
    (:meth:`Flooding.inbox`, :meth:`Flooding.subscribe`) and re-broadcasts it
-   at once with ``hops_left - 1`` if ``hops_left > 0``, else drops it (``ttl``).
+   at once with ``hops_left - 1`` if ``hops_left > 0``, else drops it (``ttl``);
+   under the probabilistic scheme (``relay_p < 1``) a copy that would be
+   re-broadcast is so only with probability ``relay_p``, else it is dropped
+   (``suppressed``) after being accepted.
 
 So every UAV accepts, and relays, each message at most once. The links over
 which messages were accepted form the flood's invariant sub-network, which an
@@ -70,13 +73,15 @@ _TTL = encode({"reason": "ttl"})
 # What became of a received copy: relayed, or dropped as stale, duplicate, not
 # invariant, or accepted with no hop left. Per code: its trace kind, its data
 # text and the drop counter it adds to.
-_RELAY, _STALE, _DUP, _NOT_INV, _TTL_END = range(5)
+_RELAY, _STALE, _DUP, _NOT_INV, _TTL_END, _SUPPRESSED = range(6)
 _ACCEPT = _RELAY  # accepted, relayed unless no hop is left (then _TTL_END)
-_N_CODES = 5
-_KIND = ("relay", "drop", "drop", "drop", "drop")
-_DATA = ("{}", _LATE, _DUPLICATE, _NOT_INVARIANT, _TTL)
-_REASON_OF = {_STALE: "ttl", _DUP: "duplicate", _NOT_INV: "not_invariant", _TTL_END: "ttl"}
-_DROP_CODES = (_STALE, _DUP, _NOT_INV, _TTL_END)
+_N_CODES = 6
+_KIND = ("relay", "drop", "drop", "drop", "drop", "drop")
+_DATA = ("{}", _LATE, _DUPLICATE, _NOT_INVARIANT, _TTL,
+         encode({"reason": "suppressed", "scheme": "probabilistic"}))
+_REASON_OF = {_STALE: "ttl", _DUP: "duplicate", _NOT_INV: "not_invariant", _TTL_END: "ttl",
+              _SUPPRESSED: "suppressed"}
+_DROP_CODES = (_STALE, _DUP, _NOT_INV, _TTL_END, _SUPPRESSED)
 
 
 class Copy:
@@ -111,6 +116,12 @@ class Flooding:
     monitor : desim.network.monitor.InvarianceMonitor, optional
         Told about each flood and each link a message was accepted over.
     trace : desim.trace.Trace, optional
+    relay_p : float
+        Probability that an accepted copy with hops left is re-broadcast (the
+        probabilistic scheme of Ni, Tseng, Chen and Sheu, MobiCom 1999, Section
+        3.1); 1 is plain flooding. A copy not chosen is ``drop``, ``suppressed``.
+    seed : None, int or numpy.random.Generator
+        The draws of ``relay_p`` (used only when it is below 1).
     """
 
     def __init__(
@@ -123,6 +134,8 @@ class Flooding:
         log: RelayLog | None = None,
         monitor: Any = None,
         trace: Any = None,
+        relay_p: float = 1.0,
+        seed: Any = None,
     ) -> None:
         hmax = int(hmax)
         hop_delay = float(hop_delay)
@@ -130,6 +143,15 @@ class Flooding:
             raise ValueError(f"hmax must be >= 1, got {hmax}")
         if not (math.isfinite(hop_delay) and hop_delay >= 0):
             raise ValueError(f"hop_delay must be finite and >= 0 s, got {hop_delay}")
+        relay_p = float(relay_p)
+        if not 0.0 < relay_p <= 1.0:
+            raise ValueError(f"relay probability must be in (0, 1], got {relay_p}")
+        self.relay_p = relay_p
+        self.rng = None
+        if relay_p < 1.0:
+            from desim.network.faults import as_generator
+
+            self.rng = as_generator(seed)
         self.env = env
         self.channel = channel
         self.fleet = channel.fleet
@@ -268,8 +290,15 @@ class Flooding:
         if len(accepted):
             relaying = np.array(hl_tx, dtype=np.int64)[tx[accepted]] > 0
             code[accepted[~relaying]] = _TTL_END
+            if self.rng is not None and relaying.any():
+                chosen = np.flatnonzero(relaying)
+                drawn = self.rng.random(len(chosen)) < self.relay_p
+                code[accepted[chosen[~drawn]]] = _SUPPRESSED
+        suppressed = (set(np.flatnonzero(code == _SUPPRESSED).tolist())
+                      if self.rng is not None else None)
         relays, relay_copies, arrivals, handed = self._accept(rec, t, floods, copies, hl_tx,
-                                                               accepted, handled_tx, uids)
+                                                               accepted, handled_tx, uids,
+                                                               suppressed)
         drops = self.drops
         present = np.bincount(code, minlength=_N_CODES)
         firsts = sorted((int(np.argmax(code == c)), c) for c in _DROP_CODES if present[c])
@@ -297,11 +326,13 @@ class Flooding:
     def _accept(
         self, rec: Reception, t: float, floods: list[Flood], copies: list[Copy],
         hl_tx: list[int], accepted: np.ndarray, handled_tx: list[Any], uids: list[int],
+        suppressed: set[int] | None = None,
     ) -> tuple[list[int], list[Copy], list[float], list[Delivery]]:
         """Log and watch the accepted copies, in delivery order.
 
         Returns the relays to send (slots, copies, arrival times, s) and the
-        deliveries to hand over.
+        deliveries to hand over. Copies (indices of the batch) in ``suppressed``
+        are accepted but not re-broadcast.
         """
         watch = self.monitor.watch if self.monitor is not None else None
         listening = bool(self._stores or self._callbacks or self._any)
@@ -319,7 +350,7 @@ class Flooding:
             handled_tx[k].add(uid)
             if watch is not None:
                 watch(flood, sender, uid, t)
-            if hl > 0:
+            if hl > 0 and (suppressed is None or i not in suppressed):
                 hop = copy.hop + 1
                 ta = due.get((flood.msg, hop))
                 if ta is None:

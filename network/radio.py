@@ -91,6 +91,14 @@ class Radio:
         Capture threshold (with ``access`` and a power-based link model).
     mac_seed : None, int or numpy.random.Generator
         The MAC's random stream (with ``access``).
+    relay_p : float
+        Rebroadcast probability of the probabilistic scheme (1: plain flooding;
+        :class:`~desim.network.flooding.Flooding`).
+    relay_counter : int, optional
+        Threshold of the counter-based scheme (with ``access``;
+        :class:`~desim.network.contention.ContentionChannel`).
+    relay_seed : None, int or numpy.random.Generator
+        The draws of ``relay_p``.
     """
 
     def __init__(
@@ -112,6 +120,9 @@ class Radio:
         bitrate: float = 1e6,
         capture_db: float = 10.0,
         mac_seed: SeedLike = None,
+        relay_p: float = 1.0,
+        relay_counter: int | None = None,
+        relay_seed: SeedLike = None,
     ) -> None:
         self.env = env
         self.fleet = fleet
@@ -119,6 +130,8 @@ class Radio:
         self.trace = trace
         self.faults = Faults(env, fleet, loss=loss, failures=failures, seed=seed, trace=trace)
         copies = trace if trace_copies else None
+        if relay_counter is not None and access is None:
+            raise ValueError("the counter-based scheme needs a contending MAC (access)")
         if access is None:
             self.channel = Channel(env, fleet, comm_range=comm_range, mode=mode,
                                    faults=self.faults, trace=copies, link=link)
@@ -128,12 +141,13 @@ class Radio:
             self.channel = ContentionChannel(
                 env, fleet, comm_range=comm_range, mode=mode, faults=self.faults,
                 trace=copies, link=link, access=access, bitrate=bitrate,
-                capture_db=capture_db, seed=mac_seed)
+                capture_db=capture_db, seed=mac_seed, counter=relay_counter)
         self.graph = DynamicGraph(fleet, comm_range=self.channel.comm_range, mode=mode)
         self.monitor = InvarianceMonitor(env, graph=self.graph, trace=trace)
         self.log = RelayLog(env)
         self.flooding = Flooding(env, self.channel, hmax=hmax, hop_delay=hop_delay, log=self.log,
-                                 monitor=self.monitor, trace=copies)
+                                 monitor=self.monitor, trace=copies, relay_p=relay_p,
+                                 seed=relay_seed)
 
     # -- parameters ----------------------------------------------------------
     @property
@@ -272,13 +286,14 @@ class Radio:
     def mac_stats(self) -> dict[str, float]:
         """Counters of a contending MAC (empty with the fixed hop delay): frames on
         the air, backoffs drawn, carrier sensed busy, copies lost to collisions,
-        copies that captured, total airtime (s)."""
+        copies that captured, total airtime (s), relay frames the counter-based
+        scheme cancelled."""
         c = self.channel
         if not hasattr(c, "n_frames"):
             return {}
         return {"frames": c.n_frames, "backoffs": c.n_backoffs, "busy": c.n_busy,
                 "collisions": c.n_collisions, "captures": c.n_captures,
-                "airtime_s": c.airtime}
+                "airtime_s": c.airtime, "suppressed": c.n_suppressed}
 
 
 __all__ = ["Radio"]

@@ -171,7 +171,7 @@ def build(sc: Scenario) -> Built:
         for reason in ("duplicate", "ttl", "not_invariant", "out_of_range", "lost", "failed"):
             out[f"dropped_{reason}"] = int(drops.get(reason, 0))
         out["dropped_total"] = int(sum(drops.values()))
-        out.update(radio_models.mac_summary(radio))
+        out.update(radio_models.mac_summary(radio, net))
         return out
 
     return Built(world=world, until=si["scenario"]["duration"], summary=summary)

@@ -69,7 +69,16 @@ FIELDS = {
                      "airtime, collisions)"),
     **LOG_DISTANCE,
     **{k: f for k, (f, _macs) in MAC_KEYS.items()},
+    "relay": Field("str", "flood", choices=("flood", "probabilistic", "counter"),
+                   doc="rebroadcast scheme (Ni et al. 1999): flood (every accepted copy with "
+                       "hops left), probabilistic (with probability relay_p), counter "
+                       "(cancelled once relay_counter copies were heard; needs csma or aloha)"),
+    "relay_p": Field("float", None, positive=True, maximum=1.0,
+                     doc="probabilistic: rebroadcast probability (0.5)"),
+    "relay_counter": Field("int", None, positive=True,
+                           doc="counter: copies heard that cancel a rebroadcast (3)"),
 }
+RELAY_DEFAULTS = {"relay_p": 0.5, "relay_counter": 3}
 
 
 def validate(c: Checked, src: str) -> None:
@@ -105,6 +114,18 @@ def validate(c: Checked, src: str) -> None:
         raise ScenarioError(src, "network.capture_db", 'no capture threshold with network.link'
                             ' = "unit_disk" (no power model: an overlap always collides)',
                             net["capture_db"])
+    relay = net["relay"]
+    for k, scheme in (("relay_p", "probabilistic"), ("relay_counter", "counter")):
+        if net[k] is not None and relay != scheme:
+            raise ScenarioError(src, f"network.{k}", f'no {k} with network.relay = "{relay}" '
+                                f'(it is a key of "{scheme}")', net[k])
+    if relay == "counter" and mac == "ideal":
+        raise ScenarioError(src, "network.relay", 'a scheme the ideal MAC can run (the '
+                            'counter-based scheme needs network.mac = "csma" or "aloha")',
+                            relay)
+    if net["relay_counter"] is not None and net["relay_counter"] < 2:
+        raise ScenarioError(src, "network.relay_counter", "an integer >= 2",
+                            net["relay_counter"])
     if mac == "aloha" and net["slot"] is not None and not net["slotted"]:
         raise ScenarioError(src, "network.slot", "no slot with pure ALOHA (set slotted = true)",
                             net["slot"])
@@ -181,11 +202,17 @@ def radio_options(net: Mapping[str, Any], world: Any) -> dict[str, Any]:
 
     Empty for the thesis' radio (so nothing is drawn and no stream is made). The
     shadowing salt comes from the stream ``network.shadowing``, backoffs from
-    ``network.mac``, both derived from the run seed.
+    ``network.mac``, the probabilistic relays' draws from ``network.relay``, all
+    derived from the run seed.
     """
     out: dict[str, Any] = {}
     if net["link"] != "unit_disk":
         out["link"] = make_link(net, world.rng.get("network.shadowing"))
+    if net.get("relay", "flood") == "probabilistic":
+        out.update(relay_p=_value(net, "relay_p", RELAY_DEFAULTS),
+                   relay_seed=world.rng.get("network.relay"))
+    elif net.get("relay") == "counter":
+        out["relay_counter"] = _value(net, "relay_counter", RELAY_DEFAULTS)
     access = make_access(net)
     if access is not None:
         out.update(access=access, bitrate=_value(net, "bitrate", MAC_DEFAULTS),
@@ -194,12 +221,15 @@ def radio_options(net: Mapping[str, Any], world: Any) -> dict[str, Any]:
     return out
 
 
-def mac_summary(radio: Any) -> dict[str, Any]:
-    """Summary entries of a contending MAC (none with the fixed hop delay)."""
+def mac_summary(radio: Any, net: Mapping[str, Any]) -> dict[str, Any]:
+    """Summary entries of a contending MAC and of a relay scheme (none for the thesis')."""
+    out: dict[str, Any] = {}
+    if net.get("relay", "flood") != "flood":
+        out["dropped_suppressed"] = int(radio.drops().get("suppressed", 0))
     st = radio.mac_stats()
     if not st:
-        return {}
-    out = {f"mac_{k}": v for k, v in st.items()}
+        return out
+    out.update({f"mac_{k}": v for k, v in st.items()})
     out["dropped_transmitting"] = int(radio.drops().get("transmitting", 0))
     return out
 

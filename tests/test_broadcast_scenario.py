@@ -114,6 +114,10 @@ def _csma_doc() -> dict:
     (lambda d: d["network"].update(capture_db=6.0, mac="aloha"), "network.capture_db",
      "no power model"),
     (lambda d: d["network"].update(mac="aloha", slot=1e-3), "network.slot", "slotted"),
+    (lambda d: d["network"].update(relay_p=0.5), "network.relay_p", "probabilistic"),
+    (lambda d: d["network"].update(relay="counter"), "network.relay", "csma"),
+    (lambda d: d["network"].update(relay="probabilistic", relay_p=1.5), "network.relay_p",
+     "at most 1"),
 ])
 def test_model_keys_the_models_do_not_take_are_refused(edit, key, says):
     d = _doc()
@@ -179,3 +183,15 @@ def test_csma_file_contends_and_repeats_exactly(tmp_path):
     b = run(load_document(other, "s2.toml")).to_pandas()
     backoffs = tr[tr["kind"] == "backoff"]["data"].tolist()
     assert b[b["kind"] == "backoff"]["data"].tolist() != backoffs  # other seed, other draws
+
+
+def test_relay_schemes_from_the_file():
+    d = _csma_doc()
+    d["network"].update(relay="counter", relay_counter=2)
+    s = run(load_document(d, "c.toml")).summary
+    assert s["dropped_suppressed"] == s["mac_suppressed"] > 0
+    assert s["mac_frames"] == s["transmissions"] - s["mac_suppressed"]
+    d = _doc()
+    d["network"].update(relay="probabilistic", relay_p=1.0)
+    s = run(load_document(d, "p.toml")).summary
+    assert s["dropped_suppressed"] == 0 and s["relays"] == 2  # p = 1: the chain as before
