@@ -20,6 +20,7 @@ from desim.errors import ScenarioError
 from desim.metrics import NearMissMonitor
 from desim.network.radio import Radio
 from desim.scenarios import budget
+from desim.scenarios import radio as radio_models
 from desim.scenarios.common import (
     BEHAVIOURS_SLOT,
     TRACE,
@@ -67,6 +68,7 @@ SCHEMA = {
                           doc="drop probability of each delivered copy"),
             "update_every": Field("time", 1.0, positive=True,
                                   doc="s between target updates on a manoeuvring target"),
+            **radio_models.FIELDS,
         },
     ),
     "coalition": Section({
@@ -168,7 +170,8 @@ def _validate(c: Checked, src: str) -> None:
     check_behaviours(c, src)
     g = c.given
     net, uav, rnd = g["network"], g["uav"], g["random"]
-    if net["mode"] == "limited" and net["comm_range"] is None:
+    radio_models.validate(c, src)
+    if net["mode"] == "limited" and net["comm_range"] is None and net["link"] == "unit_disk":
         raise ScenarioError(src, "network.comm_range",
                             'a positive length (network.mode = "limited" needs it)')
     if (uav["r_min"] is None) == (uav["turn_rate_max_deg"] is None):
@@ -293,7 +296,7 @@ def build(sc: Scenario) -> Built:
                   comm_range=math.inf if glob else net["comm_range"],
                   hop_delay=net["hop_delay"], hmax=1 if glob else net["hmax"], loss=net["loss"],
                   seed=world.rng.get("network"), trace=world.trace,
-                  trace_copies=si["trace"]["network"])
+                  trace_copies=si["trace"]["network"], **radio_models.radio_options(net, world))
     if not glob:  # the link log only changes with positions in limited mode
         world.add_hook(lambda wd, t: radio.on_tick(t))
     timing = Timing(hmax=1 if glob else net["hmax"], hop_delay=net["hop_delay"],
@@ -331,6 +334,7 @@ def build(sc: Scenario) -> Built:
         out["messages_relayed"] = stats["relays"]
         for reason in ("duplicate", "ttl", "not_invariant", "out_of_range", "lost", "failed"):
             out[f"dropped_{reason}"] = int(drops.get(reason, 0))
+        out.update(radio_models.mac_summary(radio, net))
         out["uavs"] = len(uavs)
         if near is not None:  # only when metrics.near_miss is set
             out["near_misses"] = near.count
