@@ -218,6 +218,8 @@ class ContentionChannel(Channel):
             self.n_dropped += 1
             self.drops["failed"] += 1
             self._row("drop", g, _REASON_JSON[1])
+            if self._pending.get((slot, int(g.copy.msg))) is g:
+                del self._pending[slot, int(g.copy.msg)]
         del self._queues[slot]
         return False
 
