@@ -45,7 +45,8 @@ MAC_KEYS = {
     "bitrate": (Field("float", None, positive=True,
                       doc="channel bit rate, bit/s (csma, aloha; 1e6)"), ("csma", "aloha")),
     "slot": (Field("time", None, positive=True,
-                   doc="slot time, s (csma; slotted aloha: the slot; 20e-6)"),
+                   doc="slot time, s (csma; slotted aloha: the slot, a frame's airtime; "
+                       "20e-6)"),
              ("csma", "aloha")),
     "cw": (Field("int", None, positive=True,
                  doc="contention window, slots (csma; 32)"), ("csma",)),
