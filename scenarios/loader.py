@@ -88,10 +88,9 @@ class Scenario:
         return execute(sc, out, limits=limits)
 
     def with_seed(self, seed: int) -> Scenario:
-        """A copy with another seed (validated like the file's)."""
-        return load_document(
-            self._document(), self.source, path=self.path, overrides={"scenario.seed": seed}
-        )
+        """A copy with another seed (validated like the file's), its overrides kept."""
+        return load_document(self._document(), self.source, path=self.path,
+                             overrides={**self.overrides, "scenario.seed": seed})
 
     def _document(self) -> dict[str, Any]:
         return copy.deepcopy(self._doc)  # type: ignore[attr-defined]

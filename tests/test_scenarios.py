@@ -170,3 +170,13 @@ def test_positive_integer_message_says_positive():
     d = _doc()
     d["random_flights"]["count"] = -3
     assert "a positive integer" in _error(d)
+
+
+def test_another_seed_keeps_the_overrides():
+    sc = load(TABLE, {"random_flights.count": 7, "random_flights.measure": 60.0})
+    again = sc.with_seed(5)
+    assert again.seed == 5
+    assert again.overrides == {**sc.overrides, "scenario.seed": 5}
+    assert again.si["random_flights"]["count"] == 7
+    assert again.si["random_flights"]["measure"] == 60.0
+    assert sc.with_seed(5).si == load(TABLE, {**sc.overrides, "scenario.seed": 5}).si
