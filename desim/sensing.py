@@ -77,7 +77,9 @@ def close_pairs(pos: np.ndarray, r: float, tree: cKDTree | None = None) -> np.nd
                                         float(r), out)]
     if tree is None:
         from scipy.spatial import cKDTree
-    return (tree if tree is not None else cKDTree(pos)).query_pairs(r, output_type="ndarray")
+
+        tree = cKDTree(pos)
+    return tree.query_pairs(r, output_type="ndarray")
 
 
 @kernel
