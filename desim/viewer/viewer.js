@@ -19,6 +19,8 @@
   const GL_FROM = 1000;  // UAVs in a frame beyond which the map draws with WebGL
   const MAX_LABELS = 60; // UAVs in a frame (the most of any) beyond which ids are only hovered
   const MAX_LINKS = 400; // UAVs beyond which radio links are not drawn
+  const TABLE_ROWS = 200;         // trace rows shown around the clock when paused
+  const TABLE_ROWS_PLAYING = 40;  // and while playing (redrawn at most 4 times a second)
 
   function unpack(b64, Type) {
     const bin = atob(b64);
@@ -408,17 +410,24 @@
   // the timeline's cursor is a positioned element over the plot: moving it redraws nothing
   const cursor = document.createElement("div");
   cursor.id = "timeline-cursor";
-  cursor.style.cssText = "position:absolute;width:0;border-left:1.5px solid #333;" +
-    "pointer-events:none;display:none";
+  // moved by a transform on its own compositor layer: the timeline under it is neither
+  // laid out nor painted again as it moves
+  cursor.style.cssText = "position:absolute;left:0;width:0;border-left:1.5px solid #333;" +
+    "pointer-events:none;display:none;will-change:transform";
   tlDiv.style.position = "relative";
   tlDiv.appendChild(cursor);
+  let cursorKey = null;
   function drawTimelineCursor() {
     const L = tlDiv._fullLayout;
     if (!C.length || !L || !L.xaxis) return;
     const xa = L.xaxis, ya = L.yaxis;
-    const px = xa._offset + xa.l2p(state.t);
-    cursor.style.display = px >= xa._offset && px <= xa._offset + xa._length ? "block" : "none";
-    cursor.style.left = `${px}px`;
+    const px = Math.round(xa._offset + xa.l2p(state.t));
+    const show = px >= xa._offset && px <= xa._offset + xa._length ? "block" : "none";
+    const key = `${show}|${px}|${ya._offset}|${ya._length}`;
+    if (key === cursorKey) return; // unchanged: no style is touched
+    cursorKey = key;
+    cursor.style.display = show;
+    cursor.style.transform = `translateX(${px}px)`;
     cursor.style.top = `${ya._offset}px`;
     cursor.style.height = `${ya._length}px`;
   }
@@ -441,11 +450,13 @@
   }
   let rowsSel = selectedRows();
   function drawTable() {
-    // the 200 rows around the current time
+    // the rows around the current time: 200 when paused, fewer while playing (laying out
+    // 200 new rows took longer than a frame)
     let lo = 0, hi = rowsSel.length;
     while (lo < hi) { const mid = (lo + hi) >> 1; if (TR.t[rowsSel[mid]] <= state.t) lo = mid + 1; else hi = mid; }
-    const start = Math.max(0, lo - 100), end = Math.min(rowsSel.length, start + 200);
-    const key = `${state.msg}|${state.uav}|${start}|${lo}`;
+    const n = state.playing ? TABLE_ROWS_PLAYING : TABLE_ROWS;
+    const start = Math.max(0, lo - n / 2), end = Math.min(rowsSel.length, start + n);
+    const key = `${state.msg}|${state.uav}|${start}|${end}|${lo}`;
     if (key === tableKey) return;
     tableKey = key;
     const html = [];
@@ -460,7 +471,9 @@
     tbody.innerHTML = html.join("");
     const what = state.msg !== null ? `message #${state.msg}` :
       (state.uav !== null ? `UAV ${state.uav}` : "the run");
-    tableInfo.textContent = `${rowsSel.length} trace rows of ${what}; rows ${start + 1}-${end} shown`;
+    tableInfo.textContent = `${rowsSel.length} trace rows of ${what}; rows ${start + 1}-${end} shown` +
+      (state.playing ? ` (${TABLE_ROWS_PLAYING} around the clock while playing, ` +
+        `${TABLE_ROWS} when paused)` : "");
   }
   function esc(s) {
     return String(s).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
@@ -533,6 +546,7 @@
     playBtn.innerHTML = on ? "&#10074;&#10074; pause" : "&#9654; play";
     state.lastWall = null; state.frames = 0; state.fpsT0 = null;
     if (on) { if (state.t >= tEnd) setTime(grid[0]); requestAnimationFrame(tick); }
+    else drawTable(); // the full table again
   }
   playBtn.addEventListener("click", () => setPlaying(!state.playing));
   function tick(now) {
