@@ -45,7 +45,8 @@
   // with no samples the slider steps through the event times
   const grid = nF ? T : (events.length ? events : [0]);
   const state = { frame: 0, t: grid[0], playing: false, speed: 1, uav: null, msg: null,
-    coalition: null, lastWall: null, frames: 0, fpsT0: null, fps: null };
+    coalition: null, lastWall: null, frames: 0, redrawn: 0, drawn: false, fpsT0: null,
+    fps: null, redrawFps: null };
 
   function frameAt(t) { // last frame with T <= t
     let lo = 0, hi = grid.length - 1;
@@ -305,8 +306,11 @@
     for (let h = 0; h < maxHop; h++) { G[I.hop0 + h].x = hx[h]; G[I.hop0 + h].y = hy[h]; }
     G[I.drops].x = dx; G[I.drops].y = dy; G[I.drops].hovertext = dh;
     G[I.drops].marker = { symbol: ds };
-    // only the traces whose data differ from what was last sent
-    const changed = DYNAMIC.filter((k) => !same(sent.get(k), G[k]));
+    // only the traces whose data differ from what was last sent; the targets move slowly
+    // and continuously, and are sent again once one has moved half a pixel on the map
+    const changed = DYNAMIC.filter((k) => (k === I.targets ? !nearlySame(sent.get(k), G[k])
+      : !same(sent.get(k), G[k])));
+    state.drawn = changed.length > 0;
     if (!changed.length) return;
     for (const k of changed) sent.set(k, G[k]);
     if (GL) {
@@ -326,6 +330,17 @@
     }
   }
   const sent = new Map();
+  function nearlySame(a, b) { // the same but for moves of less than half a pixel
+    if (!a || !same({ ...a, x: null, y: null }, { ...b, x: null, y: null })) return false;
+    const xa = mapDiv._fullLayout && mapDiv._fullLayout.xaxis;
+    const ya = mapDiv._fullLayout && mapDiv._fullLayout.yaxis;
+    if (!xa || !ya || !xa._m || !ya._m || a.x.length !== b.x.length) return same(a, b);
+    const hx = 0.5 / Math.abs(xa._m), hy = 0.5 / Math.abs(ya._m); // half a pixel, in m
+    for (let i = 0; i < a.x.length; i++) {
+      if (Math.abs(a.x[i] - b.x[i]) >= hx || Math.abs(a.y[i] - b.y[i]) >= hy) return false;
+    }
+    return true;
+  }
   function same(a, b) { // equal update objects: the same keys, arrays equal element by element
     if (a === b) return true;
     if (!a || !b || typeof a !== "object" || typeof b !== "object") return false;
@@ -544,7 +559,7 @@
   function setPlaying(on) {
     state.playing = on;
     playBtn.innerHTML = on ? "&#10074;&#10074; pause" : "&#9654; play";
-    state.lastWall = null; state.frames = 0; state.fpsT0 = null;
+    state.lastWall = null; state.frames = 0; state.redrawn = 0; state.fpsT0 = null;
     if (on) { if (state.t >= tEnd) setTime(grid[0]); requestAnimationFrame(tick); }
     else drawTable(); // the full table again
   }
@@ -557,13 +572,18 @@
       state.frame = f;
       slider.value = String(f);
       render();
+      // frames: every frame drawn (the map as of the clock); redrawn: those in which the
+      // map changed (a new sample, a target moved half a pixel, a copy received, ...)
       state.frames += 1;
+      if (state.drawn) state.redrawn += 1;
       if (state.fpsT0 === null) state.fpsT0 = now;
       else if (now - state.fpsT0 > 1000) {
         state.fps = (1000 * state.frames) / (now - state.fpsT0);
-        document.getElementById("fps").textContent = `${state.fps.toFixed(0)} frames/s` +
+        state.redrawFps = (1000 * state.redrawn) / (now - state.fpsT0);
+        document.getElementById("fps").textContent = `${state.fps.toFixed(0)} frames/s, ` +
+          `${state.redrawFps.toFixed(0)} with a change on the map` +
           (state.fps < 30 ? " (below 30: frames are skipped, the speed is kept)" : "");
-        state.frames = 0; state.fpsT0 = now;
+        state.frames = 0; state.redrawn = 0; state.fpsT0 = now;
       }
       if (state.t >= tEnd) { setPlaying(false); return; }
     }
