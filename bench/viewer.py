@@ -2,10 +2,18 @@
 
 Runs the cases below, writes each run's page with ``desim view``, opens it in
 Chromium (Debian's ``chromium``, driven by Playwright, as
-``tests/test_viewer.py`` does), presses play and reads the frame rate the page
-itself measures and shows (``#fps``: frames drawn per second of wall time,
-over each second of playing) for ``--seconds``; prints the median and the
-lowest of those readings, and what the page says of downsampling.
+``tests/test_viewer.py`` does), presses play and reads the frame rates the page
+itself measures and shows (``#fps``, over each second of playing) for
+``--seconds``: the frames drawn per second of wall time (each one the map as of
+the clock), and of those the frames in which the map changed (a new sample, a
+target moved half a pixel, ...), as a frame that shows nothing new costs next
+to nothing. Prints the median and the lowest of those readings, and what the
+page says of downsampling.
+
+Each case plays twice: at the page's default speed (the whole run in about a
+minute), and at the speed at which each frame up to 60 frames/s passes at
+least one sample time (60 sample intervals a second), so that every frame
+draws new samples -- the heaviest playing; the run starts again when it ends.
 
 Cases:
 
@@ -39,20 +47,29 @@ CASES = {
 
 
 def build(name: str, out: Path) -> Path:
-    """Run the case and write its page; the page's path."""
+    """Run the case (unless ``out`` holds its run already) and write its page; the page's
+    path."""
     run = out / name
     desim = [sys.executable, "-m", "desim"]
-    subprocess.run([*desim, "run", *CASES[name], "--out", str(run), "--quiet"], cwd=ROOT,
-                   check=True)
+    if not (run / "summary.json").is_file():
+        subprocess.run([*desim, "run", *CASES[name], "--out", str(run), "--quiet"],
+                       cwd=ROOT, check=True)
     subprocess.run([*desim, "view", str(run)], cwd=ROOT, check=True)
     return run / "view.html"
 
 
-def frame_rates(page_file: Path, chromium: str, seconds: float) -> tuple[list[float], str]:
-    """The page's own frame-rate readings while playing, and its downsampling note."""
+def frame_rates(page_file: Path, chromium: str, seconds: float,
+                fast: bool) -> tuple[list[float], list[float], float, str]:
+    """The page's own readings while playing.
+
+    Returns the frames/s readings, the readings of frames with a change on the map,
+    the speed played at (simulated s per s) and the page's downsampling note;
+    ``fast`` plays 60 sample intervals a second (every frame new samples).
+    """
     from playwright.sync_api import sync_playwright
 
-    readings: list[float] = []
+    frames: list[float] = []
+    changed: list[float] = []
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
         try:
@@ -60,6 +77,11 @@ def frame_rates(page_file: Path, chromium: str, seconds: float) -> tuple[list[fl
             page.goto(page_file.as_uri())
             page.wait_for_function("() => document.getElementById('map').data")
             note = page.inner_text("body").split("\n")[0]
+            if fast:
+                page.evaluate("""() => { const t = desimViewer.data.frames.t;
+                    const d = t.slice(1).map((v, i) => v - t[i]).sort((a, b) => a - b);
+                    desimViewer.state.speed = 60 * d[d.length >> 1]; }""")
+            speed = page.evaluate("desimViewer.state.speed")
             page.click("#play")
             end = time.monotonic() + seconds
             last = ""
@@ -67,34 +89,44 @@ def frame_rates(page_file: Path, chromium: str, seconds: float) -> tuple[list[fl
                 time.sleep(0.25)
                 text = page.inner_text("#fps")
                 if text and text != last:
-                    m = re.match(r"(\d+)", text)
+                    # (pages of earlier versions show the frames/s only)
+                    m = re.match(r"(\d+) frames/s(?:, (\d+) with a change)?", text)
                     if m:
-                        readings.append(float(m.group(1)))
+                        frames.append(float(m.group(1)))
+                        changed.append(float(m.group(2) or "nan"))
                     last = text
+                if not page.evaluate("desimViewer.state.playing"):  # at the end: again
+                    page.evaluate("desimViewer.setTime(0); desimViewer.setPlaying(true)")
         finally:
             browser.close()
-    return readings, note
+    return frames, changed, speed, note
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="s of playing per case")
     ap.add_argument("--chromium", default=os.environ.get("DESIM_CHROMIUM", "/usr/bin/chromium"))
-    ap.add_argument("--keep", type=Path, help="keep the runs and pages in this folder")
+    ap.add_argument("--keep", type=Path, help="keep the runs and pages in this folder (a run "
+                    "already there is not run again; its page is written again)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         out = args.keep or Path(tmp)
-        print("| case | page MB | readings | median frames/s | lowest frames/s "
-              "| the page's title line |")
-        print("|---|---|---|---|---|---|")
+        print("| case | page MB | speed (s/s) | readings | frames/s median | lowest "
+              "| with a change on the map: median | lowest | the page's title line |")
+        print("|---|---|---|---|---|---|---|---|---|")
         for name in CASES:
             page_file = build(name, out)
-            rates, note = frame_rates(page_file, args.chromium, args.seconds)
             size = page_file.stat().st_size / 1e6
-            med = statistics.median(rates) if rates else float("nan")
-            low = min(rates) if rates else float("nan")
-            print(f"| {name} | {size:.1f} | {len(rates)} | {med:.0f} | {low:.0f} | {note} |")
-
+            for fast in (False, True):
+                rates, changed, speed, note = frame_rates(page_file, args.chromium,
+                                                          args.seconds, fast)
+                med = statistics.median(rates) if rates else float("nan")
+                low = min(rates) if rates else float("nan")
+                cmed = statistics.median(changed) if changed else float("nan")
+                clow = min(changed) if changed else float("nan")
+                how = f"{speed:g}" + (" (every frame new samples)" if fast else "")
+                print(f"| {name} | {size:.1f} | {how} | {len(rates)} | {med:.0f} | {low:.0f} "
+                      f"| {cmed:.0f} | {clow:.0f} | {note} |", flush=True)
 
 if __name__ == "__main__":
     main()
