@@ -116,8 +116,6 @@
     o.textContent = `#${m.msg} ${m.mtype} from U${m.origin} at ${m.t} s (${m.hops} hops)`;
     msgSel.appendChild(o);
   }
-  const maxHop = Math.min(HOP_COLOURS.length,
-    Math.max(1, ...D.messages.map((m) => m.hops)));
 
   // -- the map -----------------------------------------------------------------
   const ext = F.extent || [0, 1, 0, 1];
@@ -132,46 +130,56 @@
   const modeNames = F.modes;
   const threeD = F.three_d;
 
-  // trace indices
-  const I = { region: 0, targets: 1, tails: 2, links: 3, circles: 4, near: 5, uavs: 6,
-    drops: 7, hop0: 8 };
+  // the map's traces: only those the run needs (each trace costs its share of every
+  // frame's update, drawn or not); a message's drops and hops are added while it is
+  // selected, after the others; the region is a shape, the modes' legend is HTML
+  const I = {};
   const data = [];
-  data[I.region] = { type: "scatter", mode: "lines", name: "region", hoverinfo: "skip",
-    x: D.region ? [0, D.region[0], D.region[0], 0, 0] : [],
-    y: D.region ? [0, 0, D.region[1], D.region[1], 0] : [],
-    line: { color: "#bbb", width: 1, dash: "dot" }, showlegend: false };
-  data[I.targets] = { type: DYN, mode: "markers+text", name: "targets", x: [], y: [],
-    text: [], textposition: "bottom center", textfont: { size: 9, color: "#800" },
-    marker: { symbol: "diamond", size: 10, color: "#ff3030", line: { width: 1, color: "#600" } },
-    hovertext: [], hoverinfo: "text" };
-  data[I.tails] = { type: DYN, mode: "lines", name: "tails", x: [], y: [],
-    line: { color: "rgba(80,80,80,0.45)", width: 1 }, hoverinfo: "skip" };
-  data[I.links] = { type: DYN, mode: "lines", name: "radio links", x: [], y: [],
-    line: { color: "rgba(0,150,0,0.35)", width: 1 }, hoverinfo: "skip",
-    visible: D.comm_range ? true : "legendonly" };
-  data[I.circles] = { type: DYN, mode: "lines", name: "sensor / radio range", x: [],
-    y: [], line: { color: "#444", width: 1, dash: "dash" }, hoverinfo: "skip" };
-  data[I.near] = { type: DYN, mode: "markers", name: "near misses", x: [], y: [],
-    marker: { symbol: "star", size: 12, color: "rgba(255,0,0,0.15)",
-      line: { color: "red", width: 1.5 } }, hovertext: [], hoverinfo: "text" };
+  function addTrace(key, tr) { I[key] = data.length; data.push(tr); }
+  if (D.targets.length) {
+    addTrace("targets", { type: DYN, mode: "markers+text", name: "targets", x: [], y: [],
+      text: [], textposition: "bottom center", textfont: { size: 9, color: "#800" },
+      marker: { symbol: "diamond", size: 10, color: "#ff3030", line: { width: 1, color: "#600" } },
+      hovertext: [], hoverinfo: "text" });
+  }
+  addTrace("tails", { type: DYN, mode: "lines", name: "tails", x: [], y: [],
+    line: { color: "rgba(80,80,80,0.45)", width: 1 }, hoverinfo: "skip" });
+  if (D.comm_range) {
+    addTrace("links", { type: DYN, mode: "lines", name: "radio links", x: [], y: [],
+      line: { color: "rgba(0,150,0,0.35)", width: 1 }, hoverinfo: "skip" });
+  }
+  if (D.sensor_range || D.comm_range) {
+    addTrace("circles", { type: DYN, mode: "lines", name: "sensor / radio range", x: [],
+      y: [], line: { color: "#444", width: 1, dash: "dash" }, hoverinfo: "skip" });
+  }
+  if (D.near_misses.length) {
+    addTrace("near", { type: DYN, mode: "markers", name: "near misses", x: [], y: [],
+      marker: { symbol: "star", size: 12, color: "rgba(255,0,0,0.15)",
+        line: { color: "red", width: 1.5 } }, hovertext: [], hoverinfo: "text" });
+  }
   const glyph = { symbol: "triangle-up", size: 13, angle: 0, color: threeD ? 0 : "#000",
     line: { width: 0.5, color: "#000" } };
   if (threeD) {
     glyph.cmin = ext[4]; glyph.cmax = ext[5]; glyph.colorscale = "Viridis";
     glyph.colorbar = { title: { text: "altitude (m)" }, len: 0.6, thickness: 12 };
   }
-  data[I.uavs] = { type: DYN, mode: most <= MAX_LABELS ? "markers+text" : "markers",
+  addTrace("uavs", { type: DYN, mode: most <= MAX_LABELS ? "markers+text" : "markers",
     name: "UAVs", x: [], y: [],
     text: [], textposition: "top right", textfont: { size: 9 }, marker: glyph,
-    customdata: [], hovertext: [], hoverinfo: "text" };
-  data[I.drops] = { type: DYN, mode: "markers", name: "drops", x: [], y: [],
-    marker: { symbol: "x", size: 11, color: "#b00", line: { color: "#b00", width: 1.5 } },
-    hovertext: [], hoverinfo: "text" };
-  for (let h = 0; h < maxHop; h++) {
-    data[I.hop0 + h] = { type: DYN, mode: "lines+markers", x: [], y: [],
-      name: h + 1 < HOP_COLOURS.length || h + 1 < maxHop ? `hop ${h + 1}` : `hop >= ${h + 1}`,
-      line: { color: HOP_COLOURS[h], width: 2.5 }, marker: { size: 5, color: HOP_COLOURS[h] },
-      hoverinfo: "skip" };
+    customdata: [], hovertext: [], hoverinfo: "text" });
+  I.drops = data.length; // the selected message's traces: its drops, then one per hop
+  I.hop0 = data.length + 1;
+  function messageTraces(nHops) {
+    const out = [{ type: DYN, mode: "markers", name: "drops", x: [null], y: [null],
+      marker: { symbol: "x", size: 11, color: "#b00", line: { color: "#b00", width: 1.5 } },
+      hovertext: [], hoverinfo: "text" }];
+    for (let h = 0; h < nHops; h++) {
+      out.push({ type: DYN, mode: "lines+markers", x: [null], y: [null],
+        name: h + 1 < HOP_COLOURS.length ? `hop ${h + 1}` : `hop >= ${h + 1}`,
+        line: { color: HOP_COLOURS[h], width: 2.5 }, marker: { size: 5, color: HOP_COLOURS[h] },
+        hoverinfo: "skip" });
+    }
+    return out;
   }
   const mapLayout = {
     margin: { l: 50, r: 10, t: 30, b: 40 },
@@ -180,19 +188,28 @@
       scaleanchor: "x", scaleratio: 1 },
     legend: { orientation: "h", y: -0.12, font: { size: 10 } },
     uirevision: "keep", hovermode: "closest",
+    shapes: D.region ? [{ type: "rect", x0: 0, y0: 0, x1: D.region[0], y1: D.region[1],
+      layer: "below", line: { color: "#bbb", width: 1, dash: "dot" } }] : [],
   };
   const mapDiv = document.getElementById("map");
-  // the legend of the modes: one empty trace per mode (not in threeD)
+  // the legend of the modes (not in threeD, where the colour is the altitude)
   const used = new Set(R ? R.mode : []);
-  const modeLegend = threeD ? [] : modeNames.filter((m, k) => used.has(k)).map((m) => ({
-    type: "scatter", mode: "markers", x: [null], y: [null], name: m,
-    marker: { symbol: "triangle-up", size: 11, color: MODE_COLOURS[m] || "#000" },
-    hoverinfo: "skip" }));
+  const modeLegend = document.getElementById("mode-legend");
+  if (!threeD) {
+    for (const [k, m] of modeNames.entries()) {
+      if (!used.has(k)) continue;
+      const item = document.createElement("span");
+      const glyphEl = document.createElement("span");
+      glyphEl.textContent = "\u25B2";
+      glyphEl.style.color = MODE_COLOURS[m] || "#000";
+      item.append(glyphEl, ` ${m}`);
+      modeLegend.appendChild(item);
+    }
+  }
   // a point-less entry each, so that every trace has its legend item from the start
   // (the per-frame updates do not redraw the legend)
   for (const tr of data) if (!tr.x.length) { tr.x = [null]; tr.y = [null]; }
-  const figData = data.concat(modeLegend);
-  Plotly.newPlot(mapDiv, figData, mapLayout, { responsive: false, displaylogo: false });
+  Plotly.newPlot(mapDiv, data, mapLayout, { responsive: false, displaylogo: false });
 
   function circle(cx, cy, r, xs, ys) {
     for (let k = 0; k <= 48; k++) {
@@ -214,12 +231,29 @@
     return [x, y];
   }
 
-  const DYNAMIC = [I.targets, I.tails, I.links, I.circles, I.near, I.uavs, I.drops];
-  for (let h = 0; h < maxHop; h++) DYNAMIC.push(I.hop0 + h);
+  const BASE = ["targets", "tails", "links", "circles", "near", "uavs"]
+    .filter((k) => I[k] !== undefined).map((k) => I[k]);
+  let DYNAMIC = BASE;
+  let msgHops = 0; // hop traces of the selected message
+  function setMessageTraces(m) { // the selected message's drops and hops, or none
+    const n = mapDiv.data.length;
+    if (n > I.drops) {
+      const gone = [];
+      for (let k = I.drops; k < n; k++) { gone.push(k); sent.delete(k); }
+      Plotly.deleteTraces(mapDiv, gone);
+    }
+    msgHops = 0;
+    DYNAMIC = BASE;
+    if (!m) return;
+    msgHops = Math.min(HOP_COLOURS.length, Math.max(1, ...m.recv.map((e) => e[3])));
+    Plotly.addTraces(mapDiv, messageTraces(msgHops));
+    DYNAMIC = BASE.concat([I.drops], Array.from({ length: msgHops }, (v, h) => I.hop0 + h));
+  }
   function drawMap() {
     const f = state.frame, t = state.t;
     const G = {};
     for (const k of DYNAMIC) G[k] = {};
+    const g = (k) => G[k] || {}; // a trace the run does not have takes nothing
     // UAVs and tails
     const ux = [], uy = [], ua = [], uc = [], ut = [], uh = [], ud = [];
     const tx = [], ty = [];
@@ -236,11 +270,11 @@
         tx.push(null); ty.push(null);
       }
     }
-    G[I.uavs].x = ux; G[I.uavs].y = uy; G[I.uavs].customdata = ud;
-    if (most <= MAX_LABELS) G[I.uavs].text = ut; // else the trace draws no text at all
-    G[I.uavs].hovertext = uh;
-    G[I.uavs].marker = { angle: ua, color: uc };
-    G[I.tails].x = tx; G[I.tails].y = ty;
+    g(I.uavs).x = ux; g(I.uavs).y = uy; g(I.uavs).customdata = ud;
+    if (most <= MAX_LABELS) g(I.uavs).text = ut; // else the trace draws no text at all
+    g(I.uavs).hovertext = uh;
+    g(I.uavs).marker = { angle: ua, color: uc };
+    g(I.tails).x = tx; g(I.tails).y = ty;
     // radio links
     const lx = [], ly = [];
     if (D.comm_range && ux.length <= MAX_LINKS) {
@@ -250,7 +284,7 @@
         if (dx * dx + dy * dy <= r2) { lx.push(ux[a], ux[b], null); ly.push(uy[a], uy[b], null); }
       }
     }
-    G[I.links].x = lx; G[I.links].y = ly;
+    g(I.links).x = lx; g(I.links).y = ly;
     // the selected UAV's sensor and radio circles
     const cx = [], cy = [];
     if (state.uav !== null) {
@@ -260,7 +294,7 @@
         if (D.comm_range) circle(p[0], p[1], D.comm_range, cx, cy);
       }
     }
-    G[I.circles].x = cx; G[I.circles].y = cy;
+    g(I.circles).x = cx; g(I.circles).y = cy;
     // targets
     const gx = [], gy = [], gc = [], gt = [], gh = [];
     for (const tg of D.targets) {
@@ -272,19 +306,19 @@
       gh.push(`T${tg.id} ${dead ? "destroyed" : (seen ? "detected" : "not yet detected")}` +
         (tg.requires ? ` requires ${JSON.stringify(tg.requires)}` : ""));
     }
-    G[I.targets].x = gx; G[I.targets].y = gy; G[I.targets].text = gt;
-    G[I.targets].hovertext = gh;
-    G[I.targets].marker = { color: gc };
+    g(I.targets).x = gx; g(I.targets).y = gy; g(I.targets).text = gt;
+    g(I.targets).hovertext = gh;
+    g(I.targets).marker = { color: gc };
     // near misses so far
     const nx = [], ny = [], nh = [];
     for (const n of D.near_misses) if (n[0] <= t) {
       nx.push(n[1]); ny.push(n[2]);
       nh.push(`near miss U${n[3]}-U${n[4]} at ${n[0]} s` + (n[5] !== null ? `, ${n[5].toFixed(1)} m` : ""));
     }
-    G[I.near].x = nx; G[I.near].y = ny; G[I.near].hovertext = nh;
+    g(I.near).x = nx; g(I.near).y = ny; g(I.near).hovertext = nh;
     // the selected message's flood up to now
     const hx = [], hy = [];
-    for (let h = 0; h < maxHop; h++) { hx.push([]); hy.push([]); }
+    for (let h = 0; h < msgHops; h++) { hx.push([]); hy.push([]); }
     const dx = [], dy = [], ds = [], dh = [];
     const m = state.msg !== null ? byMsg.get(state.msg) : null;
     if (m) {
@@ -292,7 +326,7 @@
         if (tr > t) break;
         const a = posAt(tr, s), b = posAt(tr, u);
         if (!a || !b) continue;
-        const h = Math.min(Math.max(hop, 1), maxHop) - 1;
+        const h = Math.min(Math.max(hop, 1), msgHops) - 1;
         hx[h].push(a[0], b[0], null); hy[h].push(a[1], b[1], null);
       }
       for (const [td, u, s, hop, why] of m.drop) {
@@ -303,9 +337,12 @@
         dh.push(`drop at U${u} from U${s} (hop ${hop}) at ${td} s: ${why}`);
       }
     }
-    for (let h = 0; h < maxHop; h++) { G[I.hop0 + h].x = hx[h]; G[I.hop0 + h].y = hy[h]; }
-    G[I.drops].x = dx; G[I.drops].y = dy; G[I.drops].hovertext = dh;
-    G[I.drops].marker = { symbol: ds };
+    for (let h = 0; h < msgHops; h++) { g(I.hop0 + h).x = hx[h]; g(I.hop0 + h).y = hy[h]; }
+    g(I.drops).x = dx; g(I.drops).y = dy; g(I.drops).hovertext = dh;
+    g(I.drops).marker = { symbol: ds };
+    // an empty trace gets a point-less entry, which keeps its legend item through the
+    // full redraws (a message selected, a zoom)
+    for (const k of DYNAMIC) if (G[k].x && !G[k].x.length) { G[k].x = [null]; G[k].y = [null]; }
     // only the traces whose data differ from what was last sent; the targets move slowly
     // and continuously, and are sent again once one has moved half a pixel on the map
     const changed = DYNAMIC.filter((k) => (k === I.targets ? !nearlySame(sent.get(k), G[k])
@@ -512,6 +549,7 @@
       (D.comm_range ? `, radio range ${D.comm_range.toFixed(0)} m` : "") : "";
   }
   function selectMessage(id) {
+    if (id !== state.msg) setMessageTraces(id !== null ? byMsg.get(id) : null);
     state.msg = id;
     msgSel.value = id === null ? "" : String(id);
     rowsSel = selectedRows();
@@ -618,7 +656,7 @@
     data: D, state, setTime, selectMessage, setPlaying,
     uavPositions() {
       const G = mapDiv.data[I.uavs];
-      return G.x.map((x, k) => [G.customdata[k], x, G.y[k]]);
+      return G.x.map((x, k) => [G.customdata[k], x, G.y[k]]).filter((u) => u[1] !== null);
     },
     traces: I,
   };
