@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from desim.cli import main
 from desim.scenarios import ScenarioError
-from desim.sweeps.spec import load_sweep, run_folder_name
+from desim.sweeps.spec import Sweep, _grid, _points, load_sweep, run_folder_name
 from tests.conftest import SCENARIOS
 from tests.sweep_files import SHORT, write_sweep
 
@@ -128,3 +131,173 @@ def test_sweep_command_exits_2_with_one_line(tmp_path, capsys):
 def test_every_shipped_sweep_file_validates(path):
     sweep = load_sweep(path)
     assert len(list(sweep.jobs())) > 0
+
+
+# --- linked keys ([[grid.linked]]) -------------------------------------------------------
+
+LINKED = {"random_flights.count": [4, 6], "random_flights.measure": [30.0, 60.0]}
+
+
+def test_linked_keys_step_together_and_cross_the_others(tmp_path):
+    sw = load_sweep(write_sweep(tmp_path, grid={"avoidance.method": ["none", "rca2d"]},
+                                linked=[LINKED]))
+    assert sw.keys == ("avoidance.method", "random_flights.count", "random_flights.measure")
+    assert sw.linked == (("random_flights.count", "random_flights.measure"),)
+    assert sw.axes == (("avoidance.method",), sw.linked[0])
+    assert sw.n_points == 4 and sw.n_jobs == len(list(sw.jobs())) == 8
+    assert list(sw.points()) == [
+        {"avoidance.method": "none", "random_flights.count": 4, "random_flights.measure": 30.0},
+        {"avoidance.method": "none", "random_flights.count": 6, "random_flights.measure": 60.0},
+        {"avoidance.method": "rca2d", "random_flights.count": 4, "random_flights.measure": 30.0},
+        {"avoidance.method": "rca2d", "random_flights.count": 6, "random_flights.measure": 60.0},
+    ]
+    assert sw.contains(("none", 6, 60.0)) and not sw.contains(("none", 6, 30.0))
+    assert not sw.contains(("none", 6))
+    assert sw.units["random_flights.measure"] == "s"
+    assert sw.manifest()["linked"] == [["random_flights.count", "random_flights.measure"]]
+    assert "linked" not in load_sweep(write_sweep(tmp_path, name="plain")).manifest()
+
+
+def test_linked_tables_with_dotted_keys_inline_and_several_groups(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(f'[sweep]\nscenario = "{SHORT}"\nseeds = 1\nmetrics = ["near_misses"]\n'
+                    '[grid]\navoidance.method = ["none", "rca2d"]\n'
+                    '[[grid.linked]]\nrandom_flights.count = [4, 6, 5]\n'
+                    'random_flights.measure = [30, 30, 60]\n'  # a linked key may repeat
+                    '[[grid.linked]]\nuav.sensor_range = [5.0, 8.0]\n'
+                    'avoidance.r_des = [4.0, 6.0]\n')
+    sw = load_sweep(path)
+    assert sw.linked == (("random_flights.count", "random_flights.measure"),
+                         ("uav.sensor_range", "avoidance.r_des"))
+    assert sw.n_points == 2 * 3 * 2 == len(list(sw.points()))
+    pairs = {(p["uav.sensor_range"], p["avoidance.r_des"]) for p in sw.points()}
+    assert pairs == {(5.0, 4.0), (8.0, 6.0)}
+
+
+def _text(tmp_path, grid: str) -> Path:
+    path = tmp_path / "short.toml"
+    path.write_text(f'[sweep]\nscenario = "{SHORT}"\nseeds = 1\nmetrics = ["near_misses"]\n'
+                    + grid)
+    return path
+
+
+@pytest.mark.parametrize(("grid", "expected"), [
+    ('[[grid.linked]]\n"random_flights.count" = [4, 6]\n"random_flights.measure" = [30.0]\n',
+     "grid.linked.random_flights.measure = [30.0]: expected a list of 2 values, as many as "
+     "random_flights.count (the keys of one [[grid.linked]] table step together)"),
+    ('[grid]\n"random_flights.count" = [4]\n[[grid.linked]]\n"random_flights.count" = [4, 6]\n'
+     '"random_flights.measure" = [30.0, 60.0]\n',
+     "grid.linked.random_flights.count = [4, 6]: expected a key either in [grid] or in one "
+     "[[grid.linked]] table, once (it is also grid.random_flights.count)"),
+    ('[[grid.linked]]\n"random_flights.count" = [4, 6]\n"random_flights.measure" = [30, 60]\n'
+     '[[grid.linked]]\n"random_flights.count" = [5, 7]\n"uav.sensor_range" = [5.0, 8.0]\n',
+     "grid.linked.random_flights.count = [5, 7]: expected a key either in [grid] or in one "
+     "[[grid.linked]] table, once (it is also grid.linked.random_flights.count)"),
+    ('[[grid.linked]]\n"random_flights.count" = [4, 6]\n"uav.sped" = [1.0, 2.0]\n',
+     "grid.linked.uav.sped = 1.0: expected a key of this scenario kind"),
+    ('[[grid.linked]]\n"random_flights.count" = [4, -3]\n"uav.sensor_range" = [5.0, 8.0]\n',
+     "grid.linked.random_flights.count = -3: expected"),
+    ('[[grid.linked]]\n"count" = [4, 6]\n', 'grid.linked.count = [4, 6]: expected a key of the '
+                                           'form "section.key"'),
+    ('[[grid.linked]]\n"random_flights.count" = [4, 4]\n"uav.sensor_range" = [5.0, 5.0]\n',
+     "grid.linked.random_flights.count = [4, 4]: expected distinct points of the linked keys "
+     "(random_flights.count = 4, uav.sensor_range = 5.0 appears twice)"),
+    ('[[grid.linked]]\n"random_flights.count" = []\n"uav.sensor_range" = []\n',
+     "grid.linked.random_flights.count = []: expected a non-empty list"),
+    ('[[grid.linked]]\n"random_flights.count" = [4, "six"]\n',
+     "values of one type"),
+    ('[grid.linked]\n"random_flights.count" = [4, 6]\n',
+     "grid.linked = a table: expected [[grid.linked]] tables of \"section.key\" = [values], "
+     "the keys of each stepping together (an array of tables: write [[grid.linked]], not "
+     "[grid.linked])"),
+    ('[grid]\nlinked = [1, 2]\n', "grid.linked = [1, 2]: expected [[grid.linked]] tables"),
+    ('[[grid.linked]]\n', "grid.linked = a table: expected [[grid.linked]] tables of at least one"),
+])
+def test_bad_linked_keys_are_refused(tmp_path, grid, expected):
+    msg = _error(_text(tmp_path, grid))
+    assert expected in msg, msg
+
+
+def test_unequal_linked_lengths_exit_2_with_one_line(tmp_path, capsys):
+    path = _text(tmp_path, '[[grid.linked]]\n"random_flights.count" = [4, 6, 8]\n'
+                           '"uav.sensor_range" = [5.0, 8.0]\n')
+    for cmd in ("sweep", "validate"):
+        assert main([cmd, str(path)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "Traceback" not in err[0]
+        assert err[0].startswith(f"desim: {path}: grid.linked.uav.sensor_range = [5.0, 8.0]: "
+                                 "expected a list of 3 values"), err[0]
+
+
+def test_validate_prints_the_linked_keys_together(tmp_path, capsys):
+    path = write_sweep(tmp_path, grid={"avoidance.method": ["none", "rca2d"]}, linked=[LINKED])
+    assert main(["validate", str(path)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert "4 grid points x 2 seeds = 8 runs" in out[0]
+    assert out[1:5] == ["  avoidance.method = none, rca2d",
+                        "  linked, 2 values stepping together:",
+                        "    random_flights.count = 4, 6",
+                        "    random_flights.measure [s] = 30, 60"]
+
+
+# --- linked keys, properties --------------------------------------------------------------
+
+_names = st.sampled_from([f"s.k{i}" for i in range(8)])
+
+
+@st.composite
+def _grids(draw):
+    """A grid table: plain keys and linked tables over distinct keys, distinct values."""
+    keys = draw(st.lists(_names, unique=True, min_size=0, max_size=6))
+    table: dict = {}
+    groups = []
+    i = 0
+    while i < len(keys):
+        size = draw(st.integers(1, min(3, len(keys) - i)))
+        n = draw(st.integers(1, 4))
+        vals = {k: list(range(j * 10, j * 10 + n)) for j, k in enumerate(keys[i:i + size])}
+        if size > 1 and draw(st.booleans()):
+            groups.append(vals)
+        else:
+            table.update({k: v[:draw(st.integers(1, n))] for k, v in vals.items()})
+        i += size
+    if groups:
+        table["linked"] = groups
+    return table
+
+
+@settings(max_examples=200, deadline=None)
+@given(_grids())
+def test_points_are_the_product_of_the_axes(table):
+    grid, linked = _grid(table, "f.toml")
+    sw = Sweep(Path("f.toml"), "f.toml", "f", Path("s.toml"), {}, range(1, 3), ("m",),
+               grid, dict.fromkeys(grid, ""), linked)
+    points = list(sw.points())
+    plain = [v for k, v in table.items() if k != "linked"]
+    assert len(points) == sw.n_points == math.prod(len(v) for v in plain) * math.prod(
+        len(next(iter(g.values()))) for g in table.get("linked", []))
+    assert len({tuple(p.values()) for p in points}) == len(points)  # no point twice
+    for p in points:
+        assert list(p) == list(grid)
+        assert sw.contains(tuple(p.values()))
+        for g in linked:  # a linked group's values are one of its columns' rows
+            i = grid[g[0]].index(p[g[0]])
+            assert all(p[k] == grid[k][i] for k in g)
+    for g in linked:  # mixing two rows of a group is not a point
+        if len(grid[g[0]]) > 1 and points:
+            mixed = {**points[0], g[0]: grid[g[0]][1 if points[0][g[0]] == grid[g[0]][0] else 0]}
+            assert not sw.contains(tuple(mixed.values()))
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.integers(1, 5), min_size=2, max_size=4))
+def test_linked_lists_of_unequal_lengths_are_refused(lengths):
+    table = {"linked": [{f"s.k{j}": list(range(n)) for j, n in enumerate(lengths)}]}
+    if len(set(lengths)) == 1:
+        assert len(list(_points(*_grid(table, "f.toml")))) == lengths[0]
+        return
+    with pytest.raises(ScenarioError) as ei:
+        _grid(table, "f.toml")
+    bad = next(j for j, n in enumerate(lengths) if n != lengths[0])
+    assert str(ei.value).startswith(f"f.toml: grid.linked.s.k{bad} = ")
+    assert f"expected a list of {lengths[0]} values" in str(ei.value)

@@ -140,3 +140,58 @@ def test_plot_dodges_the_hue_lines_and_gives_n(results, tmp_path, monkeypatch):
     assert np.all(left < right) and np.all(np.abs(left - right) <= 0.3 * 2 + 1e-9)
     assert np.allclose((left + right) / 2, [4, 6])
     assert "n = 3 runs per point" in ax.get_title()
+
+
+@pytest.fixture(scope="module")
+def linked_results(tmp_path_factory):
+    """A finished sweep: method x (count, measure) linked, 2 seeds; its results folder."""
+    tmp = tmp_path_factory.mktemp("linked")
+    run_sweep(load_sweep(write_sweep(tmp, seeds=2, grid={"avoidance.method": ["none", "rca2d"]},
+                                     linked=[{"random_flights.count": [4, 6],
+                                              "random_flights.measure": [100.0, 150.0]}])),
+              tmp, workers=0)
+    return tmp / "short"
+
+
+def test_linked_keys_are_grid_columns(linked_results, capsys):
+    df = read_results(linked_results)
+    assert df.attrs["grid"] == ["avoidance.method", "random_flights.count",
+                                "random_flights.measure"]
+    assert df.attrs["linked"] == [["random_flights.count", "random_flights.measure"]]
+    assert len(df) == 8
+    agg = aggregate(df)
+    assert len(agg) == 4 and (agg["n_runs"] == 2).all()
+    assert set(zip(agg["random_flights.count"], agg["random_flights.measure"],
+                   strict=True)) == {(4, 100.0), (6, 150.0)}
+    assert main(["results", str(linked_results), "--csv"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("avoidance.method,random_flights.count,random_flights.measure,"
+                             "n_runs,n_failed,")
+    assert len(out) == 5
+
+
+def test_plot_hue_on_a_linked_key_needs_no_where_for_its_partner(linked_results, tmp_path,
+                                                                 monkeypatch, capsys):
+    import matplotlib.axes
+
+    from desim.plots.sweeps import plot_sweep
+
+    labels = []
+    legend = matplotlib.axes.Axes.legend
+    monkeypatch.setattr(matplotlib.axes.Axes, "legend", lambda ax, *a, **k: (
+        labels.extend(ax.get_legend_handles_labels()[1]), legend(ax, *a, **k))[1])
+    png = plot_sweep(linked_results, "avoidance.method", "conflicts",
+                     hue="random_flights.count", out=tmp_path / "a.png")
+    assert png.is_file()
+    assert labels == ["4 (measure = 100)", "6 (measure = 150)"]  # the partner in the legend
+    assert main(["plot", str(linked_results), "--x", "random_flights.measure", "--y",
+                 "conflicts", "--hue", "avoidance.method", "--out",
+                 str(tmp_path / "b.png")]) == 0
+    # fixing one linked key fixes the other
+    assert main(["plot", str(linked_results), "--x", "avoidance.method", "--y", "conflicts",
+                 "--where", "random_flights.count=6", "--out", str(tmp_path / "c.png")]) == 0
+    capsys.readouterr()
+    # an unlinked key that varies still has to be plotted or fixed
+    assert main(["plot", str(linked_results), "--x", "random_flights.count", "--y",
+                 "conflicts", "--out", str(tmp_path / "d.png")]) == 2
+    assert "give avoidance.method" in capsys.readouterr().err

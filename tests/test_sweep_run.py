@@ -129,11 +129,18 @@ def test_keep_runs_writes_run_folders(tmp_path):
     assert (run_dir / "summary.json").is_file()
 
 
-def test_kill_and_resume_runs_everything_exactly_once(tmp_path):
+@pytest.mark.parametrize("linked", [False, True], ids=["product", "linked"])
+def test_kill_and_resume_runs_everything_exactly_once(tmp_path, linked):
     # 40 runs of ~0.3 s on one worker; kill the whole process group once part files appear.
-    path = write_sweep(tmp_path, seeds=10,
-                       grid={"random_flights.count": [4, 6], "avoidance.method": ["none", "rca2d"],
-                             "random_flights.measure": [300.0]})
+    if linked:  # count and measure step together: still 2 x 2 points
+        path = write_sweep(tmp_path, seeds=10, grid={"avoidance.method": ["none", "rca2d"]},
+                           linked=[{"random_flights.count": [4, 6],
+                                    "random_flights.measure": [300.0, 240.0]}])
+    else:
+        path = write_sweep(tmp_path, seeds=10,
+                           grid={"random_flights.count": [4, 6],
+                                 "avoidance.method": ["none", "rca2d"],
+                                 "random_flights.measure": [300.0]})
     out = tmp_path / "res"
     folder = out / "short"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
@@ -174,3 +181,29 @@ def test_progress_bar_counts_runs_and_failures(tmp_path, capsys):
     run_sweep(sw, tmp_path, workers=0, progress=True)
     err = capsys.readouterr().err
     assert "1/1" in err and "0 failed" in err
+
+
+def test_resume_of_a_linked_sweep_counts_only_its_own_tuples(tmp_path):
+    # stored (count, measure) = (4, 30), (6, 60); the edited file links (4, 60), (6, 30):
+    # every value is in the new grid, but no stored run is one of its points
+    first = write_sweep(tmp_path, seeds=1, grid={"avoidance.method": ["none"]},
+                        linked=[{"random_flights.count": [4, 6],
+                                 "random_flights.measure": [30.0, 60.0]}])
+    assert run_sweep(load_sweep(first), tmp_path, workers=0).finished == 2
+    swapped = load_sweep(write_sweep(tmp_path, seeds=1, grid={"avoidance.method": ["none"]},
+                                     linked=[{"random_flights.count": [4, 6],
+                                              "random_flights.measure": [60.0, 30.0]}]))
+    rep = run_sweep(swapped, tmp_path, workers=0)
+    assert (rep.total, rep.skipped, rep.finished) == (2, 0, 2)
+    df = read_results(tmp_path / "short")
+    assert sorted(zip(df["random_flights.count"], df["random_flights.measure"],
+                      strict=True)) == [(4, 30.0), (4, 60.0), (6, 30.0), (6, 60.0)]
+    again = run_sweep(swapped, tmp_path, workers=0)
+    assert (again.skipped, again.finished) == (2, 0)
+    # the folder's manifest follows the file that last wrote it
+    assert df.attrs["linked"] == [["random_flights.count", "random_flights.measure"]]
+    plain = load_sweep(write_sweep(tmp_path, seeds=1, grid={
+        "avoidance.method": ["none"], "random_flights.count": [4, 6],
+        "random_flights.measure": [30.0, 60.0]}))
+    assert run_sweep(plain, tmp_path, workers=0).skipped == 4  # same runs, now crossed
+    assert read_results(tmp_path / "short").attrs["linked"] == []

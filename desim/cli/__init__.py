@@ -181,9 +181,13 @@ def _validate_sweep(args: argparse.Namespace) -> int:
     print(f"{args.scenario}: valid sweep {sw.name!r} of {sw.scenario_path.name}: "
           f"{sw.n_points} grid points x {len(sw.seeds)} seeds = {sw.n_jobs} runs, "
           "every point checked")
-    for k, vals in sw.grid.items():
-        unit = f" [{sw.units[k]}]" if sw.units.get(k) else ""
-        print(f"  {k}{unit} = {', '.join(_fmt(v) for v in vals)}")
+    for axis in sw.axes:
+        if len(axis) > 1:
+            print(f"  linked, {len(sw.grid[axis[0]])} values stepping together:")
+        for k in axis:
+            unit = f" [{sw.units[k]}]" if sw.units.get(k) else ""
+            indent = "    " if len(axis) > 1 else "  "
+            print(f"{indent}{k}{unit} = {', '.join(_fmt(v) for v in sw.grid[k])}")
     print(f"  metrics = {', '.join(sw.metrics)}")
     return EXIT_OK
 

@@ -124,7 +124,8 @@ def plot_sweep(
         Another grid key: one line per value, with a legend.
     where : dict, optional
         Fix other grid keys (``{"avoidance.method": "rca2d"}``); every grid key
-        that varies must be ``x``, ``hue`` or fixed here.
+        that varies must be ``x``, ``hue``, fixed here, or linked
+        (``[[grid.linked]]``) to one of them.
     out : path-like, optional
         PNG to write (default ``FOLDER/<y>-vs-<x>[-by-<hue>].png``); written atomically.
     width, height : int, px
@@ -155,8 +156,11 @@ def plot_sweep(
         df = df[df[k] == v]
         if df.empty:
             raise ScenarioError(src, f"--where {k}", "a value of the grid", v)
+    shown = {x, hue, *(where or {})}
+    # a key linked to a plotted or fixed key is fixed by it ([[grid.linked]])
+    tied = {k for g in df.attrs.get("linked", []) if shown & set(g) for k in g}
     for k in grid:
-        if k not in (x, hue) and k not in (where or {}) and df[k].nunique() > 1:
+        if k not in shown and k not in tied and df[k].nunique() > 1:
             vals = ", ".join(str(v) for v in sorted(df[k].unique()))
             raise ScenarioError(src, "", f"every grid key that varies plotted or fixed: give "
                                 f"{k} (values {vals}) as --hue or --where {k}=VALUE")
@@ -172,7 +176,7 @@ def plot_sweep(
     for (value, g), shift in zip(series, offsets, strict=True):
         g = g.sort_values(x)
         at = (g[x].astype(str).map(cats.index) if categorical else g[x]).to_numpy(float)
-        label = None if hue is None else f"{value}"
+        label = None if hue is None else f"{value}" + _partners(df, hue, value, {x, hue})
         bars = ax.errorbar(at + shift, g[f"{y}_mean"], yerr=g[f"{y}_ci95"].fillna(0.0),
                            marker="o", capsize=4, lw=1.2, label=label)
         if not same_n:  # each point's n beside it, in its line's colour
@@ -201,3 +205,20 @@ def plot_sweep(
         fig.savefig(tmp, format="png", dpi=dpi)
     plt.close(fig)
     return dest
+
+
+def _partners(df: pd.DataFrame, key: str, value: Any, shown: set[str | None]) -> str:
+    """``" (bitrate = 8644, slot = 0.0023)"``: the values of the keys linked to ``key``
+    that go with ``value`` (``[[grid.linked]]``; short names), or ``""``."""
+    group = next((g for g in df.attrs.get("linked", []) if key in g), [])
+    rows = df[df[key] == value]
+    parts = [f"{k.partition('.')[2]} = {_short(rows[k].iloc[0])}"
+             for k in group if k not in shown and len(rows)]
+    return f" ({', '.join(parts)})" if parts else ""
+
+
+def _short(v: Any) -> str:
+    """A legend's value: whole floats as integers (27423), others to 4 digits."""
+    if isinstance(v, float | np.floating):
+        return f"{int(v)}" if float(v).is_integer() and abs(v) < 1e15 else f"{v:.4g}"
+    return str(v)

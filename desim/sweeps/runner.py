@@ -180,10 +180,10 @@ IN_FLIGHT = 256
 
 
 def _in_sweep(sweep: Sweep, key: tuple[Any, ...]) -> bool:
-    """Whether a stored run's key (grid values..., seed) is one of this sweep's runs."""
+    """Whether a stored run's key (grid values..., seed) is one of this sweep's runs
+    (a linked group's values must be one of its tuples, not any mix of its values)."""
     *values, seed = key
-    return seed in sweep.seeds and len(values) == len(sweep.grid) and all(
-        v in allowed for v, allowed in zip(values, sweep.grid.values(), strict=True))
+    return seed in sweep.seeds and sweep.contains(tuple(values))
 
 
 def _connect(workers: int | None, scheduler: Any, security: Any = None) -> Executor:

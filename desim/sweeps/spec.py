@@ -12,6 +12,18 @@ A sweep file (TOML)::
     "random_flights.count" = [20, 40, 60]
     "avoidance.method" = ["none", "rca2d"]
 
+    [[grid.linked]]                   # keys that step together (one axis of the product)
+    "network.hop_delay" = [0.1, 0.5, 1.0]
+    "network.bitrate" = [27423.0, 8644.0, 4322.0]
+
+The keys of one ``[[grid.linked]]`` table take their i-th values together: they
+are one axis of the product, as long as each of their lists (equal lengths
+required), so the file above has 3 x 2 x 3 points, not 3 x 2 x 3 x 3. There
+may be several such tables; a key is in ``[grid]`` or in one of them. Within a
+linked key values may repeat, but the tuples of one table must be distinct.
+Linked keys are ordinary grid keys everywhere else (store columns, aggregation,
+plots); the manifest records the groups (``linked``).
+
 Every grid key must be a key of the scenario's kind, and every grid point is
 loaded (validated like a ``--set`` value) before anything runs, so a bad value
 stops the sweep at once with a :class:`~desim.errors.ScenarioError` naming
@@ -89,9 +101,12 @@ class Sweep:
         A ``range`` for ``seeds = N``, else the tuple given.
     metrics : tuple of str
     grid : dict of str to tuple
-        Override key -> values, in file order.
+        Override key -> values, in file order (linked keys included).
     units : dict of str to str
         Grid key -> unit label of its values (``""`` when none).
+    linked : tuple of tuple of str
+        Groups of grid keys that step together (``[[grid.linked]]`` tables), in
+        file order; empty without any.
     """
 
     path: Path
@@ -103,6 +118,7 @@ class Sweep:
     metrics: tuple[str, ...]
     grid: dict[str, tuple[Any, ...]]
     units: dict[str, str]
+    linked: tuple[tuple[str, ...], ...] = ()
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -110,9 +126,14 @@ class Sweep:
         return tuple(self.grid)
 
     @property
+    def axes(self) -> tuple[tuple[str, ...], ...]:
+        """The axes of the product: each plain grid key alone, each linked group as one."""
+        return _axes(self.grid, self.linked)
+
+    @property
     def n_points(self) -> int:
         """Number of grid points (1 without a grid)."""
-        return math.prod(len(v) for v in self.grid.values())
+        return math.prod(len(self.grid[axis[0]]) for axis in self.axes)
 
     @property
     def n_jobs(self) -> int:
@@ -122,8 +143,18 @@ class Sweep:
     def points(self) -> Iterator[dict[str, Any]]:
         """Every grid point (one ``{key: value}`` dict each; one ``{}`` without a grid),
         generated as needed."""
-        for values in itertools.product(*self.grid.values()):
-            yield dict(zip(self.grid, values, strict=True))
+        yield from _points(self.grid, self.linked)
+
+    def contains(self, values: tuple[Any, ...]) -> bool:
+        """Whether ``values`` (one per grid key, in order) is a point of this grid.
+
+        Each plain key's value must be one of its values, and each linked
+        group's values one of the group's tuples (not any mix of them).
+        """
+        if len(values) != len(self.grid):
+            return False
+        point = dict(zip(self.grid, values, strict=True))
+        return all(_on_axis(self.grid, axis, point) for axis in self.axes)
 
     def jobs(self, runs_dir: str | Path | None = None) -> Iterator[Job]:
         """Every (grid point, seed) job, points outermost, generated as needed.
@@ -143,9 +174,42 @@ class Sweep:
 
     def manifest(self) -> dict[str, Any]:
         """What the results folder records about the sweep (``sweep.json``)."""
-        return {"sweep": self.name, "grid": list(self.keys), "metrics": list(self.metrics),
-                "units": self.units, "sweep_file": str(self.path),
-                "scenario": str(self.scenario_path)}
+        out = {"sweep": self.name, "grid": list(self.keys), "metrics": list(self.metrics),
+               "units": self.units, "sweep_file": str(self.path),
+               "scenario": str(self.scenario_path)}
+        if self.linked:
+            out["linked"] = [list(g) for g in self.linked]
+        return out
+
+
+def _axes(grid: dict[str, tuple[Any, ...]],
+          linked: tuple[tuple[str, ...], ...]) -> tuple[tuple[str, ...], ...]:
+    """Axes of the product in grid order: a linked group sits where its first key is."""
+    group = {k: g for g in linked for k in g}
+    out: list[tuple[str, ...]] = []
+    for k in grid:
+        g = group.get(k, (k,))
+        if g[0] == k:
+            out.append(g)
+    return tuple(out)
+
+
+def _points(grid: dict[str, tuple[Any, ...]],
+            linked: tuple[tuple[str, ...], ...]) -> Iterator[dict[str, Any]]:
+    """Every point of the grid, the last axis fastest; keys in grid order."""
+    axes = _axes(grid, linked)
+    steps = [list(zip(*(grid[k] for k in axis), strict=True)) for axis in axes]
+    for combo in itertools.product(*steps):
+        point = {k: v for axis, vs in zip(axes, combo, strict=True)
+                 for k, v in zip(axis, vs, strict=True)}
+        yield {k: point[k] for k in grid}
+
+
+def _on_axis(grid: dict[str, tuple[Any, ...]], axis: tuple[str, ...],
+             point: dict[str, Any]) -> bool:
+    if len(axis) == 1:
+        return point[axis[0]] in grid[axis[0]]
+    return tuple(point[k] for k in axis) in zip(*(grid[k] for k in axis), strict=True)
 
 
 def run_folder_name(point: dict[str, Any], seed: int) -> str:
@@ -211,9 +275,9 @@ def load_sweep(path: str | Path, limits: Limits | None = None) -> Sweep:
         raise ScenarioError(src, "sweep.scenario", "a scenario file path (relative to the sweep "
                             "file)", scen if scen is not None else ScenarioError._MISSING)
     seeds = _seeds(head.get("seeds", ScenarioError._MISSING), src)
-    grid = _grid(doc.get("grid", {}), src)
+    grid, linked = _grid(doc.get("grid", {}), src)
     metrics = _metrics(head.get("metrics", ScenarioError._MISSING), src, grid)
-    n_points = math.prod(len(v) for v in grid.values())
+    n_points = math.prod(len(grid[axis[0]]) for axis in _axes(grid, linked))
     if n_points > MAX_POINTS:
         raise PlanError(src, "grid", f"at most {MAX_POINTS} grid points (this grid has "
                         f"{n_points:.3g}: every point is validated before a run)",
@@ -224,8 +288,8 @@ def load_sweep(path: str | Path, limits: Limits | None = None) -> Sweep:
                         f"{len(seeds)} seeds)", head.get("seeds"))
     scenario_path = p.parent / scen
     document = _scenario(scenario_path, scen, src)
-    units = _check_points(document, scenario_path, grid, seeds, src, limits)
-    return Sweep(p, src, name, scenario_path, document, seeds, metrics, grid, units)
+    units = _check_points(document, scenario_path, grid, linked, seeds, src, limits)
+    return Sweep(p, src, name, scenario_path, document, seeds, metrics, grid, units, linked)
 
 
 def _name(head: dict[str, Any], src: str, p: Path) -> str:
@@ -273,9 +337,12 @@ def _metrics(v: Any, src: str, grid: dict[str, tuple[Any, ...]]) -> tuple[str, .
     return tuple(v)
 
 
-def _grid(table: Any, src: str) -> dict[str, tuple[Any, ...]]:
-    if not isinstance(table, dict):
-        raise ScenarioError(src, "grid", "a [grid] table of \"section.key\" = [values]", table)
+#: The ``[grid]`` key holding the tables of linked keys (``[[grid.linked]]``).
+LINKED = "linked"
+
+
+def _flatten(table: dict[str, Any]) -> dict[str, Any]:
+    """``{"network": {"hmax": [...]}}`` (unquoted dotted keys) -> ``{"network.hmax": [...]}``."""
     flat: dict[str, Any] = {}
     for k, v in table.items():
         if isinstance(v, dict):  # unquoted dotted keys: [grid] network.hmax = [...]
@@ -283,24 +350,76 @@ def _grid(table: Any, src: str) -> dict[str, tuple[Any, ...]]:
                 flat[f"{k}.{k2}"] = v2
         else:
             flat[k] = v
+    return flat
+
+
+def _grid(table: Any, src: str) -> tuple[dict[str, tuple[Any, ...]], tuple[tuple[str, ...], ...]]:
+    """The grid (every key, linked ones included, in file order) and the linked groups."""
+    if not isinstance(table, dict):
+        raise ScenarioError(src, "grid", "a [grid] table of \"section.key\" = [values]", table)
     out: dict[str, tuple[Any, ...]] = {}
-    for k, values in flat.items():
-        where = f"grid.{k}"
-        sec, _, name = k.partition(".")
-        if not sec or not name or "." in name:
-            raise ScenarioError(src, where, 'a key of the form "section.key"', values)
-        if k == "scenario.seed":
-            raise ScenarioError(src, where, "seeds given by sweep.seeds, not in [grid]", values)
-        expect = "a non-empty list of values of one type (numbers, strings or booleans)"
-        if not isinstance(values, list) or not values:
-            raise ScenarioError(src, where, expect, values)
-        if not all(_scalar(x) for x in values) or len({_type(x) for x in values}) > 1:
-            raise ScenarioError(src, where, expect, values)
+    groups: list[tuple[str, ...]] = []
+    where: dict[str, str] = {}
+    for k, v in table.items():
+        if k != LINKED:
+            for k2, v2 in _flatten({k: v}).items():
+                _add(out, where, k2, v2, f"grid.{k2}", src)
+            continue
+        expect = ("[[grid.linked]] tables of \"section.key\" = [values], the keys of each "
+                  "stepping together")
+        if isinstance(v, dict):
+            raise ScenarioError(src, "grid.linked", expect + " (an array of tables: write "
+                                "[[grid.linked]], not [grid.linked])", v)
+        if not isinstance(v, list) or not v or not all(isinstance(g, dict) for g in v):
+            raise ScenarioError(src, "grid.linked", expect, v)
+        for g in v:
+            flat = _flatten(g)
+            if not flat:
+                raise ScenarioError(src, "grid.linked", "[[grid.linked]] tables of at least "
+                                    "one \"section.key\" = [values]", g)
+            for k2, v2 in flat.items():
+                _add(out, where, k2, v2, f"grid.linked.{k2}", src, linked=True)
+            keys = tuple(flat)
+            n = len(out[keys[0]])
+            for k2 in keys[1:]:
+                if len(out[k2]) != n:
+                    raise ScenarioError(src, f"grid.linked.{k2}", f"a list of {n} values, as "
+                                        f"many as {keys[0]} (the keys of one [[grid.linked]] "
+                                        "table step together)", list(out[k2]))
+            tuples = [tuple((_type(x), x) for x in xs)
+                      for xs in zip(*(out[k2] for k2 in keys), strict=True)]
+            for i, t in enumerate(tuples):
+                if t in tuples[:i]:
+                    shown = ", ".join(f"{k2} = {out[k2][i]!r}" for k2 in keys)
+                    raise ScenarioError(src, f"grid.linked.{keys[0]}", "distinct points of "
+                                        f"the linked keys ({shown} appears twice)",
+                                        list(out[keys[0]]))
+            groups.append(keys)
+    return out, tuple(groups)
+
+
+def _add(out: dict[str, tuple[Any, ...]], where: dict[str, str], k: str, values: Any,
+         here: str, src: str, *, linked: bool = False) -> None:
+    """Check one grid key's list of values and add it to ``out``."""
+    sec, _, name = k.partition(".")
+    if not sec or not name or "." in name:
+        raise ScenarioError(src, here, 'a key of the form "section.key"', values)
+    if k == "scenario.seed":
+        raise ScenarioError(src, here, "seeds given by sweep.seeds, not in [grid]", values)
+    if k in where:
+        raise ScenarioError(src, here, "a key either in [grid] or in one [[grid.linked]] "
+                            f"table, once (it is also {where[k]})", values)
+    expect = "a non-empty list of values of one type (numbers, strings or booleans)"
+    if not isinstance(values, list) or not values:
+        raise ScenarioError(src, here, expect, values)
+    if not all(_scalar(x) for x in values) or len({_type(x) for x in values}) > 1:
+        raise ScenarioError(src, here, expect, values)
+    if not linked:  # a linked key may repeat a value; its table's tuples must be distinct
         dup = _first_duplicate(values)
         if dup is not None:
-            raise ScenarioError(src, where, f"distinct values ({dup!r} appears twice)", values)
-        out[k] = tuple(values)
-    return out
+            raise ScenarioError(src, here, f"distinct values ({dup!r} appears twice)", values)
+    where[k] = here
+    out[k] = tuple(values)
 
 
 def _scenario(path: Path, given: str, src: str) -> dict[str, Any]:
@@ -315,7 +434,7 @@ def _scenario(path: Path, given: str, src: str) -> dict[str, Any]:
 
 
 def _check_points(document: dict[str, Any], path: Path, grid: dict[str, tuple[Any, ...]],
-                  seeds: range | tuple[int, ...], src: str,
+                  linked: tuple[tuple[str, ...], ...], seeds: range | tuple[int, ...], src: str,
                   limits: Limits | None = None) -> dict[str, str]:
     """Load every grid point (with the first seed, and the first point with every
     seed's extremes) so a bad value stops the sweep before any run, check each run's
@@ -324,7 +443,9 @@ def _check_points(document: dict[str, Any], path: Path, grid: dict[str, tuple[An
     from desim.scenarios.loader import load_document
 
     limits = limits or budget.Limits()
-    points = (dict(zip(grid, vs, strict=True)) for vs in itertools.product(*grid.values()))
+    in_group = {k for g in linked for k in g}
+    here = {k: f"grid.linked.{k}" if k in in_group else f"grid.{k}" for k in grid}
+    points = _points(grid, linked)
     first = dict(zip(grid, (v[0] for v in grid.values()), strict=True))
     checks = itertools.chain(((pt, seeds[0]) for pt in points),
                              [(first, min(seeds)), (first, max(seeds))])
@@ -336,11 +457,11 @@ def _check_points(document: dict[str, Any], path: Path, grid: dict[str, tuple[An
                                overrides={**point, "scenario.seed": seed})
             est = budget.check(sc, limits)
         except PlanError as exc:
-            raise PlanError(src, f"grid.{exc.key}" if exc.key in point else exc.key,
+            raise PlanError(src, here[exc.key] if exc.key in point else exc.key,
                             exc.expected, point.get(exc.key, exc.value)) from None
         except ScenarioError as exc:
             if exc.key in point:
-                raise ScenarioError(src, f"grid.{exc.key}", exc.expected,
+                raise ScenarioError(src, here[exc.key], exc.expected,
                                     point[exc.key]) from None
             shown = ", ".join(f"{k} = {v!r}" for k, v in point.items())
             raise ScenarioError(src, "", f"[grid] points that make valid scenarios; at "

@@ -2,7 +2,7 @@
 
 Layout of a results folder::
 
-    sweep.json               what was swept: name, grid keys, metrics, units
+    sweep.json               what was swept: name, grid keys, metrics, units, linked keys
     part-000001-1a2b3c4d.parquet
     part-000002-5e6f7a8b.parquet
     ...
@@ -109,8 +109,11 @@ def read_results(folder: str | os.PathLike[str], *, history: bool = False) -> pd
         df = df.drop_duplicates(subset=keys, keep="last")
         df = df.sort_values(keys, kind="stable") if len(df) else df
     df = df.reset_index(drop=True)
+    linked = manifest.get("linked", [])
+    linked = [list(g) for g in linked if isinstance(g, list) and set(g) <= set(grid)] \
+        if isinstance(linked, list) else []
     df.attrs.update(sweep=manifest["sweep"], grid=grid, metrics=metrics,
-                    units=dict(manifest.get("units", {})))
+                    units=dict(manifest.get("units", {})), linked=linked)
     return df
 
 
@@ -167,6 +170,8 @@ class ResultStore:
                             str(folder), "", f"results of the same sweep; it holds {k} = "
                             f"{old.get(k)!r}, this sweep has {manifest[k]!r} (choose another "
                             "--out or sweep.name)")
+                if old != manifest:  # same runs; the file's other details (linked, units) may move
+                    write_json(path, manifest)
             else:
                 write_json(path, manifest)
             for tmp in folder.glob(".part-*.tmp"):
