@@ -240,6 +240,15 @@ def test_validate_prints_the_linked_keys_together(tmp_path, capsys):
                         "    random_flights.measure [s] = 30, 60"]
 
 
+def test_the_csma_sweep_links_bitrate_and_slot_to_the_hop_delay():
+    sw = load_sweep(SCENARIOS / "sweeps" / "fig-5.17-csma.toml")
+    assert sw.linked == (("network.hop_delay", "network.bitrate", "network.slot"),)
+    assert sw.n_points == 15 and sw.n_jobs == 1500
+    for hop, bitrate, slot in zip(*(sw.grid[k] for k in sw.linked[0]), strict=True):
+        assert slot == pytest.approx(20.0 / bitrate, rel=1e-4)  # 20 us at 1 Mbit/s
+        assert 8 * 90 / hop < bitrate < 8 * 90 / hop * 64  # the bench's bracket
+
+
 # --- linked keys, properties --------------------------------------------------------------
 
 _names = st.sampled_from([f"s.k{i}" for i in range(8)])
