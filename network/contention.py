@@ -26,6 +26,18 @@ own there (its SNR clears ``snr_threshold_db``) the copy survives only if
 ``SINR >= capture_db`` (``capture`` row, then ``recv``); otherwise it survives
 if ``SINR >= snr_threshold_db``. A copy that does not survive is a ``collision``.
 
+A sender that fails (:mod:`desim.network.faults`) falls silent at that
+instant: its frame on the air is cut (it leaves the air then, so it overlaps no
+later frame and no carrier sense hears it; no copy of it is received; airtime
+counts up to the cut), and it and every frame in its queue, backing off or
+waiting for a slot, get one ``drop`` row each (reason ``failed``) at the
+failure instant. A sender that leaves the fleet keeps its frame on the air
+(received as ``out_of_range``); its queued frames are dropped (``failed``)
+when their access would go on, or at once when another UAV takes its fleet
+slot and sends, so that UAV's frames never wait behind, or go with, the
+leaver's. Each access event is bound to its frame, and an event whose frame
+is no longer at the head of its sender's queue does nothing.
+
 Positions are those at the frame's end (UAVs move millimetres during an
 airtime of milliseconds). The hop delay is whatever these events give:
 backoff, queueing behind the node's earlier frames, airtime. The protocol's
@@ -133,6 +145,7 @@ class ContentionChannel(Channel):
         self.n_collisions = 0
         self.n_captures = 0
         self.airtime = 0.0
+        faults.on_failure(self._on_failure)
 
     # -- queueing --------------------------------------------------------------
     def transmit_many(
@@ -146,6 +159,9 @@ class ContentionChannel(Channel):
         for k in keep:
             slot = int(at[k])
             q = self._queues.get(slot)
+            if q is not None and q[0].uid != uids[k]:  # the slot's earlier UAV has left
+                self._purge(slot, q[0].uid)
+                q = self._queues.get(slot)
             if q is None:
                 q = self._queues[slot] = deque()
             fr = Frame(copies[k], slot, uids[k], frame_bytes(copies[k]))
@@ -158,8 +174,14 @@ class ContentionChannel(Channel):
     def _now_ns(self) -> int:
         return _ns(self.env.now)
 
-    def _at(self, t_ns: int, fn: Any, slot: int) -> None:
-        call_at(self.env, max(t_ns / _NS, self.env.now), lambda _ev: fn(slot))
+    def _at(self, t_ns: int, fn: Any, fr: Frame) -> None:
+        """Call ``fn(fr)`` at ``t_ns`` if ``fr`` still heads its sender's queue then."""
+        call_at(self.env, max(t_ns / _NS, self.env.now),
+                lambda _ev: fn(fr) if self._heads(fr) else None)
+
+    def _heads(self, fr: Frame) -> bool:
+        q = self._queues.get(fr.slot)
+        return q is not None and q[0] is fr
 
     def _row(self, kind: str, fr: Frame, data: str, t: float | None = None) -> None:
         if self.trace is not None:
@@ -169,25 +191,31 @@ class ContentionChannel(Channel):
 
     def _begin(self, slot: int) -> None:
         """Start the access procedure for the frame at the head of ``slot``'s queue."""
+        if not self._sender_ok(slot):
+            return
         acc = self.access
+        fr = self._queues[slot][0]
         if isinstance(acc, Csma):
             self._cw[slot] = acc.cw
             self._backoff(slot, busy=False)
         elif acc.slotted:
             now = self._now_ns()
-            self._at(-(-now // self._slot_ns) * self._slot_ns, self._start, slot)
+            self._at(-(-now // self._slot_ns) * self._slot_ns, self._start, fr)
         else:
-            self._start(slot)
+            self._start(fr)
 
     def _backoff(self, slot: int, *, busy: bool) -> None:
         cw = self._cw[slot]
         k = int(self.rng.integers(cw))
+        if busy and cw == 1:  # 0 slots would sense the same busy instant again, for ever
+            k = 1
         self.n_backoffs += 1
-        self._row("backoff", self._queues[slot][0],
-                  encode({"slots": k, "cw": cw, "busy": busy}))
-        self._at(self._now_ns() + k * self._slot_ns, self._sense, slot)
+        fr = self._queues[slot][0]
+        self._row("backoff", fr, encode({"slots": k, "cw": cw, "busy": busy}))
+        self._at(self._now_ns() + k * self._slot_ns, self._sense, fr)
 
-    def _sense(self, slot: int) -> None:
+    def _sense(self, fr: Frame) -> None:
+        slot = fr.slot
         if not self._sender_ok(slot):
             return
         now = self._now_ns()
@@ -205,28 +233,49 @@ class ContentionChannel(Channel):
                 self._cw[slot] = self.access.widen(self._cw[slot])
                 self._backoff(slot, busy=True)
                 return
-        self._start(slot)
+        self._start(fr)
 
     def _sender_ok(self, slot: int) -> bool:
-        """Whether the head frame's sender can still send; if not, drop its queue."""
+        """Whether the head frame's sender can still send; if not, drop its frames."""
         f = self.fleet
-        q = self._queues[slot]
-        fr = q[0]
+        fr = self._queues[slot][0]
         if f.alive[slot] and f.ids[slot] == fr.uid and not f.failed[slot]:
             return True
-        for g in q:
+        self._purge(slot, fr.uid)
+        return False
+
+    def _purge(self, slot: int, uid: int) -> None:
+        """Drop (``failed``) the frames of UAV ``uid`` at the head of ``slot``'s queue,
+        cutting the one on the air; go on with the frames after them (another UAV's)."""
+        q = self._queues[slot]
+        now = self._now_ns()
+        while q and q[0].uid == uid:
+            g = q.popleft()
+            if g.start >= 0 and g.end > now:  # on the air: it stops now
+                self._on_air = [h for h in self._on_air if h is not g]
+                self.airtime -= (g.end - now) / _NS
+                g.overlaps = []
             self.n_dropped += 1
             self.drops["failed"] += 1
             self._row("drop", g, _REASON_JSON[1])
             if self._pending.get((slot, int(g.copy.msg))) is g:
                 del self._pending[slot, int(g.copy.msg)]
-        del self._queues[slot]
-        return False
+        if q:
+            self._begin(slot)
+        else:
+            del self._queues[slot]
+            self._cw.pop(slot, None)
 
-    def _start(self, slot: int) -> None:
+    def _on_failure(self, uav: int, slot: int) -> None:
+        """UAV ``uav`` (fleet slot ``slot``) failed now: cut its frame, drop its queue."""
+        q = self._queues.get(slot)
+        if q and q[0].uid == uav:
+            self._purge(slot, uav)
+
+    def _start(self, fr: Frame) -> None:
+        slot = fr.slot
         if not self._sender_ok(slot):
             return
-        fr = self._queues[slot][0]
         if self._pending and self._pending.pop((slot, int(fr.copy.msg)), None) is fr \
                 and fr.heard >= self.counter:
             self.n_suppressed += 1
@@ -252,7 +301,8 @@ class ContentionChannel(Channel):
         self.n_frames += 1
         self.airtime += (fr.end - fr.start) / _NS
         self._row("transmit", fr, encode({"end": fr.end / _NS, "bytes": fr.nbytes}))
-        call_at(self.env, max(fr.end / _NS, self.env.now), lambda _ev: self._end(fr))
+        call_at(self.env, max(fr.end / _NS, self.env.now),
+                lambda _ev: self._end(fr) if self._heads(fr) else None)
 
     def _end(self, fr: Frame) -> None:
         self._on_air = [g for g in self._on_air if g is not fr]

@@ -10,12 +10,14 @@ live with a lost message by its deadlines.
 - **Failure**: from its failure time on a UAV neither sends nor receives
   (trace ``failure`` once, then ``drop`` with reason ``failed`` for every copy
   it would have sent or received). The flag lives in the fleet column
-  ``failed`` so other behaviours can see it.
+  ``failed`` so other behaviours can see it, and the callbacks registered with
+  :meth:`Faults.on_failure` are told at the failure instant (a contending MAC
+  cuts the UAV's frame on the air and drops its queue then).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -88,6 +90,7 @@ class Faults:
         if "failed" not in fleet.columns:
             fleet.add_column("failed", (), np.bool_, False)
         self.failed_ids: set[int] = set()
+        self._listeners: list[Callable[[int, int], None]] = []
         for t, uav in parse_failures(failures):
             self.schedule(uav, t)
 
@@ -109,11 +112,19 @@ class Faults:
         self.failed_ids.add(uav)
         flying = True
         try:
-            self.fleet.failed[self.fleet.slot(uav)] = True
+            slot = self.fleet.slot(uav)
+            self.fleet.failed[slot] = True
         except KeyError:
             flying = False
         if self.trace is not None:
             self.trace.event(self.env.now, "failure", uav=uav, data={"flying": flying})
+        if flying:
+            for fn in self._listeners:
+                fn(uav, slot)
+
+    def on_failure(self, fn: Callable[[int, int], None]) -> None:
+        """Call ``fn(uav, slot)`` when a flying UAV fails, after its ``failure`` row."""
+        self._listeners.append(fn)
 
     def is_failed(self, uav: int) -> bool:
         """Whether UAV ``uav`` has failed."""

@@ -14,7 +14,9 @@ fixed hop delay, keeps :class:`desim.network.channel.Channel`).
     the air from a sender within the link model's range of it (the median
     range for ``log_distance``). Idle: it transmits at once. Busy: the window
     doubles, up to ``cw_max`` slots (``cw_max = cw``, the default, keeps it
-    fixed), and it draws again. The window is back to ``cw`` for each new
+    fixed), and it draws again (with a window of one slot, which can only draw
+    0, it waits one slot instead: at 0 it would sense the same busy instant
+    for ever). The window is back to ``cw`` for each new
     frame. Two nodes whose backoffs end in the same slot both sense idle and
     collide, which is what makes floods storm.
 ``aloha``
