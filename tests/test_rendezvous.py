@@ -242,3 +242,12 @@ def test_traffic_and_avoidance_runs_are_deterministic(tmp_path):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
     other = run(load(SCENARIOS / "table-6.1.toml", {**over, "scenario.seed": 2}))
     assert other.to_pandas()["data"].tolist() != a.to_pandas()["data"].tolist()
+
+
+@pytest.mark.parametrize("key", ["network.mac", "network.link", "network.relay"])
+def test_rendezvous_has_no_radio_to_configure(key):
+    """The consensus reads its neighbours' ETAs directly (no messages): the radio models of
+    [network] do not apply to it and are refused (docs/NETWORK.md, kinds without a radio)."""
+    value = {"network.mac": "csma", "network.link": "log_distance", "network.relay": "counter"}
+    with pytest.raises(ScenarioError, match=rf"{key} = .*expected a key of this scenario kind"):
+        load(SCENARIOS / "fig-6.10.toml", {key: value[key]})
