@@ -13,8 +13,8 @@ A sweep file (TOML)::
     "avoidance.method" = ["none", "rca2d"]
 
     [[grid.linked]]                   # keys that step together (one axis of the product)
-    "network.hop_delay" = [0.1, 0.5, 1.0]
-    "network.bitrate" = [27423.0, 8644.0, 4322.0]
+    "uav.sensor_range" = [8.0, 10.0, 12.0]
+    "avoidance.r_des" = [5.0, 6.0, 7.0]
 
 The keys of one ``[[grid.linked]]`` table take their i-th values together: they
 are one axis of the product, as long as each of their lists (equal lengths
