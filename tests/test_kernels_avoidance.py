@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from desim.agents.avoidance.base import OwnState, _least_tgo, _least_tgo_arrays, most_imminent
-from desim.agents.avoidance.rca2d import _turn_accel
+from desim.agents.avoidance.rca2d import _decide_planar, turn_radius
 from desim.agents.avoidance.rca3d import _directions, collision_plane_normal, in_plane, out_of_plane
 from desim.agents.behaviours.homing import (
     _home_3d,
@@ -202,12 +202,10 @@ def test_homing_kernels_match_their_source_and_the_array_formulas(seed, n, gain)
     dest[rng.random(n) < 0.3] = np.nan
     slots = np.sort(rng.choice(n, size=rng.integers(1, n + 1), replace=False)).astype(np.int64)
     has = ~np.isnan(dest[slots, 0])
-    bearing = np.arctan2(dest[slots, 1] - pos[slots, 1], dest[slots, 0] - pos[slots, 0])
     for fn in (_home_planar, py(_home_planar)):
         dpsi, accel, active = np.empty(slots.size), np.empty((slots.size, 3)), np.empty(
             slots.size, bool)
-        fn(pos, dest, heading, speed, r_min, wmax, slots, bearing, dt, gain, dpsi, accel, active,
-           0.0)
+        fn(pos, dest, heading, speed, r_min, wmax, slots, dt, gain, dpsi, accel, active, 0.0)
         assert active.tolist() == has.tolist()
         assert not accel[~has].any()
         s = slots[has]
@@ -227,27 +225,48 @@ def test_homing_kernels_match_their_source_and_the_array_formulas(seed, n, gain)
 
 
 @settings(max_examples=60, deadline=None)
-@given(seed=seeds, n=st.integers(1, 30))
-def test_rca2d_turn_kernel_matches_its_source_and_step_4(seed, n):
+@given(seed=seeds, n=st.integers(1, 30), m=st.integers(0, 120))
+def test_rca2d_decide_kernel_is_threat_selection_then_step_4(seed, n, m):
+    """Steps 2-4 in one pass: the threat of the array code, Eq. (2.8), the turn of Step 4."""
+    from desim.sensing import Sensed
+
     rng = np.random.default_rng(seed)
-    m = 2 * n
-    dp, vj = rng.normal(0.0, 500.0, (m, 3)), rng.normal(0.0, 20.0, (m, 3))
-    vel, heading = rng.normal(0.0, 20.0, (n, 3)), rng.uniform(-np.pi, np.pi, n)
-    speed, R = rng.uniform(5.0, 30.0, n), rng.uniform(100.0, 900.0, n)
-    rows = np.sort(rng.choice(n, size=rng.integers(1, n + 1), replace=False)).astype(np.int64)
-    pair = rng.integers(0, m, rows.size).astype(np.int64)
-    head_on = rng.random(rows.size) < 0.3  # LOS rate zero to rounding
-    vj[pair[head_on]] = vel[rows[head_on]] - dp[pair[head_on]] / 30.0
+    i = np.sort(rng.integers(0, n, m)).astype(np.int64)
+    j = ((i + rng.integers(1, max(n, 2), m)) % max(n, 2)).astype(np.int64)
+    dp = np.c_[rng.normal(0.0, 5000.0, (m, 2)), np.zeros(m)]
+    vj = np.c_[rng.normal(0.0, 50.0, (m, 2)), np.zeros(m)]
+    vel = np.c_[rng.normal(0.0, 50.0, (n, 2)), np.zeros(n)]
+    head_on = rng.random(m) < 0.3  # LOS rate zero to rounding
+    vj[head_on] = vel[i[head_on]] - dp[head_on] / 30.0
+    heading = rng.uniform(-np.pi, np.pi, n)
+    speed, r_min = rng.uniform(5.0, 30.0, n), rng.uniform(100.0, 900.0, n)
+    coop = rng.random(n) < 0.8
+    r_des, lam = float(rng.uniform(1000.0, 8000.0)), float(rng.uniform(0.0, 1.0))
+    own = OwnState(pos=np.zeros((n, 3)), vel=vel, heading=heading, speed=speed, r_min=r_min,
+                   cooperative=coop)
+    th = _least_tgo_arrays(own, Sensed(i, j, dp, vj), r_des)
+    rows, pair = th.rows, th.pair
+    R = turn_radius(r_min[rows], th.zem, r_des, lam)
     dv = vj[pair] - vel[rows]
     rate = (dp[pair, 0] * dv[:, 1] - dp[pair, 1] * dv[:, 0]) / (dp[pair, 0] ** 2 + dp[pair, 1] ** 2)
     scale = np.hypot(dv[:, 0], dv[:, 1]) / np.hypot(dp[pair, 0], dp[pair, 1])
-    a = np.where(rate >= -1e-12 * scale, -1.0, 1.0) * speed[rows] ** 2 / R[: rows.size]
-    for fn in (_turn_accel, py(_turn_accel)):
-        accel = np.zeros((n, 3))
-        fn(dp, vj, pair, vel, heading, speed, rows, R[: rows.size], accel)
-        np.testing.assert_allclose(accel[rows, 0], -np.sin(heading[rows]) * a, atol=1e-12)
-        np.testing.assert_allclose(accel[rows, 1], np.cos(heading[rows]) * a, atol=1e-12)
-        assert not np.delete(accel, rows, axis=0).any()
+    a = np.where(rate >= -1e-12 * scale, -1.0, 1.0) * speed[rows] ** 2 / R
+    idle = np.setdiff1d(np.arange(n), rows)
+    for fn in (_decide_planar, py(_decide_planar)):
+        accel, active = np.full((n, 3), 7.0), np.zeros(n, bool)
+        partner, zem, tgo = np.zeros(n, np.int64), np.zeros(n), np.zeros(n)
+        k = fn(i, j, dp, vj, vel, heading, speed, r_min, coop, r_des, lam, accel, active,
+               partner, zem, tgo)
+        assert k == rows.size
+        assert np.flatnonzero(active).tolist() == rows.tolist()
+        assert partner[rows].tolist() == j[pair].tolist()
+        np.testing.assert_array_equal(zem[rows], th.zem)  # the same bits
+        np.testing.assert_array_equal(tgo[rows], th.tgo)
+        np.testing.assert_allclose(accel[rows, 0], -np.sin(heading[rows]) * a, rtol=1e-13)
+        np.testing.assert_allclose(accel[rows, 1], np.cos(heading[rows]) * a, rtol=1e-13)
+        assert not accel[rows, 2].any() and not accel[idle].any()
+        assert (partner[idle] == -1).all()
+        assert np.isnan(zem[idle]).all() and np.isnan(tgo[idle]).all()
 
 
 @settings(max_examples=60, deadline=None)

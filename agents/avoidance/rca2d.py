@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from desim.agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, most_imminent
+from desim.agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw
 from desim.jit import kernel
 from desim.sensing import Sensed
 
@@ -49,36 +49,79 @@ class RCA2D(ReactiveLaw):
     name = "rca2d"
 
     def decide(self, own: OwnState, sensed: Sensed, dt: float) -> AvoidanceResult:
-        """Acceleration commands for every UAV in ``own``; see the class notes."""
+        """Acceleration commands for every UAV in ``own``; see the class notes.
+
+        Steps 2-4 in one compiled pass (:func:`_decide_planar`); the threat is
+        the one :func:`~desim.agents.avoidance.base.most_imminent` picks.
+        """
         n = own.speed.size
-        th = most_imminent(own, sensed, self.r_des, planar=True)
-        result = AvoidanceResult.idle(n)
-        if th.rows.size == 0:
-            return result
-        rows = th.rows
-        R = turn_radius(own.r_min[rows], th.zem, self.r_des, self.lam)
-        _turn_accel(sensed.dp, sensed.vj, th.pair, own.vel, own.heading, own.speed, rows,
-                    R, result.accel)
-        result.active[rows] = True
-        result.partner[rows] = sensed.j[th.pair]
-        result.zem[rows] = th.zem
-        result.tgo[rows] = th.tgo
-        return result
+        if len(sensed) == 0:
+            return AvoidanceResult.idle(n)
+        accel, active = np.empty((n, 3)), np.empty(n, np.bool_)
+        partner, zem, tgo = np.empty(n, np.int64), np.empty(n), np.empty(n)
+        _decide_planar(sensed.i, sensed.j, sensed.dp, sensed.vj, own.vel, own.heading,
+                       own.speed, own.r_min, own.cooperative, self.r_des, self.lam,
+                       accel, active, partner, zem, tgo)
+        return AvoidanceResult(accel, active, partner, zem, tgo)
 
 
 @kernel
-def _turn_accel(dp, vj, pair, vel, heading, speed, rows, R, accel):  # pragma: no cover
-    """Step 4 of 2.4.1 for threat ``k`` of UAV ``rows[k]`` (pair ``pair[k]``), into ``accel``.
+def _decide_planar(i, j, dp, vj, vel, heading, speed, r_min, cooperative, r_des, lam,
+                   accel, active, partner, zem, tgo):  # pragma: no cover - compiled
+    """Steps 2-4 of 2.4.1 for every UAV, into the result arrays; the number avoiding.
 
-    The LOS rate is Eq. (2.6) (:func:`desim.agents.geometry.conflict.los_rate_2d`);
-    the turn is clockwise when it is ``>= 0``, where a rate within rounding of
-    zero (a head-on pair: the heading -pi has a sine of -1.2e-16, not 0) counts
-    as zero. ``R`` is Eq. (2.8), computed outside (NumPy's ``exp``, as the
-    array code this replaced, so that planar trajectories stay exactly the same).
+    The threat of each cooperative UAV is the one of least positive time to go
+    with ``ZEM <= r_des`` (as :func:`~desim.agents.avoidance.base._least_tgo`,
+    the first in pair order among equal ones); the turn radius is Eq. (2.8),
+    ``R = Rmin exp(lam ZEM / Rdes)`` (:func:`turn_radius`), and the turn is
+    Step 4: clockwise when the LOS rate of Eq. (2.6)
+    (:func:`desim.agents.geometry.conflict.los_rate_2d`) is ``>= 0``, where a
+    rate within rounding of zero (a head-on pair: the heading -pi has a sine
+    of -1.2e-16, not 0) counts as zero. The sums run over the components in
+    order, as ``_least_tgo``'s, so the values are its bits; ``math.exp`` is
+    the C library's, as NumPy's ``exp`` (:mod:`desim.simd`). UAVs without a
+    threat get no acceleration, ``active`` False, ``partner`` -1 and NaN
+    ``zem``, ``tgo``.
     """
-    for k in range(rows.size):
-        p = pair[k]
-        r = rows[k]
+    n = vel.shape[0]
+    best = np.full(n, -1, np.int64)
+    for r in range(n):
+        accel[r, 0] = 0.0
+        accel[r, 1] = 0.0
+        accel[r, 2] = 0.0
+        active[r] = False
+        partner[r] = -1
+        zem[r] = np.nan
+        tgo[r] = np.nan
+    for q in range(i.size):
+        r = i[q]
+        if not cooperative[r]:
+            continue
+        vv = 0.0
+        pv = 0.0
+        for c in range(2):
+            d = -dp[q, c]
+            w = vel[r, c] - vj[q, c]
+            vv += w * w
+            pv += d * w
+        t = -pv / vv if vv > 1e-12 else -np.inf
+        h = t if math.isfinite(t) else 0.0
+        mm = 0.0
+        for c in range(2):
+            m = -dp[q, c] + (vel[r, c] - vj[q, c]) * h
+            mm += m * m
+        z = math.sqrt(mm)
+        if z <= r_des and t > 0.0 and (best[r] < 0 or t < tgo[r]):
+            best[r] = q
+            zem[r] = z
+            tgo[r] = t
+    k = 0
+    for r in range(n):
+        p = best[r]
+        if p < 0:
+            continue
+        k += 1
+        R = r_min[r] * math.exp(lam * zem[r] / r_des)
         d0 = dp[p, 0]
         d1 = dp[p, 1]
         w0 = vj[p, 0] - vel[r, 0]
@@ -88,7 +131,10 @@ def _turn_accel(dp, vj, pair, vel, heading, speed, rows, R, accel):  # pragma: n
         scale = math.hypot(w0, w1) / max(math.hypot(d0, d1), 1e-300)
         turn = -1.0 if rate >= -1e-12 * scale else 1.0
         V = speed[r]
-        a = turn * V * V / R[k]
+        a = turn * V * V / R
         psi = heading[r]
         accel[r, 0] = -math.sin(psi) * a
         accel[r, 1] = math.cos(psi) * a
+        active[r] = True
+        partner[r] = j[p]
+    return k

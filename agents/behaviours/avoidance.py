@@ -10,6 +10,7 @@ from desim.agents.avoidance.base import AvoidanceLaw, AvoidanceResult, OwnState
 from desim.agents.behaviours.priority import PRIORITY
 from desim.context import TickContext
 from desim.fleet import MODE_AVOIDING, Fleet
+from desim.jit import kernel
 from desim.sensing import Sensed
 
 
@@ -81,16 +82,41 @@ class Avoidance:
         res = self.law.decide(own, _outside_groups(f, s, ctx.sensed()), ctx.dt)
         self.last = res
         self._note_conflicts(ctx, res)
+        if rows.size == s.size:  # every row (rows ascend): the result as it is
+            return res.accel, res.active
         return res.accel[rows], res.active[rows]
 
     def _note_conflicts(self, ctx: TickContext, res: AvoidanceResult) -> None:
-        f, s = ctx.fleet, ctx.slots
-        ids = f.ids[s]
-        now = np.where(res.active, ids[np.maximum(res.partner, 0)], -1)
-        new = res.active & (f.avoiding[s] != now)
-        f.avoiding[s] = now
-        rows = np.flatnonzero(new)
-        self.new_conflicts = ConflictStarts(ids[rows], now[rows], res.zem[rows], res.tgo[rows])
+        s = np.ascontiguousarray(ctx.slots, dtype=np.int64)
+        n = s.size
+        uav, other = np.empty(n, np.int64), np.empty(n, np.int64)
+        zem, tgo = np.empty(n), np.empty(n)
+        k = _conflict_starts(ctx.fleet.ids, ctx.fleet.avoiding, s, res.active, res.partner,
+                             res.zem, res.tgo, uav, other, zem, tgo)
+        self.new_conflicts = ConflictStarts(uav[:k], other[:k], zem[:k], tgo[:k])
+
+
+@kernel
+def _conflict_starts(ids, avoiding, slots, active, partner, zem, tgo,
+                     uav, other, zem_out, tgo_out):  # pragma: no cover - compiled
+    """Update the fleet's ``avoiding`` column; write the conflicts that start; their count.
+
+    Row ``r`` (slot ``slots[r]``) now avoids the id of its partner row (a
+    row of ``slots``), or nobody (-1) when inactive; it starts a conflict when it is active and that
+    id differs from the one it avoided at the last tick.
+    """
+    k = 0
+    for r in range(slots.size):
+        s = slots[r]
+        now = ids[slots[max(partner[r], 0)]] if active[r] else -1
+        if active[r] and avoiding[s] != now:
+            uav[k] = ids[s]
+            other[k] = now
+            zem_out[k] = zem[r]
+            tgo_out[k] = tgo[r]
+            k += 1
+        avoiding[s] = now
+    return k
 
 
 def _outside_groups(f: Fleet, slots: np.ndarray, sensed: Sensed) -> Sensed:

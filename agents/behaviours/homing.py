@@ -3,11 +3,11 @@
 Algorithm 2.2 and Step 5 of 2.4.1 (planar), Step 7 of 2.4.2 (in space), as
 compiled loops over the fleet (:mod:`desim.jit`).
 
-The planar law takes the bearing to the destination from ``numpy.arctan2``
-outside the kernel. On machines with AVX-512, NumPy's ``arctan2`` comes from
-SIMD routines whose last bit can differ from the C library's; keeping it in
-NumPy keeps planar trajectories exactly those of the array code this replaced
-(and of the Ch. 2 tables in docs/RESULTS.md). The law in space uses only the C
+The planar law takes the bearing to the destination from the C library's
+``atan2`` inside the kernel. That is what NumPy's ``arctan2`` gives once
+:mod:`desim.simd` has kept NumPy off its AVX-512 routines (whose last bit can
+differ), so planar trajectories stay exactly those of the array code this
+replaced (and of the Ch. 2 tables in docs/RESULTS.md). The law in space uses only the C
 library (``acos``, ``sin``, ``cos``, ``hypot``) and sums in a fixed order, so a
 UAV's command does not depend on how many other UAVs share the call (MODEL.md,
 "Determinism and the compiled kernels").
@@ -69,11 +69,10 @@ def dubins_heading_change(
     n = heading.size
     r_min = _f64(np.broadcast_to(r_min, (n,)))
     wmax = _f64(np.broadcast_to(turn_rate_max, (n,)))
-    bearing = np.arctan2(dest[:, 1] - pos[:, 1], dest[:, 0] - pos[:, 0])
     dpsi = np.empty(n)
     accel = np.zeros((n, 3))
     active = np.ones(n, dtype=np.bool_)
-    _home_planar(pos, dest, heading, np.zeros(n), r_min, wmax, np.arange(n), bearing,
+    _home_planar(pos, dest, heading, np.zeros(n), r_min, wmax, np.arange(n),
                  float(dt), float(gain), dpsi, accel, active, float(tolerance))
     return dpsi
 
@@ -133,9 +132,12 @@ def _f64(a: np.ndarray) -> np.ndarray:
 
 
 @kernel
-def _home_planar(pos, dest, heading, speed, r_min, wmax, slots, bearing, dt, gain,
+def _home_planar(pos, dest, heading, speed, r_min, wmax, slots, dt, gain,
                  dpsi, accel, active, tol):  # pragma: no cover - compiled
-    """Step 5 of 2.4.1 for ``slots`` of the arrays; ``bearing[k]`` is ``atan2(dy, dx)``.
+    """Step 5 of 2.4.1 for ``slots`` of the arrays.
+
+    The bearing of the destination is ``math.atan2(dy, dx)``, the C library's,
+    as NumPy's ``arctan2`` (:mod:`desim.simd`).
 
     Writes, per row ``k``: the heading change ``dpsi[k]``, the lateral
     acceleration ``speed * dpsi / dt`` along the left normal ``accel[k]``
@@ -162,7 +164,7 @@ def _home_planar(pos, dest, heading, speed, r_min, wmax, slots, bearing, dt, gai
         c = math.cos(psi)
         sn = math.sin(psi)
         step = wmax[s] * dt
-        err = (bearing[k] - psi + math.pi) % two_pi - math.pi
+        err = (math.atan2(dy, dx) - psi + math.pi) % two_pi - math.pi
         D = 1.0 if (c * dy - sn * dx) > 0.0 else -1.0  # C+ on the left
         xc = x - D * r_min[s] * sn
         yc = y + D * r_min[s] * c
@@ -282,15 +284,13 @@ class Homing:
     def command(self, ctx: TickContext, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Commands for ``rows``."""
         f = ctx.fleet
-        s = np.ascontiguousarray(ctx.slots[rows], dtype=np.int64)
+        s = ctx.slots if rows.size == ctx.slots.size else ctx.slots[rows]  # rows ascend
+        s = np.ascontiguousarray(s, dtype=np.int64)
         accel = np.empty((s.size, 3))
         active = np.empty(s.size, dtype=np.bool_)
         if self.planar:
-            d = f.dest[s] - f.pos[s]
-            bearing = np.arctan2(d[:, 1], d[:, 0])
             _home_planar(f.pos, f.dest, f.heading, f.speed, f.r_min, f.turn_rate_max, s,
-                         bearing, ctx.dt, self.gain, np.empty(s.size), accel, active,
-                         self.tolerance)
+                         ctx.dt, self.gain, np.empty(s.size), accel, active, self.tolerance)
         else:
             _home_3d(f.pos, f.vel, f.dest, f.r_min, f.turn_rate_max, s, ctx.dt, self.gain,
                      accel, active, self.tolerance)
