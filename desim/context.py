@@ -56,14 +56,16 @@ class TickContext:
         if self._sensed is None:
             t0 = time.perf_counter()
             f, s = self.fleet, self.slots
-            tree = None
+            ranges = f.sensor_range[s]
+            pairs = None
             if s.size > DENSE_MAX:  # a small fleet is searched without a tree
-                tree_slots, tree = f.live_tree()
-                tree = tree if np.array_equal(tree_slots, s) else None
+                live, _ = f.live_tree()
+                if np.array_equal(live, s):  # the tick's shared search (Fleet.live_pairs)
+                    pairs = f.live_pairs(float(ranges.max()))[1]
             self._sensed = sense(
-                f.pos[s], f.vel[s], f.sensor_range[s],
+                f.pos[s], f.vel[s], ranges,
                 sigma_pos=self.sigma_pos, sigma_heading=self.sigma_heading,
-                rng=self.sensor_rng, tree=tree,
+                rng=self.sensor_rng, pairs=pairs,
             )
             self.sensing_wall = time.perf_counter() - t0
         return self._sensed

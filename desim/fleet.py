@@ -97,6 +97,10 @@ class Fleet:
         self._slot_of: dict[int, int] = {}
         self._changes = 0  # spawns and removals, for the cached k-d tree
         self._tree: tuple[tuple[Any, ...], np.ndarray, Any] | None = None
+        # the tick's close pairs: (state key, radius searched, pairs), and the
+        # largest radius asked for at this state and at the one before
+        self._pairs: tuple[tuple[Any, ...], float, np.ndarray] | None = None
+        self._asked = (None, 0.0, 0.0)
         self._live: tuple[tuple[int, int], np.ndarray] | None = None
         self.add_column("pos", (3,), np.float64, 0.0)
         self.add_column("vel", (3,), np.float64, 0.0)
@@ -271,6 +275,37 @@ class Fleet:
             slots = self.live()
             self._tree = (key, slots, cKDTree(self.pos[slots]))
         return self._tree[1], self._tree[2]
+
+    def live_pairs(self, r: float) -> tuple[np.ndarray, np.ndarray]:
+        """Live slots and the pairs of them within ``r`` (m) of each other at the tick.
+
+        The pairs ``(a, b)``, ``a < b``, index the slots (as
+        :func:`desim.sensing.close_pairs` on :meth:`live_tree`, in no particular
+        order), with the squared distance, summed over the components in order,
+        at most ``r**2``. Everything that asks at one fleet state shares one
+        search of the tree: it is made at the largest radius asked for at the
+        state before (the near-miss metric asks before sensing does, at a
+        smaller radius), and the pairs of a smaller radius are filtered from it.
+        """
+        slots, tree = self.live_tree()
+        key = self._tree[0]
+        r = float(r)
+        state, asked, before = self._asked
+        if state != key:
+            state, asked, before = key, 0.0, asked
+        self._asked = (state, max(asked, r), before)
+        cached = self._pairs
+        if cached is None or cached[0] != key or cached[1] < r:
+            radius = max(r, before)
+            cached = self._pairs = (key, radius, tree.query_pairs(radius, output_type="ndarray"))
+        pairs = cached[2]
+        if cached[1] > r and pairs.size:
+            e = self.pos[slots[pairs[:, 0]]] - self.pos[slots[pairs[:, 1]]]
+            d2 = e[:, 0] * e[:, 0]
+            for c in range(1, e.shape[1]):
+                d2 += e[:, c] * e[:, c]
+            pairs = pairs[d2 <= r * r]
+        return slots, pairs
 
     # -- geometry ----------------------------------------------------------
     def positions_at(self, t: float, slots: np.ndarray | None = None) -> np.ndarray:

@@ -58,11 +58,12 @@ class NearMissMonitor:
         if slots.size < 2:
             self._inside = np.empty(0, np.int64)
             return
-        tree = None
-        if slots.size > DENSE_MAX:
-            slots, tree = f.live_tree()  # the tick's shared tree of live positions
-        pos = f.pos[slots]
-        pairs = close_pairs(pos, self.radius, tree)
+        if slots.size > DENSE_MAX:  # the tick's shared search of the live positions
+            slots, pairs = f.live_pairs(self.radius)
+            pos = f.pos[slots]
+        else:
+            pos = f.pos[slots]
+            pairs = close_pairs(pos, self.radius)
         if pairs.size == 0:
             self._inside = np.empty(0, np.int64)
             return

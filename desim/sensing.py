@@ -102,7 +102,8 @@ def _all_pairs_within(pos, r, out):  # pragma: no cover - compiled
 
 
 def directed_pairs(
-    pos: np.ndarray, ranges: np.ndarray, tree: cKDTree | None = None
+    pos: np.ndarray, ranges: np.ndarray, tree: cKDTree | None = None,
+    pairs: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """All ordered pairs ``(i, j)``, ``i != j``, with ``|p_i - p_j| <= ranges[i]``.
 
@@ -114,6 +115,9 @@ def directed_pairs(
     tree : cKDTree, optional
         A tree already built on ``pos`` (see :meth:`desim.fleet.Fleet.live_tree`);
         fleets of at most :data:`DENSE_MAX` UAVs do without (:func:`close_pairs`).
+    pairs : ndarray of int, shape (k, 2), optional
+        The pairs :func:`close_pairs` gives at ``ranges.max()``, already found
+        (:meth:`desim.fleet.Fleet.live_pairs`), in any order.
 
     Returns
     -------
@@ -126,7 +130,8 @@ def directed_pairs(
         return empty, empty.copy()
     ranges = np.asarray(ranges)
     rmax = float(ranges.max())
-    pairs = close_pairs(pos, rmax, tree)
+    if pairs is None:
+        pairs = close_pairs(pos, rmax, tree)
     if pairs.size == 0:
         empty = np.empty(0, dtype=np.int64)
         return empty, empty.copy()
@@ -189,6 +194,7 @@ def sense(
     sigma_heading: float = 0.0,
     rng: np.random.Generator | None = None,
     tree: cKDTree | None = None,
+    pairs: np.ndarray | None = None,
 ) -> Sensed:
     """Perceived neighbour states of every UAV.
 
@@ -210,6 +216,8 @@ def sense(
         Noise stream; required when a sigma is positive.
     tree : cKDTree, optional
         A tree already built on ``pos``.
+    pairs : ndarray of int, shape (k, 2), optional
+        The close pairs at the largest range, already found (:func:`directed_pairs`).
 
     Returns
     -------
@@ -223,7 +231,7 @@ def sense(
     if k >= 0:  # one sensor range: the pairs, their order and values of the lines below
         i, j, dp, vj = i[:k], j[:k], dp[:k], vj[:k]
     else:
-        i, j = directed_pairs(pos, ranges, tree)
+        i, j = directed_pairs(pos, ranges, tree, pairs)
         dp = pos[j] - pos[i]
         vj = vel[j]
     if (sigma_pos > 0 or sigma_heading > 0) and i.size:

@@ -292,6 +292,40 @@ def test_close_pairs_agree_with_the_tree_at_the_boundary():
 
 
 @settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(0, 120), radii=st.lists(st.floats(1.0, 900.0), min_size=1,
+                                                        max_size=4), states=st.integers(1, 3))
+def test_live_pairs_are_the_pairs_of_the_tree_at_every_radius(seed, n, radii, states):
+    """One search per fleet state, at the largest radius asked for the state before."""
+    from scipy.spatial import cKDTree
+
+    from desim.fleet import Fleet
+
+    rng = np.random.default_rng(seed)
+    f = Fleet(capacity=4)
+    for _ in range(n):
+        f.spawn(0.0, pos=rng.uniform(0.0, 1000.0, 3))
+    if n > 2:
+        f.remove(int(f.live()[1]))
+    for k in range(states):
+        f.pos[:] += rng.normal(0.0, 20.0, f.pos.shape)
+        f.t_tick = float(k + 1)
+        for r in radii:
+            slots, pairs = f.live_pairs(r)
+            want = cKDTree(f.pos[slots]).query_pairs(r, output_type="ndarray")
+            assert sorted(map(tuple, pairs.tolist())) == sorted(map(tuple, want.tolist()))
+            # a pair exactly at a radius searched is in or out as for the tree
+            if pairs.size:
+                a, b = f.pos[slots[pairs[0, 0]]], f.pos[slots[pairs[0, 1]]]
+                e = a - b
+                edge = float(np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]))
+                got = set(map(tuple, f.live_pairs(edge)[1].tolist()))
+                assert got == set(map(tuple, cKDTree(f.pos[slots]).query_pairs(
+                    edge, output_type="ndarray").tolist()))
+        if k and n:
+            assert f._pairs[1] >= max(radii)  # searched once, at the largest radius
+
+
+@settings(max_examples=40, deadline=None)
 @given(seed=seeds, n=st.integers(2, 60), m=st.integers(0, 300))
 def test_both_ways_sorted_is_the_lexsort_of_both_directions(seed, n, m):
     from desim.sensing import _both_ways_sorted
