@@ -105,6 +105,58 @@ def _encode_fields(fields: dict[str, np.ndarray], n: int) -> list[str]:
     return [row_format % row for row in zip(*cols, strict=True)]
 
 
+#: Deferred ``fields`` rows kept unencoded until the trace is exported; fewer are
+#: encoded as they come (a batch of many converts at once, :func:`_number_texts`).
+BULK_ROWS = 2000
+
+#: ``|x|`` in ``[_POSITIONAL_LO, _POSITIONAL_HI)`` (or 0): Arrow's shortest text of a
+#: float64 is Python's ``repr`` of it, but for the ``.0`` of an integral value.
+_POSITIONAL_LO, _POSITIONAL_HI = 1e-4, 1e10
+
+
+def _plain_numbers(
+    fields: dict[str, Any], n: int
+) -> tuple[tuple[str, ...], list[np.ndarray]] | None:
+    """``fields`` as sorted keys and copies of their columns, if each is float64 and
+    finite or integer, ``n`` long, with str keys; None otherwise."""
+    keys = tuple(sorted(fields))
+    arrays = []
+    for k in keys:
+        a = fields[k]
+        if type(k) is not str or not isinstance(a, np.ndarray) or a.shape != (n,):
+            return None
+        if a.dtype.kind in "iu" or (a.dtype == np.float64 and np.isfinite(a).all()):
+            arrays.append(a.copy())
+        else:
+            return None
+    return keys, arrays
+
+
+def _number_texts(a: np.ndarray) -> list[str]:
+    """JSON text of each number of a finite float64 or integer array, as ``repr`` gives.
+
+    Integers are ``str``; floats are converted by Arrow (shortest round-trip
+    digits, as ``repr``) where Arrow writes them as ``repr`` does, ``|x|`` from
+    1e-4 up to 1e10 (``.0`` added to integral values), and by ``repr``
+    elsewhere. About six times faster than ``repr`` for many values.
+    """
+    if a.dtype.kind != "f":
+        return list(map(str, a.tolist()))
+    mag = np.abs(a)
+    odd = np.flatnonzero((mag != 0.0) & ((mag < _POSITIONAL_LO) | (mag >= _POSITIONAL_HI)))
+    if odd.size * 4 > a.size:
+        return list(map(repr, a.tolist()))
+    import pyarrow.compute  # noqa: F401  (Array.cast needs it loaded)
+
+    texts = pa.Array.from_buffers(pa.float64(), a.size, [None, pa.py_buffer(
+        np.ascontiguousarray(a))]).cast(pa.string()).to_pylist()
+    for k in np.flatnonzero(np.floor(a) == a).tolist():  # integral: "100" -> "100.0"
+        texts[k] += ".0"
+    for k in odd.tolist():
+        texts[k] = repr(float(a[k]))
+    return texts
+
+
 def _numbers(array: np.ndarray, values: list[Any]) -> bool:
     """Every one of ``values`` (``array.tolist()``) an int or a finite float."""
     if array.dtype.kind in "biu":
@@ -141,6 +193,10 @@ class Trace:
     def __init__(self) -> None:
         # one tuple per row (one append per event); columns are formed on export
         self._rows: list[tuple[Any, ...]] = []
+        # rows of ``events(fields=...)`` whose data text is made on export, all at
+        # once: (first row, sorted keys, columns); their rows hold None meanwhile
+        self._deferred: list[tuple[int, tuple[str, ...], list[np.ndarray]]] = []
+        self._deferred_rows = 0
         # the last export, reused while no row was appended (rows are never changed)
         self._table: pa.Table | None = None
 
@@ -220,6 +276,16 @@ class Trace:
         if n == 0:
             return
         others = [-1] * n if other is None else _ints(other)
+        batch = None if fields is None else _plain_numbers(fields, n)
+        if batch is not None:
+            if len(others) != n:
+                raise ValueError("uav, other and data must have the same length")
+            self._deferred.append((len(self._rows), *batch))
+            self._deferred_rows += n
+            t = float(t)
+            self._rows.extend((t, kind, u, o, -1, -1, -1, "", -1, None)
+                              for u, o in zip(uavs, others, strict=True))
+            return
         if fields is not None:
             datas = _encode_fields(fields, n)
         elif data is not None:
@@ -240,6 +306,7 @@ class Trace:
         appended, so a run that summarises and then writes its trace converts
         it once.
         """
+        self._encode_deferred()
         rows = self._rows
         table = self._table
         if table is None or table.num_rows != len(rows):
@@ -247,6 +314,37 @@ class Trace:
             table = self._table = arrow_table(
                 [list(map(itemgetter(i), rows)) for i in range(len(SCHEMA))], SCHEMA)
         return table
+
+    def _encode_deferred(self) -> None:
+        """Write the data text of the deferred rows into them (see :meth:`events`).
+
+        The numbers of all deferred batches with the same keys are converted
+        together (:func:`_number_texts`); the text is what :func:`encode` gives.
+        """
+        if not self._deferred:
+            return
+        groups: dict[tuple[str, ...], list[tuple[int, list[np.ndarray]]]] = {}
+        for first, keys, arrays in self._deferred:
+            groups.setdefault(keys, []).append((first, arrays))
+        rows = self._rows
+        for keys, batches in groups.items():
+            columns = [np.concatenate([b[1][c] for b in batches]) for c in range(len(keys))]
+            if self._deferred_rows < BULK_ROWS:
+                texts = [list(map(repr, c.tolist())) if c.dtype.kind == "f" else
+                         list(map(str, c.tolist())) for c in columns]
+            else:
+                texts = [_number_texts(c) for c in columns]
+            head = ["{" if i == 0 else "," for i in range(len(keys))]
+            row_format = "".join(f'{h}"{k}":%s' for h, k in zip(head, keys, strict=True)) + "}"
+            datas = [row_format % row for row in zip(*texts, strict=True)]
+            at = 0
+            for first, arrays in batches:
+                for r in range(first, first + arrays[0].size):
+                    row = rows[r]
+                    rows[r] = (*row[:9], datas[at])
+                    at += 1
+        self._deferred.clear()
+        self._deferred_rows = 0
 
     def to_pandas(self) -> pd.DataFrame:
         """The trace as a DataFrame (one row per event)."""

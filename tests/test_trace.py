@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from desim.atomic import atomic_path, write_json
-from desim.trace import COLUMNS, SCHEMA, Trace, decode_data
+from desim.trace import BULK_ROWS, COLUMNS, SCHEMA, Trace, _number_texts, decode_data
 
 
 @settings(max_examples=100, deadline=None)
@@ -27,6 +27,48 @@ def test_columnar_fields_encode_like_json(rows):
     assert a.to_pandas().equals(b.to_pandas())
     for s in a.to_pandas()["data"]:
         json.loads(s)
+
+
+finite = st.floats(allow_nan=False, allow_infinity=False)
+#: around the ends of the band where Arrow's text is repr's, integral values, zeros
+edges = st.sampled_from([0.0, -0.0, 1e-4, -1e-4, 9.999999999999999e-05, 1e10, 9999999999.999998,
+                         1e10 - 1, 100.0, -3.0, 5e-324, 1.7976931348623157e308, 2.0**53])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(finite | edges, min_size=1, max_size=50),
+       st.sampled_from([-12, -5, -4, 0, 3, 9, 10, 16]))
+def test_bulk_number_text_is_repr(xs, exp):
+    with np.errstate(over="ignore"):
+        a = np.array(xs) * 10.0 ** exp
+    a = a[np.isfinite(a)]
+    assert _number_texts(a) == [repr(x) for x in a.tolist()]
+    k = np.array([int(x) for x in np.clip(a, -1e18, 1e18)], dtype=np.int64)
+    assert _number_texts(k) == [str(x) for x in k.tolist()]
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(finite | edges, min_size=1, max_size=20), st.integers(1, 3))
+def test_deferred_fields_encode_like_json(xs, scale):
+    """Enough rows to take the bulk path, in batches interleaved with other rows."""
+    a, b = Trace(), Trace()
+    rng = np.random.default_rng(len(xs))
+    zem = np.resize(np.array(xs), BULK_ROWS * scale // 7 + 1)
+    for t in range(7):
+        with np.errstate(over="ignore"):
+            x = zem * rng.uniform(0.5, 2.0) if t % 2 else zem
+        n = np.arange(x.size, dtype=np.int64) - 3
+        for tr in (a, b):
+            tr.event(float(t), "spawn", uav=t, data={"t": t})
+        a.events(float(t), "conflict", n, n[::-1], fields={"zem": x, "n": n})
+        b.events(float(t), "conflict", n, n[::-1],
+                 data=[{"zem": float(v), "n": int(k)} for v, k in zip(x, n, strict=True)])
+        zem[0] = -zem[-1]  # the producer reuses its array: the trace kept its own copy
+    ta, tb = a.to_arrow(), b.to_arrow()
+    assert ta.equals(tb)
+    assert a.to_arrow() is ta  # encoded once
+    a.events(9.0, "conflict", [1], fields={"zem": np.array([0.5])})
+    assert a.to_arrow().column("data").to_pylist()[-1] == '{"zem":0.5}'
 
 
 def test_schema_and_defaults(tmp_path):
