@@ -60,7 +60,7 @@ class TickContext:
             pairs = None
             if s.size > DENSE_MAX:  # a small fleet is searched without a tree
                 live, _ = f.live_tree()
-                if np.array_equal(live, s):  # the tick's shared search (Fleet.live_pairs)
+                if live is s or np.array_equal(live, s):  # the tick's shared search
                     pairs = f.live_pairs(float(ranges.max()))[1]
             self._sensed = sense(
                 f.pos[s], f.vel[s], ranges,

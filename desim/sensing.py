@@ -232,8 +232,9 @@ def sense(
         i, j, dp, vj = i[:k], j[:k], dp[:k], vj[:k]
     else:
         i, j = directed_pairs(pos, ranges, tree, pairs)
-        dp = pos[j] - pos[i]
-        vj = vel[j]
+        dp, vj = np.empty((i.size, pos.shape[1])), np.empty((i.size, vel.shape[1]))
+        _gather_pairs(np.ascontiguousarray(pos, dtype=np.float64),
+                      np.ascontiguousarray(vel, dtype=np.float64), i, j, dp, vj)
     if (sigma_pos > 0 or sigma_heading > 0) and i.size:
         if rng is None:
             raise ValueError("sensing noise needs an rng")
@@ -248,6 +249,18 @@ def sense(
             vj[:, 0] = c * vx - s * vy
             vj[:, 1] = s * vx + c * vy
     return Sensed(i=i, j=j, dp=dp, vj=vj)
+
+
+@kernel
+def _gather_pairs(pos, vel, i, j, dp, vj):  # pragma: no cover - compiled
+    """``dp = pos[j] - pos[i]`` and ``vj = vel[j]``, row by row, into ``dp``, ``vj``."""
+    for q in range(i.size):
+        a = i[q]
+        b = j[q]
+        for c in range(pos.shape[1]):
+            dp[q, c] = pos[b, c] - pos[a, c]
+        for c in range(vel.shape[1]):
+            vj[q, c] = vel[b, c]
 
 
 @kernel
