@@ -8,19 +8,20 @@ runs on the one SimPy clock.
 
 from __future__ import annotations
 
+import itertools
 import json
 import json.encoder
 import math
 import os
 from collections.abc import Iterable
 from operator import itemgetter
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import pyarrow as pa
 
 from desim.atomic import atomic_path
-from desim.columns import arrow_table
+from desim.columns import arrow_array, arrow_table
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -105,8 +106,8 @@ def _encode_fields(fields: dict[str, np.ndarray], n: int) -> list[str]:
     return [row_format % row for row in zip(*cols, strict=True)]
 
 
-#: Deferred ``fields`` rows kept unencoded until the trace is exported; fewer are
-#: encoded as they come (a batch of many converts at once, :func:`_number_texts`).
+#: From this many rows of ``events(fields=...)`` in a trace, they are exported as
+#: columns (:meth:`Trace.to_arrow`); fewer become rows like the others.
 BULK_ROWS = 2000
 
 #: ``|x|`` in ``[_POSITIONAL_LO, _POSITIONAL_HI)`` (or 0): Arrow's shortest text of a
@@ -132,29 +133,96 @@ def _plain_numbers(
     return keys, arrays
 
 
-def _number_texts(a: np.ndarray) -> list[str]:
-    """JSON text of each number of a finite float64 or integer array, as ``repr`` gives.
+def _number_texts(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The JSON text of each number of a finite float64 or integer array, as bytes.
 
-    Integers are ``str``; floats are converted by Arrow (shortest round-trip
-    digits, as ``repr``) where Arrow writes them as ``repr`` does, ``|x|`` from
-    1e-4 up to 1e10 (``.0`` added to integral values), and by ``repr``
-    elsewhere. About six times faster than ``repr`` for many values.
+    Returns ``(offsets, data)``: the text of value ``k`` is
+    ``data[offsets[k]:offsets[k + 1]]``, and is what ``repr`` (``str`` for an
+    integer) gives. Arrow converts the array (shortest round-trip digits, as
+    ``repr``); where its text differs from ``repr``'s -- integral floats, which
+    it writes without ``.0``, and ``|x|`` below 1e-4 or from 1e10 up, which it
+    writes in another exponent form -- ``repr`` gives the text. About six times
+    faster than ``repr`` for many values.
     """
-    if a.dtype.kind != "f":
-        return list(map(str, a.tolist()))
-    mag = np.abs(a)
-    odd = np.flatnonzero((mag != 0.0) & ((mag < _POSITIONAL_LO) | (mag >= _POSITIONAL_HI)))
-    if odd.size * 4 > a.size:
-        return list(map(repr, a.tolist()))
     import pyarrow.compute  # noqa: F401  (Array.cast needs it loaded)
 
-    texts = pa.Array.from_buffers(pa.float64(), a.size, [None, pa.py_buffer(
-        np.ascontiguousarray(a))]).cast(pa.string()).to_pylist()
-    for k in np.flatnonzero(np.floor(a) == a).tolist():  # integral: "100" -> "100.0"
-        texts[k] += ".0"
-    for k in odd.tolist():
-        texts[k] = repr(float(a[k]))
-    return texts
+    n = a.size
+    kind = pa.float64() if a.dtype.kind == "f" else pa.int64()
+    values = np.ascontiguousarray(a, dtype=np.float64 if a.dtype.kind == "f" else np.int64)
+    if a.dtype.kind == "u" and n and a.max() > np.iinfo(np.int64).max:
+        return _texts(list(map(str, a.tolist())))
+    text = pa.Array.from_buffers(kind, n, [None, pa.py_buffer(values)]).cast(pa.string())
+    offsets, data = _buffers(text)
+    if a.dtype.kind != "f":
+        return offsets, data
+    mag = np.abs(values)
+    fix = np.flatnonzero((np.floor(values) == values) | (mag < _POSITIONAL_LO)
+                         | (mag >= _POSITIONAL_HI))
+    if fix.size == 0:
+        return offsets, data
+    fix_offsets, fix_data = _texts(list(map(repr, values[fix].tolist())))
+    lengths = np.diff(offsets)
+    keep = np.ones(n, dtype=bool)
+    keep[fix] = False
+    new_lengths = lengths.copy()
+    new_lengths[fix] = np.diff(fix_offsets)
+    new_offsets = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(new_lengths, out=new_offsets[1:])
+    out = np.empty(int(new_offsets[-1]), dtype=np.uint8)
+    out[_spans(new_offsets[:-1][keep], lengths[keep])] = data[_spans(offsets[:-1][keep],
+                                                                     lengths[keep])]
+    out[_spans(new_offsets[:-1][fix], new_lengths[fix])] = fix_data
+    return new_offsets, out
+
+
+def _texts(values: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """``(offsets, data)`` of ASCII strings."""
+    lengths = np.fromiter(map(len, values), dtype=np.int64, count=len(values))
+    offsets = np.zeros(len(values) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    return offsets, np.frombuffer("".join(values).encode("ascii"), dtype=np.uint8)
+
+
+def _buffers(text: pa.Array) -> tuple[np.ndarray, np.ndarray]:
+    """``(offsets, data)`` of an Arrow string array without nulls, offsets from 0."""
+    _, off, data = text.buffers()
+    offsets = np.frombuffer(off, dtype=np.int32, count=len(text) + 1,
+                            offset=text.offset * 4).astype(np.int64)
+    raw = np.frombuffer(data, dtype=np.uint8) if data is not None else np.empty(0, np.uint8)
+    return offsets - offsets[0], raw[offsets[0]:offsets[-1]]
+
+
+def _spans(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Indices of the ranges ``[starts[k], starts[k] + lengths[k])``, one after another."""
+    ends = np.cumsum(lengths)
+    return np.arange(int(ends[-1]) if ends.size else 0) + np.repeat(starts - (ends - lengths),
+                                                                      lengths)
+
+
+def _join(pieces: list[bytes | tuple[np.ndarray, np.ndarray]], n: int) -> pa.Array:
+    """An Arrow string array whose row ``k`` is the pieces' texts of row ``k`` in turn.
+
+    A piece is a literal (the same bytes in every row) or the ``(offsets,
+    data)`` of one text per row.
+    """
+    lengths = np.zeros(n, dtype=np.int64)
+    for piece in pieces:
+        lengths += len(piece) if isinstance(piece, bytes) else np.diff(piece[0])
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    out = np.empty(int(offsets[-1]), dtype=np.uint8)
+    at = offsets[:-1].copy()
+    for piece in pieces:
+        if isinstance(piece, bytes):
+            if piece:
+                out[at[:, None] + np.arange(len(piece))] = np.frombuffer(piece, dtype=np.uint8)
+                at += len(piece)
+        else:
+            size = np.diff(piece[0])
+            out[_spans(at, size)] = piece[1]
+            at += size
+    return pa.Array.from_buffers(pa.string(), n, [None, pa.py_buffer(
+        offsets.astype(np.int32)), pa.py_buffer(out)])
 
 
 def _numbers(array: np.ndarray, values: list[Any]) -> bool:
@@ -179,6 +247,18 @@ def _plain(obj: Any) -> Any:
     raise TypeError(f"cannot put {type(obj).__name__} in a trace row")
 
 
+class _Batch(NamedTuple):
+    """The rows of one ``Trace.events(fields=...)`` call, as columns."""
+
+    at: int  # index of its first row in the trace
+    t: float
+    kind: str
+    uav: np.ndarray
+    other: np.ndarray
+    keys: tuple[str, ...]
+    columns: list[np.ndarray]
+
+
 class Trace:
     """Append-only event log.
 
@@ -193,15 +273,14 @@ class Trace:
     def __init__(self) -> None:
         # one tuple per row (one append per event); columns are formed on export
         self._rows: list[tuple[Any, ...]] = []
-        # rows of ``events(fields=...)`` whose data text is made on export, all at
-        # once: (first row, sorted keys, columns); their rows hold None meanwhile
-        self._deferred: list[tuple[int, tuple[str, ...], list[np.ndarray]]] = []
-        self._deferred_rows = 0
+        # the rows of ``events(fields=...)`` calls, kept as columns until export
+        self._batches: list[_Batch] = []
+        self._batch_rows = 0
         # the last export, reused while no row was appended (rows are never changed)
         self._table: pa.Table | None = None
 
     def __len__(self) -> int:
-        return len(self._rows)
+        return len(self._rows) + self._batch_rows
 
     def event(
         self,
@@ -280,11 +359,10 @@ class Trace:
         if batch is not None:
             if len(others) != n:
                 raise ValueError("uav, other and data must have the same length")
-            self._deferred.append((len(self._rows), *batch))
-            self._deferred_rows += n
-            t = float(t)
-            self._rows.extend((t, kind, u, o, -1, -1, -1, "", -1, None)
-                              for u, o in zip(uavs, others, strict=True))
+            self._batches.append(_Batch(len(self), float(t), kind,
+                                        np.array(uavs, dtype=np.int64),
+                                        np.array(others, dtype=np.int64), *batch))
+            self._batch_rows += n
             return
         if fields is not None:
             datas = _encode_fields(fields, n)
@@ -302,49 +380,83 @@ class Trace:
         """The trace as a :class:`pyarrow.Table` with the fixed schema.
 
         Built one column at a time from the rows (a column per pass, typed as
-        the schema says); the table is kept and returned again until a row is
-        appended, so a run that summarises and then writes its trace converts
-        it once.
+        the schema says); the rows of ``events(fields=...)`` calls, kept as
+        columns, are converted as columns when there are many
+        (:data:`BULK_ROWS`), and put in their places. The table is kept and
+        returned again until a row is appended, so a run that summarises and
+        then writes its trace converts it once.
         """
-        self._encode_deferred()
-        rows = self._rows
         table = self._table
-        if table is None or table.num_rows != len(rows):
-            # as pa.table would build it, without importing pandas (desim.columns)
-            table = self._table = arrow_table(
-                [list(map(itemgetter(i), rows)) for i in range(len(SCHEMA))], SCHEMA)
+        if table is not None and table.num_rows == len(self):
+            return table
+        if not self._batches:
+            rows = self._rows
+        elif self._batch_rows < BULK_ROWS:
+            rows = self._merged_rows()
+        else:
+            table = self._table = self._bulk_table()
+            return table
+        # as pa.table would build it, without importing pandas (desim.columns)
+        table = self._table = arrow_table(
+            [list(map(itemgetter(i), rows)) for i in range(len(SCHEMA))], SCHEMA)
         return table
 
-    def _encode_deferred(self) -> None:
-        """Write the data text of the deferred rows into them (see :meth:`events`).
+    def _merged_rows(self) -> list[tuple[Any, ...]]:
+        """Every row as a tuple, the batches' in their places (their data as :func:`encode`)."""
+        rows: list[tuple[Any, ...]] = []
+        own = iter(self._rows)
+        for b in self._batches:
+            rows.extend(itertools.islice(own, b.at - len(rows)))
+            texts = [list(map(repr if c.dtype.kind == "f" else str, c.tolist()))
+                     for c in b.columns]
+            head = ["{" if i == 0 else "," for i in range(len(b.keys))]
+            row_format = "".join(f'{h}"{k}":%s' for h, k in zip(head, b.keys, strict=True)) + "}"
+            rows.extend((b.t, b.kind, u, o, -1, -1, -1, "", -1, row_format % tuple(text))
+                        for u, o, *text in zip(b.uav.tolist(), b.other.tolist(), *texts,
+                                               strict=True))
+        rows.extend(own)
+        return rows
 
-        The numbers of all deferred batches with the same keys are converted
-        together (:func:`_number_texts`); the text is what :func:`encode` gives.
+    def _bulk_table(self) -> pa.Table:
+        """The table from the rows and the batches' columns, each batch in its place.
+
+        The batches with the same keys form one table, their data text made
+        for all their rows at once (:func:`_number_texts`, :func:`_join`); the
+        tables of the rows and of each key set are then taken in row order.
         """
-        if not self._deferred:
-            return
-        groups: dict[tuple[str, ...], list[tuple[int, list[np.ndarray]]]] = {}
-        for first, keys, arrays in self._deferred:
-            groups.setdefault(keys, []).append((first, arrays))
-        rows = self._rows
+        import pyarrow.compute  # noqa: F401  (Table.take needs it loaded)
+
+        n = len(self)
+        groups: dict[tuple[str, ...], list[_Batch]] = {}
+        for b in self._batches:
+            groups.setdefault(b.keys, []).append(b)
+        own = arrow_table([list(map(itemgetter(i), self._rows)) for i in range(len(SCHEMA))],
+                          SCHEMA)
+        tables, order = [own], np.empty(n, dtype=np.int64)
+        mine = np.ones(n, dtype=bool)
+        start = own.num_rows
         for keys, batches in groups.items():
-            columns = [np.concatenate([b[1][c] for b in batches]) for c in range(len(keys))]
-            if self._deferred_rows < BULK_ROWS:
-                texts = [list(map(repr, c.tolist())) if c.dtype.kind == "f" else
-                         list(map(str, c.tolist())) for c in columns]
-            else:
-                texts = [_number_texts(c) for c in columns]
-            head = ["{" if i == 0 else "," for i in range(len(keys))]
-            row_format = "".join(f'{h}"{k}":%s' for h, k in zip(head, keys, strict=True)) + "}"
-            datas = [row_format % row for row in zip(*texts, strict=True)]
-            at = 0
-            for first, arrays in batches:
-                for r in range(first, first + arrays[0].size):
-                    row = rows[r]
-                    rows[r] = (*row[:9], datas[at])
-                    at += 1
-        self._deferred.clear()
-        self._deferred_rows = 0
+            sizes = np.array([b.uav.size for b in batches], dtype=np.int64)
+            m = int(sizes.sum())
+            at = _spans(np.array([b.at for b in batches], dtype=np.int64), sizes)
+            mine[at] = False
+            order[at] = start + np.arange(m)
+            start += m
+            pieces: list[bytes | tuple[np.ndarray, np.ndarray]] = []
+            for c, k in enumerate(keys):
+                pieces.append(f'{"{" if c == 0 else ","}"{k}":'.encode())
+                pieces.append(_number_texts(np.concatenate([b.columns[c] for b in batches])))
+            pieces.append(b"}")
+            minus = np.full(m, -1, dtype=np.int64)
+            kinds = [b.kind for b in batches for _ in range(b.uav.size)]
+            tables.append(arrow_table([
+                np.repeat([b.t for b in batches], sizes), kinds,
+                np.concatenate([b.uav for b in batches]),
+                np.concatenate([b.other for b in batches]),
+                minus, minus, minus, [""] * m, minus, _join(pieces, m)], SCHEMA))
+        order[mine] = np.arange(own.num_rows)
+        table = pa.concat_tables(tables).take(arrow_array(order, pa.int64()))
+        return table.combine_chunks()
 
     def to_pandas(self) -> pd.DataFrame:
         """The trace as a DataFrame (one row per event)."""
@@ -352,7 +464,8 @@ class Trace:
 
     def count(self, kind: str) -> int:
         """Number of events of ``kind``."""
-        return sum(1 for row in self._rows if row[1] == kind)
+        return (sum(1 for row in self._rows if row[1] == kind)
+                + sum(b.uav.size for b in self._batches if b.kind == kind))
 
     def write(self, path: str | os.PathLike[str]) -> None:
         """Write ``trace.parquet`` atomically."""

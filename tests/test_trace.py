@@ -42,9 +42,15 @@ def test_bulk_number_text_is_repr(xs, exp):
     with np.errstate(over="ignore"):
         a = np.array(xs) * 10.0 ** exp
     a = a[np.isfinite(a)]
-    assert _number_texts(a) == [repr(x) for x in a.tolist()]
+    offsets, data = _number_texts(a)
+    text = data.tobytes().decode()
+    assert [text[i:j] for i, j in zip(offsets[:-1], offsets[1:], strict=True)] == [
+        repr(x) for x in a.tolist()]
     k = np.array([int(x) for x in np.clip(a, -1e18, 1e18)], dtype=np.int64)
-    assert _number_texts(k) == [str(x) for x in k.tolist()]
+    offsets, data = _number_texts(k)
+    text = data.tobytes().decode()
+    assert [text[i:j] for i, j in zip(offsets[:-1], offsets[1:], strict=True)] == [
+        str(x) for x in k.tolist()]
 
 
 @settings(max_examples=20, deadline=None)
@@ -63,6 +69,10 @@ def test_deferred_fields_encode_like_json(xs, scale):
         a.events(float(t), "conflict", n, n[::-1], fields={"zem": x, "n": n})
         b.events(float(t), "conflict", n, n[::-1],
                  data=[{"zem": float(v), "n": int(k)} for v, k in zip(x, n, strict=True)])
+        if t % 3 == 0:  # another set of keys, between
+            a.events(float(t), "near_miss", n[:5], fields={"x": x[:5] / 3, "d": x[:5]})
+            b.events(float(t), "near_miss", n[:5],
+                     data=[{"x": float(v) / 3, "d": float(v)} for v in x[:5]])
         zem[0] = -zem[-1]  # the producer reuses its array: the trace kept its own copy
     ta, tb = a.to_arrow(), b.to_arrow()
     assert ta.equals(tb)

@@ -284,8 +284,7 @@ class Homing:
     def command(self, ctx: TickContext, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Commands for ``rows``."""
         f = ctx.fleet
-        s = ctx.slots if rows.size == ctx.slots.size else ctx.slots[rows]  # rows ascend
-        s = np.ascontiguousarray(s, dtype=np.int64)
+        s = np.ascontiguousarray(ctx.slots[rows], dtype=np.int64)
         accel = np.empty((s.size, 3))
         active = np.empty(s.size, dtype=np.bool_)
         if self.planar:
