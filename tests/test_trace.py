@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
@@ -44,12 +45,12 @@ def test_bulk_number_text_is_repr(xs, exp):
     a = a[np.isfinite(a)]
     offsets, data = _number_texts(a)
     text = data.tobytes().decode()
-    assert [text[i:j] for i, j in zip(offsets[:-1], offsets[1:], strict=True)] == [
+    assert [text[i:j] for i, j in itertools.pairwise(offsets)] == [
         repr(x) for x in a.tolist()]
     k = np.array([int(x) for x in np.clip(a, -1e18, 1e18)], dtype=np.int64)
     offsets, data = _number_texts(k)
     text = data.tobytes().decode()
-    assert [text[i:j] for i, j in zip(offsets[:-1], offsets[1:], strict=True)] == [
+    assert [text[i:j] for i, j in itertools.pairwise(offsets)] == [
         str(x) for x in k.tolist()]
 
 
