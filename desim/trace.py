@@ -126,10 +126,9 @@ def _plain_numbers(
         a = fields[k]
         if type(k) is not str or not isinstance(a, np.ndarray) or a.shape != (n,):
             return None
-        if a.dtype.kind in "iu" or (a.dtype == np.float64 and np.isfinite(a).all()):
-            arrays.append(a.copy())
-        else:
+        if a.dtype.kind not in "iu" and (a.dtype != np.float64 or not np.isfinite(a).all()):
             return None
+        arrays.append(a.copy())
     return keys, arrays
 
 
@@ -241,6 +240,11 @@ def _ints(values: Iterable[int]) -> list[int]:
     return [int(v) for v in values]
 
 
+def _int_vector(values: Any) -> bool:
+    """Whether ``values`` is a one-dimensional integer array."""
+    return isinstance(values, np.ndarray) and values.ndim == 1 and values.dtype.kind in "iu"
+
+
 def _plain(obj: Any) -> Any:
     if hasattr(obj, "tolist"):
         return obj.tolist()
@@ -350,20 +354,20 @@ class Trace:
             key, same length as ``uav``. Encoded to the same JSON as ``data``
             would give, much faster.
         """
+        if fields is not None and _int_vector(uav) and (other is None or _int_vector(other)):
+            n = uav.size
+            batch = _plain_numbers(fields, n) if n else None
+            if batch is not None and (other is None or other.size == n):
+                others = np.full(n, -1, np.int64) if other is None else other.astype(np.int64)
+                self._batches.append(_Batch(len(self), float(t), kind, uav.astype(np.int64),
+                                            others, *batch))
+                self._batch_rows += n
+                return
         uavs = _ints(uav)
         n = len(uavs)
         if n == 0:
             return
         others = [-1] * n if other is None else _ints(other)
-        batch = None if fields is None else _plain_numbers(fields, n)
-        if batch is not None:
-            if len(others) != n:
-                raise ValueError("uav, other and data must have the same length")
-            self._batches.append(_Batch(len(self), float(t), kind,
-                                        np.array(uavs, dtype=np.int64),
-                                        np.array(others, dtype=np.int64), *batch))
-            self._batch_rows += n
-            return
         if fields is not None:
             datas = _encode_fields(fields, n)
         elif data is not None:
