@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from desim.jit import kernel
+
 #: Behaviour modes, stored in ``Fleet.mode`` (int8).
 MODE_IDLE = 0
 MODE_HOMING = 1
@@ -252,6 +254,11 @@ class Fleet:
         slots = self.live()
         if slots.size == 0:
             return slots
+        if isinstance(radius, float | int):  # one compiled pass while every gap is level
+            out = np.empty(slots.size, np.int64)
+            k = _level_within(self.pos, self.dest, slots, float(radius), horizontal, out)
+            if k >= 0:
+                return out[:k]
         gap = self.pos[slots] - self.dest[slots]
         if horizontal:
             gap[:, 2] = 0.0
@@ -332,3 +339,26 @@ class Fleet:
         """Minimum turn radius per slot, m (``speed / turn_rate_max``)."""
         with np.errstate(divide="ignore", invalid="ignore"):
             return self.speed / self.turn_rate_max
+
+
+@kernel
+def _level_within(pos, dest, slots, r, horizontal, out):  # pragma: no cover - compiled
+    """The slots within ``r`` of their destination, into ``out``; their count.
+
+    -1 (nothing decided) as soon as a gap has a vertical part and
+    ``horizontal`` is False: then the sum of three squares would have to be
+    taken in ``einsum``'s order, which is not fixed. A level gap's two squares
+    have one sum, so the test is the one of the array code.
+    """
+    r2 = r * r
+    k = 0
+    for q in range(slots.size):
+        s = slots[q]
+        if not horizontal and pos[s, 2] - dest[s, 2] != 0.0:
+            return -1
+        g0 = pos[s, 0] - dest[s, 0]
+        g1 = pos[s, 1] - dest[s, 1]
+        if g0 * g0 + g1 * g1 <= r2:
+            out[k] = s
+            k += 1
+    return k

@@ -381,3 +381,28 @@ def test_dense_sensing_is_the_sensing_by_the_tree(seed, n, planar, mixed):
         assert di[:k].tolist() == i.tolist() and dj[:k].tolist() == j.tolist()
         assert ddp[:k].tolist() == (pos[j] - pos[i]).tolist()
         assert dvj[:k].tolist() == vel[j].tolist()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(1, 40), level=st.booleans(), horizontal=st.booleans(),
+       r=st.floats(0.0, 300.0))
+def test_at_destination_is_the_array_test(seed, n, level, horizontal, r):
+    """The compiled pass for level gaps and the einsum of the array code agree."""
+    from desim.fleet import Fleet
+
+    rng = np.random.default_rng(seed)
+    f = Fleet(capacity=4)
+    for _ in range(n):
+        dest = rng.uniform(0.0, 500.0, 3)
+        f.spawn(0.0, pos=dest + rng.normal(0.0, 150.0, 3), dest=dest)
+    if level:
+        f.pos[:, 2] = f.dest[:, 2]
+    f.dest[rng.random(f.capacity) < 0.1] = np.nan
+    slots = f.live()
+    gap = f.pos[slots] - f.dest[slots]
+    if horizontal:
+        gap[:, 2] = 0.0
+    want = slots[np.einsum("ij,ij->i", gap, gap) <= np.float64(r) ** 2]
+    assert f.at_destination(r, horizontal=horizontal).tolist() == want.tolist()
+    assert f.at_destination(np.full(f.capacity, r), horizontal=horizontal).tolist() == \
+        want.tolist()
