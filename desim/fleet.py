@@ -307,11 +307,8 @@ class Fleet:
             cached = self._pairs = (key, radius, tree.query_pairs(radius, output_type="ndarray"))
         pairs = cached[2]
         if cached[1] > r and pairs.size:
-            e = self.pos[slots[pairs[:, 0]]] - self.pos[slots[pairs[:, 1]]]
-            d2 = e[:, 0] * e[:, 0]
-            for c in range(1, e.shape[1]):
-                d2 += e[:, c] * e[:, c]
-            pairs = pairs[d2 <= r * r]
+            out = np.empty_like(pairs, dtype=np.int64)
+            pairs = out[:_pairs_within(self.pos, slots, pairs, r * r, out)]
         return slots, pairs
 
     # -- geometry ----------------------------------------------------------
@@ -360,5 +357,27 @@ def _level_within(pos, dest, slots, r, horizontal, out):  # pragma: no cover - c
         g1 = pos[s, 1] - dest[s, 1]
         if g0 * g0 + g1 * g1 <= r2:
             out[k] = s
+            k += 1
+    return k
+
+
+@kernel
+def _pairs_within(pos, slots, pairs, r2, out):  # pragma: no cover - compiled
+    """The pairs (rows of ``slots``) with ``sum_c (p_a,c - p_b,c)^2 <= r2``, into ``out``.
+
+    The squares are summed over the components in order, as the k-d tree does
+    (:func:`desim.sensing.close_pairs`); returns how many pairs were kept.
+    """
+    k = 0
+    for q in range(pairs.shape[0]):
+        a = slots[pairs[q, 0]]
+        b = slots[pairs[q, 1]]
+        d2 = 0.0
+        for c in range(pos.shape[1]):
+            e = pos[a, c] - pos[b, c]
+            d2 += e * e
+        if d2 <= r2:
+            out[k, 0] = pairs[q, 0]
+            out[k, 1] = pairs[q, 1]
             k += 1
     return k

@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from desim.jit import kernel
 from desim.sensing import DENSE_MAX, close_pairs
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -68,36 +69,83 @@ class NearMissMonitor:
             self._inside = np.empty(0, np.int64)
             return
         ids = f.ids[slots]
+        if self.select is None:  # keys, their order and the entries in one compiled pass
+            keys, order = np.empty(pairs.shape[0], np.int64), np.empty(pairs.shape[0], np.int64)
+            k = _entries(np.ascontiguousarray(pairs, dtype=np.int64), ids, self._inside, keys,
+                         order)
+            self._inside = keys
+            if k:
+                self._record(world, t, pos, pairs, ids, order[:k])
+            return
         a, b = ids[pairs[:, 0]], ids[pairs[:, 1]]
         lo, hi = np.minimum(a, b), np.maximum(a, b)
-        if self.select is not None:
-            watch = np.asarray(self.select(world, slots[pairs[:, 0]], slots[pairs[:, 1]]),
-                               dtype=bool)
-            pairs, lo, hi = pairs[watch], lo[watch], hi[watch]
-            if pairs.size == 0:
-                self._inside = np.empty(0, np.int64)
-                return
+        watch = np.asarray(self.select(world, slots[pairs[:, 0]], slots[pairs[:, 1]]),
+                           dtype=bool)
+        pairs, lo, hi = pairs[watch], lo[watch], hi[watch]
+        if pairs.size == 0:
+            self._inside = np.empty(0, np.int64)
+            return
         keys = pair_keys(lo, hi)
         new = _absent(keys, self._inside)
         self._inside = np.sort(keys)
         if not new.any():
             return
-        order = np.flatnonzero(new)[np.argsort(keys[new])]
+        self._record(world, t, pos, pairs, ids, np.flatnonzero(new)[np.argsort(keys[new])])
+
+    def _record(self, world: World, t: float, pos: np.ndarray, pairs: np.ndarray,
+                ids: np.ndarray, order: np.ndarray) -> None:
+        """Trace and count the entries ``pairs[order]`` (in the order of their keys)."""
+        a, b = ids[pairs[order, 0]], ids[pairs[order, 1]]
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
         pa, pb = pos[pairs[order, 0]], pos[pairs[order, 1]]
         mid = 0.5 * (pa + pb)
         world.trace.events(
-            t, self.kind, lo[order], hi[order],
+            t, self.kind, lo, hi,
             fields={"distance": np.linalg.norm(pa - pb, axis=1),
                     "x": mid[:, 0], "y": mid[:, 1], "z": mid[:, 2]},
         )
         self.total += order.size
         if self.window[0] <= t <= self.window[1]:
             self.count += order.size
-            self._window.append(keys[order])
+            self._window.append(pair_keys(lo, hi))
 
     def window_keys(self) -> np.ndarray:
         """The pair (:func:`pair_keys`) of every entry counted in :attr:`count`, in order."""
         return np.concatenate(self._window) if self._window else np.empty(0, np.int64)
+
+
+@kernel
+def _entries(pairs, ids, inside, keys, order):  # pragma: no cover - compiled
+    """Sorted pair keys into ``keys``; the pairs not in ``inside``, by key, into ``order``.
+
+    ``pairs`` are rows of ``ids`` (distinct), ``inside`` the sorted keys of the
+    last tick (:func:`pair_keys`); returns how many pairs entered.
+    """
+    m = pairs.shape[0]
+    raw = np.empty(m, np.int64)
+    for q in range(m):
+        a = ids[pairs[q, 0]]
+        b = ids[pairs[q, 1]]
+        raw[q] = (min(a, b) << 32) | max(a, b)
+    by_key = np.argsort(raw)
+    k = 0
+    n = inside.size
+    for r in range(m):
+        q = by_key[r]
+        key = raw[q]
+        keys[r] = key
+        lo = 0
+        hi = n
+        while lo < hi:
+            mid = (lo + hi) >> 1
+            if inside[mid] < key:
+                lo = mid + 1
+            else:
+                hi = mid
+        if lo == n or inside[lo] != key:
+            order[k] = q
+            k += 1
+    return k
 
 
 def _absent(keys: np.ndarray, sorted_keys: np.ndarray) -> np.ndarray:

@@ -406,3 +406,25 @@ def test_at_destination_is_the_array_test(seed, n, level, horizontal, r):
     assert f.at_destination(r, horizontal=horizontal).tolist() == want.tolist()
     assert f.at_destination(np.full(f.capacity, r), horizontal=horizontal).tolist() == \
         want.tolist()
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=seeds, n=st.integers(2, 40), m=st.integers(1, 80), kept=st.floats(0.0, 1.0))
+def test_near_miss_entries_kernel_is_the_array_code(seed, n, m, kept):
+    """Pair keys sorted, and the pairs new since the last tick in the order of their keys."""
+    from desim.metrics import _absent, _entries, pair_keys
+
+    rng = np.random.default_rng(seed)
+    every = np.array([(a, b) for a in range(n) for b in range(a + 1, n)], dtype=np.int64)
+    pairs = every[rng.permutation(len(every))[:m]]
+    ids = rng.permutation(np.arange(1, 10 * n))[:n].astype(np.int64)
+    a, b = ids[pairs[:, 0]], ids[pairs[:, 1]]
+    keys = pair_keys(np.minimum(a, b), np.maximum(a, b))
+    inside = np.sort(np.concatenate([keys[rng.random(keys.size) < kept],
+                                     pair_keys(np.array([10 * n]), np.array([10 * n + 1]))]))
+    new = _absent(keys, inside)
+    for fn in (_entries, py(_entries)):
+        got_keys, order = np.empty(keys.size, np.int64), np.empty(keys.size, np.int64)
+        k = fn(pairs, ids, inside, got_keys, order)
+        assert got_keys.tolist() == np.sort(keys).tolist()
+        assert order[:k].tolist() == np.flatnonzero(new)[np.argsort(keys[new])].tolist()
