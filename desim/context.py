@@ -40,6 +40,18 @@ class TickContext:
     sigma_heading: float = 0.0
     sensing_wall: float = 0.0
     _sensed: Sensed | None = field(default=None, repr=False)
+    _r_min: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def r_min(self) -> np.ndarray:
+        """Minimum turn radius per fleet slot, m (:attr:`desim.fleet.Fleet.r_min`).
+
+        Computed once per tick: speeds and turn rates change between ticks (in
+        the hooks), not while the behaviours decide.
+        """
+        if self._r_min is None:
+            self._r_min = self.fleet.r_min
+        return self._r_min
 
     @property
     def pos(self) -> np.ndarray:

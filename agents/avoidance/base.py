@@ -78,10 +78,12 @@ class AvoidanceResult:
 
     @staticmethod
     def idle(n: int) -> AvoidanceResult:
-        nan = np.full(n, np.nan)
-        return AvoidanceResult(
-            np.zeros((n, 3)), np.zeros(n, bool), np.full(n, -1, np.int64), nan, nan.copy()
-        )
+        """No UAV avoiding: no acceleration, no partner (-1), NaN ZEM and tgo."""
+        partner, zem, tgo = np.empty(n, np.int64), np.empty(n), np.empty(n)
+        partner.fill(-1)
+        zem.fill(np.nan)
+        tgo.fill(np.nan)
+        return AvoidanceResult(np.zeros((n, 3)), np.zeros(n, bool), partner, zem, tgo)
 
 
 class AvoidanceLaw(Protocol):

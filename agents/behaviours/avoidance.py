@@ -73,7 +73,7 @@ class Avoidance:
         f, s = ctx.fleet, ctx.slots
         own = OwnState(
             pos=f.pos[s], vel=f.vel[s], heading=f.heading[s], speed=f.speed[s],
-            r_min=f.r_min[s], cooperative=f.cooperative[s],
+            r_min=ctx.r_min[s], cooperative=f.cooperative[s],
         )
         if getattr(self.law, "uses_destination", True):  # the progress fields (SGT)
             expected = f.d_ideal[s] if "d_ideal" in f.columns else np.full(s.size, np.nan)

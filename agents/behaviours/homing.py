@@ -288,9 +288,9 @@ class Homing:
         accel = np.empty((s.size, 3))
         active = np.empty(s.size, dtype=np.bool_)
         if self.planar:
-            _home_planar(f.pos, f.dest, f.heading, f.speed, f.r_min, f.turn_rate_max, s,
+            _home_planar(f.pos, f.dest, f.heading, f.speed, ctx.r_min, f.turn_rate_max, s,
                          ctx.dt, self.gain, np.empty(s.size), accel, active, self.tolerance)
         else:
-            _home_3d(f.pos, f.vel, f.dest, f.r_min, f.turn_rate_max, s, ctx.dt, self.gain,
+            _home_3d(f.pos, f.vel, f.dest, ctx.r_min, f.turn_rate_max, s, ctx.dt, self.gain,
                      accel, active, self.tolerance)
         return accel, active
