@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from desim.agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw
+from desim.agents.avoidance.base import AvoidanceResult, OwnState, ReactiveLaw, _least_tgo
 from desim.jit import kernel
 from desim.sensing import Sensed
 
@@ -71,20 +71,17 @@ def _decide_planar(i, j, dp, vj, vel, heading, speed, r_min, cooperative, r_des,
     """Steps 2-4 of 2.4.1 for every UAV, into the result arrays; the number avoiding.
 
     The threat of each cooperative UAV is the one of least positive time to go
-    with ``ZEM <= r_des`` (as :func:`~desim.agents.avoidance.base._least_tgo`,
-    the first in pair order among equal ones); the turn radius is Eq. (2.8),
-    ``R = Rmin exp(lam ZEM / Rdes)`` (:func:`turn_radius`), and the turn is
-    Step 4: clockwise when the LOS rate of Eq. (2.6)
+    with ``ZEM <= r_des``, the first in pair order among equal ones (found by
+    :func:`~desim.agents.avoidance.base._least_tgo`); the turn radius is
+    Eq. (2.8), ``R = Rmin exp(lam ZEM / Rdes)`` (:func:`turn_radius`), and the
+    turn is Step 4: clockwise when the LOS rate of Eq. (2.6)
     (:func:`desim.agents.geometry.conflict.los_rate_2d`) is ``>= 0``, where a
     rate within rounding of zero (a head-on pair: the heading -pi has a sine
-    of -1.2e-16, not 0) counts as zero. The sums run over the components in
-    order, as ``_least_tgo``'s, so the values are its bits; ``math.exp`` is
-    the C library's, as NumPy's ``exp`` (:mod:`desim.simd`). UAVs without a
-    threat get no acceleration, ``active`` False, ``partner`` -1 and NaN
-    ``zem``, ``tgo``.
+    of -1.2e-16, not 0) counts as zero. ``math.exp`` is the C library's, as
+    NumPy's ``exp`` (:mod:`desim.simd`). UAVs without a threat get no
+    acceleration, ``active`` False, ``partner`` -1 and NaN ``zem``, ``tgo``.
     """
     n = vel.shape[0]
-    best = np.full(n, -1, np.int64)
     for r in range(n):
         accel[r, 0] = 0.0
         accel[r, 1] = 0.0
@@ -93,34 +90,14 @@ def _decide_planar(i, j, dp, vj, vel, heading, speed, r_min, cooperative, r_des,
         partner[r] = -1
         zem[r] = np.nan
         tgo[r] = np.nan
-    for q in range(i.size):
-        r = i[q]
-        if not cooperative[r]:
-            continue
-        vv = 0.0
-        pv = 0.0
-        for c in range(2):
-            d = -dp[q, c]
-            w = vel[r, c] - vj[q, c]
-            vv += w * w
-            pv += d * w
-        t = -pv / vv if vv > 1e-12 else -np.inf
-        h = t if math.isfinite(t) else 0.0
-        mm = 0.0
-        for c in range(2):
-            m = -dp[q, c] + (vel[r, c] - vj[q, c]) * h
-            mm += m * m
-        z = math.sqrt(mm)
-        if z <= r_des and t > 0.0 and (best[r] < 0 or t < tgo[r]):
-            best[r] = q
-            zem[r] = z
-            tgo[r] = t
-    k = 0
-    for r in range(n):
-        p = best[r]
-        if p < 0:
-            continue
-        k += 1
+    rows, pick = np.empty(n, np.int64), np.empty(n, np.int64)
+    z, t = np.empty(n), np.empty(n)
+    k = _least_tgo(i, dp, vj, vel, cooperative, np.full(n, r_des), rows, pick, z, t)
+    for m in range(k):
+        r = rows[m]
+        p = pick[m]
+        zem[r] = z[m]
+        tgo[r] = t[m]
         R = r_min[r] * math.exp(lam * zem[r] / r_des)
         d0 = dp[p, 0]
         d1 = dp[p, 1]
