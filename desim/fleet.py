@@ -102,7 +102,7 @@ class Fleet:
         # the tick's close pairs: (state key, radius searched, pairs), and the
         # largest radius asked for at this state and at the one before
         self._pairs: tuple[tuple[Any, ...], float, np.ndarray] | None = None
-        self._asked = (None, 0.0, 0.0)
+        self._asked: tuple[Any, float, float] = (None, 0.0, 0.0)
         self._live: tuple[tuple[int, int], np.ndarray] | None = None
         self.add_column("pos", (3,), np.float64, 0.0)
         self.add_column("vel", (3,), np.float64, 0.0)
@@ -277,11 +277,15 @@ class Fleet:
         """
         from scipy.spatial import cKDTree
 
-        key = (self.t_tick, self._changes, id(self.pos))
+        key = self._state_key()
         if self._tree is None or self._tree[0] != key:
             slots = self.live()
             self._tree = (key, slots, cKDTree(self.pos[slots]))
         return self._tree[1], self._tree[2]
+
+    def _state_key(self) -> tuple[Any, ...]:
+        """What identifies the fleet's positions at a tick (see :meth:`live_tree`)."""
+        return (self.t_tick, self._changes, id(self.pos))
 
     def live_pairs(self, r: float) -> tuple[np.ndarray, np.ndarray]:
         """Live slots and the pairs of them within ``r`` (m) of each other at the tick.
@@ -295,7 +299,7 @@ class Fleet:
         smaller radius), and the pairs of a smaller radius are filtered from it.
         """
         slots, tree = self.live_tree()
-        key = self._tree[0]
+        key = self._state_key()
         r = float(r)
         state, asked, before = self._asked
         if state != key:

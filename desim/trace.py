@@ -15,7 +15,7 @@ import math
 import os
 from collections.abc import Iterable
 from operator import itemgetter
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeGuard
 
 import numpy as np
 import pyarrow as pa
@@ -240,7 +240,7 @@ def _ints(values: Iterable[int]) -> list[int]:
     return [int(v) for v in values]
 
 
-def _int_vector(values: Any) -> bool:
+def _int_vector(values: Any) -> TypeGuard[np.ndarray]:
     """Whether ``values`` is a one-dimensional integer array."""
     return isinstance(values, np.ndarray) and values.ndim == 1 and values.dtype.kind in "iu"
 
@@ -358,9 +358,10 @@ class Trace:
             n = uav.size
             batch = _plain_numbers(fields, n) if n else None
             if batch is not None and (other is None or other.size == n):
-                others = np.full(n, -1, np.int64) if other is None else other.astype(np.int64)
+                other_ids = (np.full(n, -1, np.int64) if other is None
+                             else np.asarray(other).astype(np.int64))
                 self._batches.append(_Batch(len(self), float(t), kind, uav.astype(np.int64),
-                                            others, *batch))
+                                            other_ids, *batch))
                 self._batch_rows += n
                 return
         uavs = _ints(uav)
