@@ -30,6 +30,7 @@ import simpy
 
 from desim.context import TickContext
 from desim.fleet import Fleet
+from desim.jit import kernel
 from desim.protocols import Behaviour, VehicleModel
 from desim.rng import Streams
 from desim.runfolder import Run
@@ -267,21 +268,13 @@ class World:
             t0 = clock()
             cmd, active = b.command(ctx, pending)
             timers[b.name] += clock() - t0
-            n_active = np.count_nonzero(active)
-            if n_active == 0:
-                continue
-            if n_active == pending.size:  # this behaviour takes every UAV left
-                if pending.size == n:
-                    accel[:] = cmd
-                    mode[:] = b.mode
-                else:
-                    accel[pending] = cmd
-                    mode[pending] = b.mode
+            rest = np.empty(pending.size, np.int64)
+            left = _take(accel, mode, pending, np.ascontiguousarray(cmd, dtype=np.float64),
+                         np.ascontiguousarray(active, dtype=np.bool_), b.mode, rest)
+            if left == 0:  # this behaviour took every UAV left
                 break
-            take = pending[active]
-            accel[take] = cmd[active]
-            mode[take] = b.mode
-            pending = pending[~active]
+            if left < pending.size:
+                pending = rest[:left]
         self.timers["sensing"] += ctx.sensing_wall
         if self._rigid:
             self._warn_rigid(slots, accel, mode)
@@ -322,3 +315,24 @@ class World:
         the trajectory update.
         """
         return sum(self.timers[b.name] for b in self.behaviours)
+
+
+@kernel(interpret_first=True)
+def _take(accel, mode, pending, cmd, active, code, rest):  # pragma: no cover - compiled
+    """A behaviour's commands for the rows it takes; the rows it leaves, and their count.
+
+    Row ``pending[k]`` takes ``cmd[k]`` and the mode ``code`` where
+    ``active[k]``; the others go, in order, into ``rest``.
+    """
+    m = 0
+    for k in range(pending.size):
+        r = pending[k]
+        if active[k]:
+            accel[r, 0] = cmd[k, 0]
+            accel[r, 1] = cmd[k, 1]
+            accel[r, 2] = cmd[k, 2]
+            mode[r] = code
+        else:
+            rest[m] = r
+            m += 1
+    return m

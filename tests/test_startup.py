@@ -114,7 +114,10 @@ print("ok")
 # -- the kernels a small run interprets give the compiled bits -----------------------
 
 def _interpreted_kernels():
-    from desim import jit
+    from desim import (
+        jit,
+        world,  # noqa: F401  (the merge of the behaviours' commands)
+    )
     from desim.agents.vehicles import kinematic2d  # noqa: F401  (defines its kernels)
     from desim.network import dyngraph, links  # noqa: F401
 
@@ -123,7 +126,7 @@ def _interpreted_kernels():
 
 def test_the_interpreted_kernels_are_those_of_a_broadcast_study():
     assert sorted(_interpreted_kernels()) == ["_dense_keys", "_dense_pairs", "_fleet_keys",
-                                              "_sorted_diff", "_step"]
+                                              "_sorted_diff", "_step", "_take"]
 
 
 @settings(max_examples=60, deadline=None)
@@ -162,6 +165,16 @@ def test_interpreted_and_compiled_kernels_agree_to_the_bit(seed, n, three_d):
     b = np.unique(rng.integers(0, 50, rng.integers(0, 30)))
     for x, y in zip(ks["_sorted_diff"].py_func(a, b), ks["_sorted_diff"](a, b), strict=True):
         np.testing.assert_array_equal(x, y)
+    active = rng.random(slots.size) < 0.5
+    took = []
+    for fn in (ks["_take"].py_func, ks["_take"]):
+        acc, mode, rest = np.zeros((n, 3)), np.zeros(n, np.int8), np.empty(slots.size, np.int64)
+        m = fn(acc, mode, slots, accel, active, 3, rest)
+        took.append((acc, mode, rest[:m]))
+    for x, y in zip(*took, strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(took[0][0][slots[active]], accel[active])
+    assert took[0][2].tolist() == slots[~active].tolist()
 
 
 def test_a_kernel_calling_an_imported_kernel_that_calls_its_neighbour_compiles(tmp_path):
