@@ -211,8 +211,14 @@ def test_homing_kernels_match_their_source_and_the_array_formulas(seed, n, gain)
         s = slots[has]
         d = ref_heading_change(pos[s], heading[s], dest[s], r_min[s], wmax[s], dt, gain)
         a = speed[s] * d / dt
-        np.testing.assert_allclose(accel[has, :2], np.c_[-np.sin(heading[s]) * a,
-                                                          np.cos(heading[s]) * a], atol=1e-9)
+        want_a = np.c_[-np.sin(heading[s]) * a, np.cos(heading[s]) * a]
+        # an arrived UAV's destination lies on C+ itself: inside or not is decided by
+        # the last bit of hypot (Python's math.hypot and the C library's differ there),
+        # and either turn is right; the others must agree
+        edge = (dest[s, :2] == pos[s, :2]).all(axis=1)
+        np.testing.assert_allclose(accel[has, :2][~edge], want_a[~edge], atol=1e-9)
+        np.testing.assert_allclose(np.abs(accel[has, :2][edge]), np.abs(want_a[edge]),
+                                   atol=1e-9)
     for fn in (_home_3d, py(_home_3d)):
         accel, active = np.empty((slots.size, 3)), np.empty(slots.size, bool)
         fn(pos, vel, dest, r_min, wmax, slots, dt, gain, accel, active, 0.0)
