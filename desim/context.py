@@ -71,9 +71,9 @@ class TickContext:
             ranges = f.sensor_range[s]
             pairs = None
             if s.size > DENSE_MAX:  # a small fleet is searched without a tree
-                live, _ = f.live_tree()
-                if live is s or np.array_equal(live, s):  # the tick's shared search
-                    pairs = f.live_pairs(float(ranges.max()))[1]
+                live, found = f.live_pairs(float(ranges.max()))  # the tick's shared search
+                if live is s or np.array_equal(live, s):
+                    pairs = found
             self._sensed = sense(
                 f.pos[s], f.vel[s], ranges,
                 sigma_pos=self.sigma_pos, sigma_heading=self.sigma_heading,

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from desim.jit import kernel
+from desim.sensing import pairs_within
 
 #: Behaviour modes, stored in ``Fleet.mode`` (int8).
 MODE_IDLE = 0
@@ -312,7 +313,7 @@ class Fleet:
         pairs = cached[2]
         if cached[1] > r and pairs.size:
             out = np.empty_like(pairs, dtype=np.int64)
-            pairs = out[:_pairs_within(self.pos, slots, pairs, r * r, out)]
+            pairs = out[:pairs_within(self.pos, slots, pairs, r * r, out)]
         return slots, pairs
 
     # -- geometry ----------------------------------------------------------
@@ -361,27 +362,5 @@ def _level_within(pos, dest, slots, r, horizontal, out):  # pragma: no cover - c
         g1 = pos[s, 1] - dest[s, 1]
         if g0 * g0 + g1 * g1 <= r2:
             out[k] = s
-            k += 1
-    return k
-
-
-@kernel
-def _pairs_within(pos, slots, pairs, r2, out):  # pragma: no cover - compiled
-    """The pairs (rows of ``slots``) with ``sum_c (p_a,c - p_b,c)^2 <= r2``, into ``out``.
-
-    The squares are summed over the components in order, as the k-d tree does
-    (:func:`desim.sensing.close_pairs`); returns how many pairs were kept.
-    """
-    k = 0
-    for q in range(pairs.shape[0]):
-        a = slots[pairs[q, 0]]
-        b = slots[pairs[q, 1]]
-        d2 = 0.0
-        for c in range(pos.shape[1]):
-            e = pos[a, c] - pos[b, c]
-            d2 += e * e
-        if d2 <= r2:
-            out[k, 0] = pairs[q, 0]
-            out[k, 1] = pairs[q, 1]
             k += 1
     return k

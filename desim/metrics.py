@@ -129,20 +129,12 @@ def _entries(pairs, ids, inside, keys, order):  # pragma: no cover - compiled
         raw[q] = (min(a, b) << 32) | max(a, b)
     by_key = np.argsort(raw)
     k = 0
-    n = inside.size
     for r in range(m):
         q = by_key[r]
         key = raw[q]
         keys[r] = key
-        lo = 0
-        hi = n
-        while lo < hi:
-            mid = (lo + hi) >> 1
-            if inside[mid] < key:
-                lo = mid + 1
-            else:
-                hi = mid
-        if lo == n or inside[lo] != key:
+        at = np.searchsorted(inside, key)
+        if at == inside.size or inside[at] != key:
             order[k] = q
             k += 1
     return k

@@ -101,6 +101,28 @@ def _all_pairs_within(pos, r, out):  # pragma: no cover - compiled
     return k
 
 
+@kernel
+def pairs_within(pos, slots, pairs, r2, out):  # pragma: no cover - compiled
+    """The pairs (rows of ``slots``) with ``sum_c (p_a,c - p_b,c)^2 <= r2``, into ``out``.
+
+    The squares are summed over the components in order, as the k-d tree does
+    (:func:`close_pairs`); returns how many pairs were kept.
+    """
+    k = 0
+    for q in range(pairs.shape[0]):
+        a = slots[pairs[q, 0]]
+        b = slots[pairs[q, 1]]
+        d2 = 0.0
+        for c in range(pos.shape[1]):
+            e = pos[a, c] - pos[b, c]
+            d2 += e * e
+        if d2 <= r2:
+            out[k, 0] = pairs[q, 0]
+            out[k, 1] = pairs[q, 1]
+            k += 1
+    return k
+
+
 def directed_pairs(
     pos: np.ndarray, ranges: np.ndarray, tree: cKDTree | None = None,
     pairs: np.ndarray | None = None,

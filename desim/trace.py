@@ -401,9 +401,7 @@ class Trace:
         else:
             table = self._table = self._bulk_table()
             return table
-        # as pa.table would build it, without importing pandas (desim.columns)
-        table = self._table = arrow_table(
-            [list(map(itemgetter(i), rows)) for i in range(len(SCHEMA))], SCHEMA)
+        table = self._table = _rows_table(rows)
         return table
 
     def _merged_rows(self) -> list[tuple[Any, ...]]:
@@ -412,13 +410,10 @@ class Trace:
         own = iter(self._rows)
         for b in self._batches:
             rows.extend(itertools.islice(own, b.at - len(rows)))
-            texts = [list(map(repr if c.dtype.kind == "f" else str, c.tolist()))
-                     for c in b.columns]
-            head = ["{" if i == 0 else "," for i in range(len(b.keys))]
-            row_format = "".join(f'{h}"{k}":%s' for h, k in zip(head, b.keys, strict=True)) + "}"
-            rows.extend((b.t, b.kind, u, o, -1, -1, -1, "", -1, row_format % tuple(text))
-                        for u, o, *text in zip(b.uav.tolist(), b.other.tolist(), *texts,
-                                               strict=True))
+            datas = _encode_fields(dict(zip(b.keys, b.columns, strict=True)), b.uav.size)
+            rows.extend((b.t, b.kind, u, o, -1, -1, -1, "", -1, d)
+                        for u, o, d in zip(b.uav.tolist(), b.other.tolist(), datas,
+                                           strict=True))
         rows.extend(own)
         return rows
 
@@ -435,8 +430,7 @@ class Trace:
         groups: dict[tuple[str, ...], list[_Batch]] = {}
         for b in self._batches:
             groups.setdefault(b.keys, []).append(b)
-        own = arrow_table([list(map(itemgetter(i), self._rows)) for i in range(len(SCHEMA))],
-                          SCHEMA)
+        own = _rows_table(self._rows)
         tables, order = [own], np.empty(n, dtype=np.int64)
         mine = np.ones(n, dtype=bool)
         start = own.num_rows
@@ -475,6 +469,12 @@ class Trace:
     def write(self, path: str | os.PathLike[str]) -> None:
         """Write ``trace.parquet`` atomically."""
         write_table(self.to_arrow(), path)
+
+
+def _rows_table(rows: list[tuple[Any, ...]]) -> pa.Table:
+    """The table of row tuples, a column per pass, as ``pa.table`` would build it
+    without importing pandas (:mod:`desim.columns`)."""
+    return arrow_table([list(map(itemgetter(i), rows)) for i in range(len(SCHEMA))], SCHEMA)
 
 
 def write_table(table: pa.Table, path: str | os.PathLike[str]) -> None:

@@ -101,9 +101,9 @@ def _conflict_starts(ids, avoiding, slots, active, partner, zem, tgo,
                      uav, other, zem_out, tgo_out):  # pragma: no cover - compiled
     """Update the fleet's ``avoiding`` column; write the conflicts that start; their count.
 
-    Row ``r`` (slot ``slots[r]``) now avoids the id of its partner row (a
-    row of ``slots``), or nobody (-1) when inactive; it starts a conflict when it is active and that
-    id differs from the one it avoided at the last tick.
+    Row ``r`` (slot ``slots[r]``) now avoids the id of its partner row (a row
+    of ``slots``), or nobody (-1) when inactive; it starts a conflict when it
+    is active and that id differs from the one it avoided at the last tick.
     """
     k = 0
     for r in range(slots.size):

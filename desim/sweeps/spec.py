@@ -133,7 +133,7 @@ class Sweep:
     @property
     def n_points(self) -> int:
         """Number of grid points (1 without a grid)."""
-        return math.prod(len(self.grid[axis[0]]) for axis in self.axes)
+        return _n_points(self.grid, self.linked)
 
     @property
     def n_jobs(self) -> int:
@@ -192,6 +192,11 @@ def _axes(grid: dict[str, tuple[Any, ...]],
         if g[0] == k:
             out.append(g)
     return tuple(out)
+
+
+def _n_points(grid: dict[str, tuple[Any, ...]], linked: tuple[tuple[str, ...], ...]) -> int:
+    """Number of grid points: the product of the axes' lengths (1 without a grid)."""
+    return math.prod(len(grid[axis[0]]) for axis in _axes(grid, linked))
 
 
 def _points(grid: dict[str, tuple[Any, ...]],
@@ -277,7 +282,7 @@ def load_sweep(path: str | Path, limits: Limits | None = None) -> Sweep:
     seeds = _seeds(head.get("seeds", ScenarioError._MISSING), src)
     grid, linked = _grid(doc.get("grid", {}), src)
     metrics = _metrics(head.get("metrics", ScenarioError._MISSING), src, grid)
-    n_points = math.prod(len(grid[axis[0]]) for axis in _axes(grid, linked))
+    n_points = _n_points(grid, linked)
     if n_points > MAX_POINTS:
         raise PlanError(src, "grid", f"at most {MAX_POINTS} grid points (this grid has "
                         f"{n_points:.3g}: every point is validated before a run)",
