@@ -36,6 +36,9 @@ The calibrated values go into ``scenarios/files/sweeps/fig-5.17-csma.toml``
 
 from __future__ import annotations
 
+import desim  # (before NumPy, as `desim run` does: NumPy keeps off its AVX-512 paths)
+
+# isort: split
 import argparse
 import json
 import math
@@ -64,8 +67,6 @@ def _t_ci(xs: list[float]) -> tuple[float, float]:
 
 def mean_frame_bytes() -> float:
     """Mean size of the frames of one CSMA mission at 1 Mbit/s (seed 1), bytes."""
-    import desim
-
     run = desim.load(MISSION, {"network.mac": "csma"}).run(seed=1)
     tx = run.trace[run.trace["kind"] == "transmit"]
     return float(np.mean([json.loads(d)["bytes"] for d in tx["data"]]))
@@ -83,8 +84,6 @@ def hop_delays(trace) -> np.ndarray:
 
 def one(case: tuple[str, float, int, int, float]) -> dict:
     """One mission: (mac, hop delay, hmax, seed, bitrate)."""
-    import desim
-
     mac, hop, hmax, seed, bitrate = case
     over = {"network.hop_delay": hop, "network.hmax": hmax}
     if mac == "csma":

@@ -24,6 +24,9 @@ is complete, and reruns the quick runs to check their stored numbers.
 
 from __future__ import annotations
 
+import desim  # (before NumPy, as `desim run` does: NumPy keeps off its AVX-512 paths)
+
+# isort: split
 import argparse
 import json
 import math
@@ -60,8 +63,6 @@ def run_specs(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
 
 def execute(spec: dict[str, Any]) -> dict[str, Any]:
     """Run one spec and return the summary values it keeps (NaN as None)."""
-    import desim
-
     summary = desim.load(ROOT / spec["file"], dict(spec.get("set", {}))).run().summary
     kept = {}
     for k in spec["keys"]:

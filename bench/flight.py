@@ -8,6 +8,9 @@ figures with it, and ``tests/test_flying_wing.py`` checks the responses.
 
 from __future__ import annotations
 
+import desim  # noqa: F401  (before NumPy, as `desim run` does: NumPy keeps off its AVX-512 paths)
+
+# isort: split
 import math
 
 import numpy as np

@@ -24,6 +24,9 @@ docs/RESULTS.md).
 
 from __future__ import annotations
 
+import desim  # (before NumPy, as `desim run` does: NumPy keeps off its AVX-512 paths)
+
+# isort: split
 import argparse
 import math
 import os

@@ -13,6 +13,9 @@ without avoidance, dashed: with it).
 
 from __future__ import annotations
 
+import desim  # (before NumPy, as `desim run` does: NumPy keeps off its AVX-512 paths)
+
+# isort: split
 import argparse
 import sys
 from pathlib import Path

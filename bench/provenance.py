@@ -14,6 +14,9 @@ the networkx graph and with the key-based monitor it replaced
 
 from __future__ import annotations
 
+import desim  # (before NumPy, as `desim run` does: NumPy keeps off its AVX-512 paths)
+
+# isort: split
 import argparse
 import json
 import sys
@@ -26,7 +29,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import desim  # noqa: E402
 import desim.network.radio as radio_module  # noqa: E402
 
 TEN = ROOT / "scenarios" / "files" / "search-prosecute-10x10.toml"

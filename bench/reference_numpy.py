@@ -46,6 +46,9 @@ efficiency.
 
 from __future__ import annotations
 
+import desim  # noqa: F401  (before NumPy, as `desim run` does: NumPy keeps off its AVX-512 paths)
+
+# isort: split
 import argparse
 import json
 import math
@@ -234,7 +237,7 @@ def _timed(cmd: list[str], cwd: Path) -> tuple[float, str]:
 def compare(args: argparse.Namespace) -> None:
     """Both programs as whole processes, alternating, ``repeats`` times each."""
     py = sys.executable
-    desim = [py, "-m", "desim", "run", str(args.file), "--set",
+    desim_run = [py, "-m", "desim", "run", str(args.file), "--set",
              f"random_flights.count={args.count}"]
     ref = [py, str(Path(__file__).resolve()), "run", "--file", str(args.file),
            "--count", str(args.count)]
@@ -244,7 +247,7 @@ def compare(args: argparse.Namespace) -> None:
         for r in range(args.repeats):
             order = ("reference", "desim") if r % 2 == 0 else ("desim", "reference")
             for name in order:
-                cmd = ref if name == "reference" else [*desim, "--out", f"{tmp}/run-{r}"]
+                cmd = ref if name == "reference" else [*desim_run, "--out", f"{tmp}/run-{r}"]
                 wall, outs[name] = _timed(cmd, ROOT)
                 walls[name].append(wall)
     mine = json.loads(outs["reference"].strip().splitlines()[-1])

@@ -52,6 +52,9 @@ Usage: python bench/reference_rca.py [--seeds 20] [--sizes 20 40 60]
 
 from __future__ import annotations
 
+import desim  # noqa: F401  (before NumPy, as `desim run` does: NumPy keeps off its AVX-512 paths)
+
+# isort: split
 import argparse
 import time
 

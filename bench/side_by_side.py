@@ -24,6 +24,9 @@ Usage::
 
 from __future__ import annotations
 
+import desim  # (before NumPy, as `desim run` does: NumPy keeps off its AVX-512 paths)
+
+# isort: split
 import argparse
 import json
 import math

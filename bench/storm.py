@@ -40,6 +40,9 @@ Run from the repository root::
 
 from __future__ import annotations
 
+import desim  # noqa: F401  (before NumPy, as `desim run` does: NumPy keeps off its AVX-512 paths)
+
+# isort: split
 import argparse
 import time
 

@@ -25,7 +25,8 @@ from typing import TYPE_CHECKING, Any
 
 from desim import _source, simd
 
-simd.pin()  # before anything imports NumPy: the same bits on every x86-64 CPU (desim/simd.py)
+# before anything imports NumPy: the same bits on every x86-64 CPU (desim/simd.py)
+simd.pin() or simd.warn_unpinned()
 
 from desim.version import __version__  # noqa: E402
 

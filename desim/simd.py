@@ -14,11 +14,19 @@ run gives the same bits on every x86-64 machine with AVX2. Importing
 starts. Nothing is changed when
 
 - NumPy was imported before :mod:`desim` (the process keeps NumPy's choice;
-  :func:`pinned` then says whether the AVX-512 paths are in use),
+  :func:`pinned` then says whether the AVX-512 paths are in use, and
+  :func:`warn_unpinned` warns, :class:`SimdWarning`, when they are: runs in
+  that process can differ in the last bits from ``desim run`` of the same
+  file, and a sweep job refuses to run in a worker so started when its client
+  is pinned),
 - ``NPY_DISABLE_CPU_FEATURES`` is already set (the user's choice stands),
 - ``DESIM_NATIVE_SIMD`` is set to anything but ``0`` or empty (the machine's
   fastest code, results tied to the CPU),
 - the CPU has no AVX-512, or is not x86-64.
+
+On a CPU with AVX-512 the pinned code is also the faster one for fleets of
+tens of UAVs: with NumPy's AVX-512 paths on, a tick of 20 UAVs took a third
+longer here (docs/RESULTS.md, "Scale at constant density").
 
 Per-tick code that would go through BLAS (whose kernels are chosen by CPU too,
 ``numpy.linalg.norm`` of a vector is a ``dot``) is written as element-wise
@@ -30,6 +38,7 @@ from __future__ import annotations
 import os
 import platform
 import sys
+import warnings
 from importlib.metadata import PackageNotFoundError, version
 
 #: NumPy's names of the AVX-512 dispatch targets, from 2.4 on and before it.
@@ -90,4 +99,42 @@ def pinned() -> bool:
     return not any(features.get(name, False) for name in _targets().split())
 
 
-__all__ = ["pin", "pinned"]
+class SimdWarning(RuntimeWarning):
+    """NumPy was imported before :mod:`desim` and runs its AVX-512 routines."""
+
+
+def setting() -> str:
+    """The environment setting that pins a process started by someone else (a Dask
+    worker, a notebook kernel): ``NPY_DISABLE_CPU_FEATURES='...'``."""
+    return f"NPY_DISABLE_CPU_FEATURES={_targets()!r}"
+
+
+def _user_chose() -> bool:
+    return ("NPY_DISABLE_CPU_FEATURES" in os.environ
+            or os.environ.get("DESIM_NATIVE_SIMD", "0") not in ("", "0"))
+
+
+def warn_unpinned() -> bool:
+    """Warn (:class:`SimdWarning`) when NumPy came first and runs its AVX-512 paths.
+
+    Silent when NumPy is not loaded yet, when the user set
+    ``NPY_DISABLE_CPU_FEATURES`` or ``DESIM_NATIVE_SIMD``, and on CPUs without
+    AVX-512. Called by ``import desim``.
+
+    Returns
+    -------
+    bool
+        True if it warned.
+    """
+    if "numpy" not in sys.modules or _user_chose() or not _cpu_has_avx512() or pinned():
+        return False
+    warnings.warn(
+        "NumPy was imported before desim and runs its AVX-512 routines on this CPU: runs "
+        "in this process can differ in the last bits from `desim run` of the same file "
+        "and from other machines, and small fleets run slower. Import desim before NumPy, "
+        f"or start Python with {setting()} (DESIM_NATIVE_SIMD=1 keeps the CPU's own code and "
+        "silences this).", SimdWarning, stacklevel=3)
+    return True
+
+
+__all__ = ["SimdWarning", "pin", "pinned", "setting", "warn_unpinned"]

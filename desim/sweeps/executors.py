@@ -54,9 +54,12 @@ def run_job(job: Job) -> Outcome:
     -------
     Outcome
         With ``row["error"]`` set to ``"ExceptionType: message"`` when loading
-        or running raised.
+        or running raised, or when the job was made by a process that runs NumPy
+        without its AVX-512 paths and this one runs them (:mod:`desim.simd`: its
+        results could differ in the last bits from the others').
     """
     from desim.scenarios.loader import load_document
+    from desim.simd import pinned, setting
 
     t0 = time.perf_counter()
     metrics: dict[str, Any] = dict.fromkeys(job.metrics)
@@ -64,6 +67,11 @@ def run_job(job: Job) -> Outcome:
     missing: list[str] = []
     available: list[str] = []
     try:
+        if job.pinned and not pinned():
+            raise RuntimeError(
+                "this worker's NumPy runs its AVX-512 routines (NumPy was imported before "
+                "desim) and the sweep's does not: its runs could differ in the last bits; "
+                f"start the worker with {setting()}")
         sc = load_document(job.document, job.source, path=Path(job.path),
                            overrides={**job.point, "scenario.seed": job.seed})
         summary = run(sc, job.run_dir).summary

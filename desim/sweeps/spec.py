@@ -74,6 +74,10 @@ class Job:
     path: str
     metrics: tuple[str, ...]
     run_dir: str | None = None
+    #: Whether the process that made the job runs NumPy without its AVX-512 paths
+    #: (:func:`desim.simd.pinned`); a worker that does not then refuses the job, so
+    #: that one sweep never mixes runs whose last bits follow different code.
+    pinned: bool = False
 
     @property
     def key(self) -> tuple[Any, ...]:
@@ -164,13 +168,16 @@ class Sweep:
         runs_dir : path-like, optional
             When given, each job writes its run folder under it.
         """
+        from desim.simd import pinned
+
+        here = pinned()
         for point in self.points():
             for seed in self.seeds:
                 run_dir = None
                 if runs_dir is not None:
                     run_dir = str(Path(runs_dir) / run_folder_name(point, seed))
                 yield Job(self.name, point, seed, self.document, str(self.scenario_path),
-                          str(self.scenario_path), self.metrics, run_dir)
+                          str(self.scenario_path), self.metrics, run_dir, here)
 
     def manifest(self) -> dict[str, Any]:
         """What the results folder records about the sweep (``sweep.json``)."""
