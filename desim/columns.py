@@ -75,6 +75,58 @@ def arrow_table(columns: Sequence[Any], schema: pa.Schema) -> pa.Table:
          for c, f in zip(columns, schema, strict=True)], schema=schema)
 
 
+def arrow_from_parts(parts: Sequence[tuple[int, Any]], type: pa.DataType) -> pa.Array:
+    """One Arrow array of ``type`` from parts laid end to end, without a list of them all.
+
+    Parameters
+    ----------
+    parts : sequence of (int, value)
+        ``(n, values)`` with ``values`` a list or one-dimensional array of ``n``
+        values, or a single value standing for ``n`` equal ones.
+    type : pyarrow.DataType
+        ``float64``, ``int64`` or ``string`` (other types go through
+        :func:`arrow_array` of the values listed).
+
+    Returns
+    -------
+    pyarrow.Array
+        Equal to ``arrow_array`` of the parts' values in turn.
+    """
+    if type == pa.string():
+        data, lengths = [], []
+        for n, v in parts:
+            if isinstance(v, str):
+                b = v.encode("utf-8")
+                data.append(b * n)
+                lengths.append(np.full(n, len(b), dtype=np.int64))
+                continue
+            text = "".join(v)
+            b = text.encode("utf-8")
+            data.append(b)
+            lengths.append(np.fromiter(map(len, v if len(b) == len(text) else
+                                           (x.encode("utf-8") for x in v)),
+                                       dtype=np.int64, count=n))
+        size = sum(map(len, data))
+        if size <= _STRING_BYTES:
+            total = sum(n for n, _ in parts)
+            offsets = np.zeros(total + 1, dtype=np.int32)
+            if total:
+                np.cumsum(np.concatenate(lengths), out=offsets[1:])
+            return pa.Array.from_buffers(pa.string(), total, [None, pa.py_buffer(offsets),
+                                                              pa.py_buffer(b"".join(data))])
+    elif type in (pa.float64(), pa.int64()):
+        dtype = _NUMPY[type]
+        arrays = [np.full(n, v, dtype=dtype) if np.ndim(v) == 0 and not isinstance(v, list)
+                  else np.asarray(v, dtype=dtype) for n, v in parts]
+        data = np.concatenate(arrays) if arrays else np.empty(0, dtype=dtype)
+        return pa.Array.from_buffers(type, len(data), [None, pa.py_buffer(data)])
+    values: list[Any] = []
+    for n, v in parts:
+        values.extend(v if isinstance(v, list) else
+                      v.tolist() if isinstance(v, np.ndarray) else [v] * n)
+    return arrow_array(values, type)
+
+
 def numpy_column(column: pa.ChunkedArray | pa.Array) -> np.ndarray:
     """A numeric Arrow column without nulls as a NumPy array (a copy), without pandas.
 
@@ -93,4 +145,31 @@ def numpy_column(column: pa.ChunkedArray | pa.Array) -> np.ndarray:
     return np.concatenate(parts) if parts else np.empty(0, dtype=dtype)
 
 
-__all__ = ["arrow_array", "arrow_table", "numpy_column"]
+def equals_text(column: pa.ChunkedArray | pa.Array, value: str) -> np.ndarray:
+    """Which values of a string column without nulls are ``value`` (bool array).
+
+    Read from the column's buffers, without a Python object per value (nor
+    ``pyarrow.compute``, whose import takes about 0.3 s).
+
+    >>> equals_text(arrow_array(["recv", "send", "recv!", ""], pa.string()), "recv")
+    array([ True, False, False, False])
+    """
+    chunks = column.chunks if isinstance(column, pa.ChunkedArray) else [column]
+    want = np.frombuffer(value.encode("utf-8"), dtype=np.uint8)
+    parts = []
+    for c in chunks:
+        if c.type != pa.string() or c.null_count:
+            raise TypeError(f"not a string column without nulls: {c.type}")
+        n = len(c)
+        off = np.frombuffer(c.buffers()[1], dtype=np.int32, count=n + 1, offset=c.offset * 4)
+        buf = c.buffers()[2]
+        raw = np.frombuffer(buf, dtype=np.uint8) if buf is not None else np.empty(0, np.uint8)
+        same = np.diff(off) == want.size
+        at = off[:-1][same].astype(np.int64)
+        if want.size and at.size:
+            same[same] = (raw[at[:, None] + np.arange(want.size)] == want).all(axis=1)
+        parts.append(same)
+    return np.concatenate(parts) if parts else np.empty(0, dtype=bool)
+
+
+__all__ = ["arrow_array", "arrow_from_parts", "arrow_table", "equals_text", "numpy_column"]

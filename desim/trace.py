@@ -21,7 +21,7 @@ import numpy as np
 import pyarrow as pa
 
 from desim.atomic import atomic_path
-from desim.columns import arrow_array, arrow_table
+from desim.columns import arrow_array, arrow_from_parts, arrow_table
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -94,6 +94,8 @@ def encode(data: dict[str, Any] | None) -> str:
 def _encode_fields(fields: dict[str, np.ndarray], n: int) -> list[str]:
     """JSON objects, one per row, from columns of numbers (keys sorted, as ``_dumps``)."""
     keys = sorted(fields)
+    if not keys:
+        return ["{}"] * n
     arrays = [np.asarray(fields[k]) for k in keys]
     cols = [a.tolist() for a in arrays]
     if any(len(c) != n for c in cols):
@@ -121,6 +123,8 @@ def _plain_numbers(
     """``fields`` as sorted keys and copies of their columns, if each is float64 and
     finite or integer, ``n`` long, with str keys; None otherwise."""
     keys = tuple(sorted(fields))
+    if not keys:
+        return None
     arrays = []
     for k in keys:
         a = fields[k]
@@ -132,63 +136,32 @@ def _plain_numbers(
     return keys, arrays
 
 
-def _number_texts(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The JSON text of each number of a finite float64 or integer array, as bytes.
+def _number_texts(a: np.ndarray) -> pa.Array:
+    """The JSON text of each number of a finite float64 or integer array.
 
-    Returns ``(offsets, data)``: the text of value ``k`` is
-    ``data[offsets[k]:offsets[k + 1]]``, and is what ``repr`` (``str`` for an
-    integer) gives. Arrow converts the array (shortest round-trip digits, as
-    ``repr``); where its text differs from ``repr``'s -- integral floats, which
-    it writes without ``.0``, and ``|x|`` below 1e-4 or from 1e10 up, which it
-    writes in another exponent form -- ``repr`` gives the text. About six times
-    faster than ``repr`` for many values.
+    Returns an Arrow string array whose value ``k`` is what ``repr`` (``str``
+    for an integer) gives for ``a[k]``. Arrow converts the array (shortest
+    round-trip digits, as ``repr``); where its text differs from ``repr``'s --
+    integral floats, which it writes without ``.0``, and ``|x|`` below 1e-4 or
+    from 1e10 up, which it writes in another exponent form -- ``repr`` gives
+    the text. About six times faster than ``repr`` for many values.
     """
-    import pyarrow.compute  # noqa: F401  (Array.cast needs it loaded)
+    import pyarrow.compute as pc
 
     n = a.size
     kind = pa.float64() if a.dtype.kind == "f" else pa.int64()
     values = np.ascontiguousarray(a, dtype=np.float64 if a.dtype.kind == "f" else np.int64)
     if a.dtype.kind == "u" and n and a.max() > np.iinfo(np.int64).max:
-        return _texts(list(map(str, a.tolist())))
+        return arrow_array(list(map(str, a.tolist())), pa.string())
     text = pa.Array.from_buffers(kind, n, [None, pa.py_buffer(values)]).cast(pa.string())
-    offsets, data = _buffers(text)
     if a.dtype.kind != "f":
-        return offsets, data
+        return text
     mag = np.abs(values)
-    fix = np.flatnonzero((np.floor(values) == values) | (mag < _POSITIONAL_LO)
-                         | (mag >= _POSITIONAL_HI))
-    if fix.size == 0:
-        return offsets, data
-    fix_offsets, fix_data = _texts(list(map(repr, values[fix].tolist())))
-    lengths = np.diff(offsets)
-    keep = np.ones(n, dtype=bool)
-    keep[fix] = False
-    new_lengths = lengths.copy()
-    new_lengths[fix] = np.diff(fix_offsets)
-    new_offsets = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(new_lengths, out=new_offsets[1:])
-    out = np.empty(int(new_offsets[-1]), dtype=np.uint8)
-    out[_spans(new_offsets[:-1][keep], lengths[keep])] = data[_spans(offsets[:-1][keep],
-                                                                     lengths[keep])]
-    out[_spans(new_offsets[:-1][fix], new_lengths[fix])] = fix_data
-    return new_offsets, out
-
-
-def _texts(values: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """``(offsets, data)`` of ASCII strings."""
-    lengths = np.fromiter(map(len, values), dtype=np.int64, count=len(values))
-    offsets = np.zeros(len(values) + 1, dtype=np.int64)
-    np.cumsum(lengths, out=offsets[1:])
-    return offsets, np.frombuffer("".join(values).encode("ascii"), dtype=np.uint8)
-
-
-def _buffers(text: pa.Array) -> tuple[np.ndarray, np.ndarray]:
-    """``(offsets, data)`` of an Arrow string array without nulls, offsets from 0."""
-    _, off, data = text.buffers()
-    offsets = np.frombuffer(off, dtype=np.int32, count=len(text) + 1,
-                            offset=text.offset * 4).astype(np.int64)
-    raw = np.frombuffer(data, dtype=np.uint8) if data is not None else np.empty(0, np.uint8)
-    return offsets - offsets[0], raw[offsets[0]:offsets[-1]]
+    fix = (np.floor(values) == values) | (mag < _POSITIONAL_LO) | (mag >= _POSITIONAL_HI)
+    if not fix.any():
+        return text
+    return pc.replace_with_mask(text, arrow_array(fix, pa.bool_()),
+                                arrow_array(list(map(repr, values[fix].tolist())), pa.string()))
 
 
 def _spans(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -198,30 +171,31 @@ def _spans(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
                                                                       lengths)
 
 
-def _join(pieces: list[bytes | tuple[np.ndarray, np.ndarray]], n: int) -> pa.Array:
+def _join(pieces: list[str | pa.Array], n: int) -> pa.Array:
     """An Arrow string array whose row ``k`` is the pieces' texts of row ``k`` in turn.
 
-    A piece is a literal (the same bytes in every row) or the ``(offsets,
-    data)`` of one text per row.
+    A piece is a literal (the same text in every row) or an Arrow string
+    array of ``n`` texts. The pieces' texts are taken row by row into one
+    array, whose bytes are then the rows' texts one after another: its every
+    ``len(pieces)``-th offset bounds a row.
     """
-    lengths = np.zeros(n, dtype=np.int64)
+    import pyarrow.compute  # noqa: F401  (Array.take needs it loaded)
+
+    arrays = []
     for piece in pieces:
-        lengths += len(piece) if isinstance(piece, bytes) else np.diff(piece[0])
-    offsets = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(lengths, out=offsets[1:])
-    out = np.empty(int(offsets[-1]), dtype=np.uint8)
-    at = offsets[:-1].copy()
-    for piece in pieces:
-        if isinstance(piece, bytes):
-            if piece:
-                out[at[:, None] + np.arange(len(piece))] = np.frombuffer(piece, dtype=np.uint8)
-                at += len(piece)
-        else:
-            size = np.diff(piece[0])
-            out[_spans(at, size)] = piece[1]
-            at += size
+        if isinstance(piece, str):
+            b = piece.encode()
+            piece = pa.Array.from_buffers(pa.string(), n, [
+                None, pa.py_buffer(np.arange(n + 1, dtype=np.int32) * np.int32(len(b))),
+                pa.py_buffer(b * n)])
+        arrays.append(piece)
+    p = len(arrays)
+    order = (np.arange(n, dtype=np.int64)[:, None] + n * np.arange(p, dtype=np.int64)).ravel()
+    rows = pa.concat_arrays(arrays).take(arrow_array(order, pa.int64()))
+    _, off, data = rows.buffers()
+    offsets = np.frombuffer(off, dtype=np.int32, count=n * p + 1, offset=rows.offset * 4)
     return pa.Array.from_buffers(pa.string(), n, [None, pa.py_buffer(
-        offsets.astype(np.int32)), pa.py_buffer(out)])
+        np.ascontiguousarray(offsets[::p] - offsets[0])), data[int(offsets[0]):] if n else data])
 
 
 def _numbers(array: np.ndarray, values: list[Any]) -> bool:
@@ -263,6 +237,23 @@ class _Batch(NamedTuple):
     columns: list[np.ndarray]
 
 
+class _Block(NamedTuple):
+    """The rows of one ``Trace.block`` call: per column a value or one per row."""
+
+    at: int  # rows of ``Trace._rows`` before it
+    n: int
+    columns: tuple[Any, ...]  # per schema column: a scalar, a list or a 1-d ndarray
+
+
+def _column_values(v: Any, n: int) -> Iterable[Any]:
+    """The ``n`` values of a block's column (its scalar repeated, or its items)."""
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, list):
+        return v
+    return itertools.repeat(v, n)
+
+
 class Trace:
     """Append-only event log.
 
@@ -280,11 +271,14 @@ class Trace:
         # the rows of ``events(fields=...)`` calls, kept as columns until export
         self._batches: list[_Batch] = []
         self._batch_rows = 0
+        # the rows of ``block`` calls, kept as columns until export
+        self._blocks: list[_Block] = []
+        self._block_rows = 0
         # the last export, reused while no row was appended (rows are never changed)
         self._table: pa.Table | None = None
 
     def __len__(self) -> int:
-        return len(self._rows) + self._batch_rows
+        return len(self._rows) + self._batch_rows + self._block_rows
 
     def event(
         self,
@@ -327,6 +321,20 @@ class Trace:
         :meth:`event` would store. Nothing is converted or checked.
         """
         self._rows.extend(rows)
+
+    def block(self, n: int, *columns: Any) -> None:
+        """Append ``n`` rows given as columns, the path of producers that write many rows.
+
+        ``columns`` are the ten of the schema in order (``t, kind, uav, other,
+        target, msg, origin, mtype, hops_left, data``), each a single value for
+        every row or a list or one-dimensional array of ``n`` values; the values
+        are what :meth:`extend` takes (``data`` already encoded by
+        :func:`encode`). Nothing is converted or checked: the rows are those of
+        ``extend(zip(...))`` over the same columns, without a tuple per row.
+        """
+        if n:
+            self._blocks.append(_Block(len(self._rows), n, columns))
+            self._block_rows += n
 
     def events(
         self,
@@ -395,19 +403,53 @@ class Trace:
         if table is not None and table.num_rows == len(self):
             return table
         if not self._batches:
-            rows = self._rows
+            table = self._own_table()
         elif self._batch_rows < BULK_ROWS:
-            rows = self._merged_rows()
+            table = _rows_table(self._merged_rows())
         else:
-            table = self._table = self._bulk_table()
-            return table
-        table = self._table = _rows_table(rows)
+            table = self._bulk_table()
+        self._table = table
         return table
+
+    def _own_rows(self) -> list[tuple[Any, ...]]:
+        """The rows of ``event``, ``extend`` and ``block`` calls in order, as tuples."""
+        if not self._blocks:
+            return self._rows
+        rows: list[tuple[Any, ...]] = []
+        start = 0
+        for b in self._blocks:
+            rows.extend(self._rows[start:b.at])
+            rows.extend(zip(*(_column_values(v, b.n) for v in b.columns), strict=True))
+            start = b.at
+        rows.extend(self._rows[start:])
+        return rows
+
+    def _own_table(self) -> pa.Table:
+        """The table of the rows of ``event``, ``extend`` and ``block`` calls, in order,
+        built a column at a time from the rows' values and the blocks' columns
+        (:func:`~desim.columns.arrow_from_parts`; no tuple per row of a block)."""
+        if not self._blocks:
+            return _rows_table(self._rows)
+        rows = self._rows
+        columns = []
+        for i, field in enumerate(SCHEMA):
+            get = itemgetter(i)
+            parts: list[tuple[int, Any]] = []
+            start = 0
+            for b in self._blocks:
+                if b.at > start:
+                    parts.append((b.at - start, list(map(get, rows[start:b.at]))))
+                parts.append((b.n, b.columns[i]))
+                start = b.at
+            if len(rows) > start:
+                parts.append((len(rows) - start, list(map(get, rows[start:]))))
+            columns.append(arrow_from_parts(parts, field.type))
+        return pa.Table.from_arrays(columns, schema=SCHEMA)
 
     def _merged_rows(self) -> list[tuple[Any, ...]]:
         """Every row as a tuple, the batches' in their places (their data as :func:`encode`)."""
         rows: list[tuple[Any, ...]] = []
-        own = iter(self._rows)
+        own = iter(self._own_rows())
         for b in self._batches:
             rows.extend(itertools.islice(own, b.at - len(rows)))
             datas = _encode_fields(dict(zip(b.keys, b.columns, strict=True)), b.uav.size)
@@ -430,7 +472,7 @@ class Trace:
         groups: dict[tuple[str, ...], list[_Batch]] = {}
         for b in self._batches:
             groups.setdefault(b.keys, []).append(b)
-        own = _rows_table(self._rows)
+        own = self._own_table()
         tables, order = [own], np.empty(n, dtype=np.int64)
         mine = np.ones(n, dtype=bool)
         start = own.num_rows
@@ -441,11 +483,11 @@ class Trace:
             mine[at] = False
             order[at] = start + np.arange(m)
             start += m
-            pieces: list[bytes | tuple[np.ndarray, np.ndarray]] = []
+            pieces: list[str | pa.Array] = []
             for c, k in enumerate(keys):
-                pieces.append(f'{"{" if c == 0 else ","}"{k}":'.encode())
+                pieces.append(f'{"{" if c == 0 else ","}"{k}":')
                 pieces.append(_number_texts(np.concatenate([b.columns[c] for b in batches])))
-            pieces.append(b"}")
+            pieces.append("}")
             minus = np.full(m, -1, dtype=np.int64)
             kinds = [b.kind for b in batches for _ in range(b.uav.size)]
             tables.append(arrow_table([
@@ -464,7 +506,10 @@ class Trace:
     def count(self, kind: str) -> int:
         """Number of events of ``kind``."""
         return (sum(1 for row in self._rows if row[1] == kind)
-                + sum(b.uav.size for b in self._batches if b.kind == kind))
+                + sum(b.uav.size for b in self._batches if b.kind == kind)
+                + sum(b.n if isinstance(b.columns[1], str) and b.columns[1] == kind
+                      else sum(1 for k in _column_values(b.columns[1], b.n) if k == kind)
+                      for b in self._blocks))
 
     def write(self, path: str | os.PathLike[str]) -> None:
         """Write ``trace.parquet`` atomically."""

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable, Sequence
-from itertools import repeat
 from typing import Any
 
 import numpy as np
@@ -261,6 +260,17 @@ class Channel:
         """Trace ``send`` (or ``drop``, ``failed``) per transmission; the indices that go out."""
         f, tr = self.fleet, self.trace
         uids = f.ids[at].tolist()
+        if not uids:
+            return [], uids
+        if not f.failed[at].any():  # every transmitter sends: one block of rows
+            origin = [int(c.origin) for c in copies]
+            self.n_origin_sent += sum(u == o for u, o in zip(uids, origin, strict=True))
+            if tr is not None:
+                mtypes = [c.mtype for c in copies]
+                tr.block(len(uids), float(t), "send", uids, -1, -1, [int(c.msg) for c in copies],
+                         origin, mtypes[0] if mtypes.count(mtypes[0]) == len(mtypes) else mtypes,
+                         [int(c.hops_left) for c in copies], "{}")
+            return list(range(len(uids))), uids
         failed = f.failed[at].tolist()
         keep = []
         rows: list[tuple[Any, ...]] = []  # trace rows, appended in one go
@@ -381,19 +391,16 @@ class Channel:
     def _trace_arrivals(self, t: float, copies: list[Any], senders: list[int], tx_of: np.ndarray,
                         ids: np.ndarray, status: np.ndarray, present: np.ndarray,
                         d2: np.ndarray | None, n_ok: int) -> None:
-        t = float(t)
         n = len(ids)
-        uids = ids.tolist()
-        txl = tx_of.tolist()
-        hl = [int(c.hops_left) for c in copies]
-        msg = [int(c.msg) for c in copies]
-        origin = [int(c.origin) for c in copies]
-        mtype = [c.mtype for c in copies]
-        columns = ([senders[k] for k in txl], [msg[k] for k in txl], [origin[k] for k in txl],
-                   [mtype[k] for k in txl], [hl[k] for k in txl])
+        hl = np.array([int(c.hops_left) for c in copies], dtype=np.int64)
+        msg = np.array([int(c.msg) for c in copies], dtype=np.int64)
+        origin = np.array([int(c.origin) for c in copies], dtype=np.int64)
+        mtypes = [c.mtype for c in copies]
+        mtype: Any = mtypes[0] if mtypes.count(mtypes[0]) == len(mtypes) else [
+            mtypes[k] for k in tx_of.tolist()]
         if n_ok == n:  # no copy dropped: recv rows only
-            kinds: Any = repeat("recv", n)
-            datas: Any = repeat("{}", n)
+            kinds: Any = "recv"
+            datas: Any = "{}"
         else:
             codes = status.tolist()
             kinds = ["recv" if c == _OK else "drop" for c in codes]
@@ -402,8 +409,7 @@ class Channel:
                 for i in np.flatnonzero((status == _OUT) & present).tolist():
                     datas[i] = encode({"reason": _REASON[_OUT],
                                        "distance": float(np.sqrt(d2[i]))})
-        sid, m, o, mt, h = columns
-        self.trace.extend(zip(repeat(t, n), kinds, uids, sid, repeat(-1, n), m, o, mt, h, datas,
-                              strict=True))
+        self.trace.block(n, float(t), kinds, ids, np.array(senders, dtype=np.int64)[tx_of], -1,
+                         msg[tx_of], origin[tx_of], mtype, hl[tx_of], datas)
 
 __all__ = ["MODES", "Channel", "Reception", "Wave"]

@@ -37,7 +37,6 @@ from __future__ import annotations
 import math
 from collections import Counter
 from collections.abc import Callable
-from itertools import repeat
 from typing import Any
 
 import numpy as np
@@ -79,6 +78,7 @@ _N_CODES = 6
 _KIND = ("relay", "drop", "drop", "drop", "drop", "drop")
 _DATA = ("{}", _LATE, _DUPLICATE, _NOT_INVARIANT, _TTL,
          encode({"reason": "suppressed", "scheme": "probabilistic"}))
+_KINDS, _DATAS = np.array(_KIND, dtype=object), np.array(_DATA, dtype=object)
 _REASON_OF = {_STALE: "ttl", _DUP: "duplicate", _NOT_INV: "not_invariant", _TTL_END: "ttl",
               _SUPPRESSED: "suppressed"}
 _DROP_CODES = (_STALE, _DUP, _NOT_INV, _TTL_END, _SUPPRESSED)
@@ -305,17 +305,18 @@ class Flooding:
         for _i, c in firsts:  # counters in the order their first copy met them
             drops[_REASON_OF[c]] += int(present[c])
         if self.trace is not None:
-            msg = [int(fl.msg) for fl in floods]
-            origin = [int(fl.origin) for fl in floods]
-            mtype = [fl.mtype for fl in floods]
-            sender = [int(c.sender) for c in copies]
-            codes = code.tolist()
+            msg = np.array([int(fl.msg) for fl in floods], dtype=np.int64)
+            origin = np.array([int(fl.origin) for fl in floods], dtype=np.int64)
+            mtypes = [fl.mtype for fl in floods]
+            mtype: Any = (mtypes[0] if mtypes.count(mtypes[0]) == len(mtypes)
+                          else [mtypes[k] for k in txl])
+            sender = np.array([int(c.sender) for c in copies], dtype=np.int64)
             relayed = (code == _RELAY).astype(np.int64)
-            hl = (np.array(hl_tx, dtype=np.int64)[tx] - relayed).tolist()
-            self.trace.extend(zip(
-                repeat(t, n), [_KIND[c] for c in codes], uids, [sender[k] for k in txl],
-                repeat(-1, n), [msg[k] for k in txl], [origin[k] for k in txl],
-                [mtype[k] for k in txl], hl, [_DATA[c] for c in codes], strict=True))
+            hl = np.array(hl_tx, dtype=np.int64)[tx] - relayed
+            one = int(code[0]) if (code == code[0]).all() else -1
+            self.trace.block(n, t, _KIND[one] if one >= 0 else _KINDS[code].tolist(), rec.ids,
+                             sender[tx], -1, msg[tx], origin[tx], mtype, hl,
+                             _DATA[one] if one >= 0 else _DATAS[code].tolist())
         self.n_accepted += len(accepted)
         self.n_relays += len(relays)
         if relays:

@@ -197,10 +197,10 @@ def _reach_latency(table: Any) -> tuple[np.ndarray, np.ndarray]:
     latency : ndarray of float64, s
         Per (message, receiver), ascending ``msg`` then ``uav``: first-reception latency.
     """
-    from desim.columns import numpy_column  # Arrow's to_numpy would import pandas
+    from desim.columns import equals_text, numpy_column  # Arrow's to_numpy imports pandas
 
-    kind = np.array(table.column("kind").to_pylist(), dtype=object)
-    is_recv, is_send = kind == "recv", kind == "send"
+    kind = table.column("kind")
+    is_recv, is_send = equals_text(kind, "recv"), equals_text(kind, "send")
     t, uav, msg, origin = (numpy_column(table.column(c)) for c in ("t", "uav", "msg", "origin"))
     r = np.flatnonzero(is_recv & (uav != origin))
     r = r[np.lexsort((t[r], uav[r], msg[r]))]  # by message, receiver, then time

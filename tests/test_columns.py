@@ -7,7 +7,7 @@ import pyarrow as pa
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from desim.columns import arrow_array, numpy_column
+from desim.columns import arrow_array, arrow_from_parts, equals_text, numpy_column
 
 
 @settings(deadline=None)  # the first pa.array of a process imports pandas
@@ -39,3 +39,39 @@ def test_numpy_column_reads_every_chunk(chunks):
     expected = np.array([x for c in chunks for x in c], dtype=np.float64)
     assert np.array_equal(numpy_column(column), expected)
     assert np.array_equal(numpy_column(column.slice(1)), expected[1:])
+
+
+def _part(kind, values):
+    """A part of ``arrow_from_parts``: the values as a list, an array, or one repeated."""
+    n = len(values)
+    if kind == "one" and values:
+        return (n, values[0]), [values[0]] * n
+    if kind == "array" and not isinstance(values[0] if values else "", str):
+        return (n, np.array(values)), list(values)
+    return (n, list(values)), list(values)
+
+
+@settings(deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["one", "list", "array"]),
+                          st.lists(st.text(), max_size=4)), max_size=5),
+       st.lists(st.tuples(st.sampled_from(["one", "list", "array"]),
+                          st.lists(st.integers(-2**63, 2**63 - 1), max_size=4)), max_size=5),
+       st.lists(st.tuples(st.sampled_from(["one", "list", "array"]),
+                          st.lists(st.floats(allow_nan=False), max_size=4)), max_size=5))
+def test_parts_give_the_array_of_their_values_in_turn(texts, ints, floats):
+    for parts, type in ((texts, pa.string()), (ints, pa.int64()), (floats, pa.float64())):
+        made = [_part(kind, values) for kind, values in parts]
+        expected = [x for _, values in made for x in values]
+        got = arrow_from_parts([p for p, _ in made], type)
+        assert got.equals(arrow_array(expected, type)), (parts, type)
+
+
+@settings(deadline=None)
+@given(st.lists(st.sampled_from(["recv", "send", "rec", "recv!", "", "é", "drop"])),
+       st.sampled_from(["recv", "send", "", "é"]), st.integers(0, 3))
+def test_equals_text_reads_the_buffers(values, value, cut):
+    column = arrow_array(values, pa.string())[min(cut, len(values)):]  # an offset slice too
+    expected = np.array([v == value for v in values[min(cut, len(values)):]], dtype=bool)
+    assert np.array_equal(equals_text(column, value), expected)
+    chunked = pa.chunked_array([column, column], type=pa.string())
+    assert np.array_equal(equals_text(chunked, value), np.concatenate([expected, expected]))

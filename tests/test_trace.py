@@ -43,15 +43,9 @@ def test_bulk_number_text_is_repr(xs, exp):
     with np.errstate(over="ignore"):
         a = np.array(xs) * 10.0 ** exp
     a = a[np.isfinite(a)]
-    offsets, data = _number_texts(a)
-    text = data.tobytes().decode()
-    assert [text[i:j] for i, j in itertools.pairwise(offsets)] == [
-        repr(x) for x in a.tolist()]
+    assert _number_texts(a).to_pylist() == [repr(x) for x in a.tolist()]
     k = np.array([int(x) for x in np.clip(a, -1e18, 1e18)], dtype=np.int64)
-    offsets, data = _number_texts(k)
-    text = data.tobytes().decode()
-    assert [text[i:j] for i, j in itertools.pairwise(offsets)] == [
-        str(x) for x in k.tolist()]
+    assert _number_texts(k).to_pylist() == [str(x) for x in k.tolist()]
 
 
 @settings(max_examples=20, deadline=None)
@@ -150,3 +144,41 @@ def test_export_is_reused_until_a_row_is_appended():
     assert again.num_rows == 2 and again.schema.equals(SCHEMA)
     assert again.slice(0, 1).equals(table)
     assert again.column("kind").to_pylist() == ["send", "recv"]
+
+
+def test_no_fields_give_empty_objects_on_both_paths():
+    for n in (3, BULK_ROWS + 1):
+        tr = Trace()
+        tr.events(0.0, "conflict", np.arange(n, dtype=np.int64), fields={})
+        tr.events(1.0, "conflict", np.arange(n, dtype=np.int64), fields={"x": np.ones(n)})
+        data = tr.to_arrow().column("data").to_pylist()
+        assert data == ["{}"] * n + ['{"x":1.0}'] * n
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 6), st.booleans(), st.booleans()), max_size=8),
+       st.sampled_from([3, BULK_ROWS]))
+def test_blocks_are_the_rows_of_extend(blocks, batch):
+    """Blocks between single rows and ``events(fields=...)`` batches, small and bulk."""
+    a, b = Trace(), Trace()
+    for k, (n, scalar_kind, arrays) in enumerate(blocks):
+        for tr in (a, b):
+            tr.event(float(k), "spawn", uav=k, data={"k": k})
+        ids = np.arange(n, dtype=np.int64) + k
+        kinds = "recv" if scalar_kind else ["recv" if i % 2 else "drop" for i in range(n)]
+        datas = ["{}"] * n if not scalar_kind else "{}"
+        msg = ids * 3 if arrays else (ids * 3).tolist()
+        a.block(n, float(k), kinds, ids, -1, 7, msg, 1, "req", ids - 1, datas)
+        b.extend(zip(itertools.repeat(float(k), n),
+                     itertools.repeat(kinds, n) if scalar_kind else kinds,
+                     ids.tolist(), itertools.repeat(-1, n), itertools.repeat(7, n),
+                     (ids * 3).tolist(), itertools.repeat(1, n), itertools.repeat("req", n),
+                     (ids - 1).tolist(), itertools.repeat("{}", n), strict=False))
+        if k % 3 == 1:
+            x = np.linspace(0.5, 2.0, batch)
+            for tr in (a, b):
+                tr.events(float(k), "conflict", np.arange(batch, dtype=np.int64), fields={"z": x})
+    assert len(a) == len(b)
+    assert a.to_arrow().equals(b.to_arrow())
+    assert [a.count(kind) for kind in ("recv", "drop", "spawn", "conflict")] == [
+        b.count(kind) for kind in ("recv", "drop", "spawn", "conflict")]
