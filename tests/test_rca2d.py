@@ -141,3 +141,12 @@ def test_head_on_westbound_heading_of_minus_pi_still_turns_right():
                                            1.0)
         left = np.stack([-np.sin(own.heading), np.cos(own.heading)], axis=1)
         assert (np.einsum("ij,ij->i", res.accel[:, :2], left) < 0).all()
+
+
+def test_turn_radius_is_infinite_without_a_warning_where_the_gain_overflows():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = turn_radius(np.array([100.0, 100.0]), np.array([0.0, 50.0]), 6.0, 1e308)
+    assert r[0] == 100.0 and np.isinf(r[1])

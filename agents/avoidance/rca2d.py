@@ -25,8 +25,12 @@ def turn_radius(r_min: np.ndarray, zem: np.ndarray, r_des: float, lam: float) ->
     Returns
     -------
     ndarray, m
+        Infinite where the exponent overflows (a gain so large that the law
+        asks for no turn at that ZEM: ``V / R = 0``), as in the compiled RCA-2D
+        pass; NumPy's overflow warning is not raised for it.
     """
-    return np.asarray(r_min) * np.exp(lam * np.asarray(zem) / r_des)
+    with np.errstate(over="ignore"):
+        return np.asarray(r_min) * np.exp(lam * np.asarray(zem) / r_des)
 
 
 class RCA2D(ReactiveLaw):
