@@ -335,7 +335,10 @@ class Flooding:
         deliveries to hand over. Copies (indices of the batch) in ``suppressed``
         are accepted but not re-broadcast.
         """
-        watch = self.monitor.watch if self.monitor is not None else None
+        watching = self.monitor is not None
+        w_floods: list[Flood] = []
+        w_senders: list[int] = []
+        w_receivers: list[int] = []
         listening = bool(self._stores or self._callbacks or self._any)
         hop_delay = self.hop_delay
         relays: list[int] = []
@@ -349,8 +352,10 @@ class Flooding:
             copy, flood = copies[k], floods[k]
             sender, hl = int(copy.sender), hl_tx[k]
             handled_tx[k].add(uid)
-            if watch is not None:
-                watch(flood, sender, uid, t)
+            if watching:
+                w_floods.append(flood)
+                w_senders.append(sender)
+                w_receivers.append(uid)
             if hl > 0 and (suppressed is None or i not in suppressed):
                 hop = copy.hop + 1
                 ta = due.get((flood.msg, hop))
@@ -361,6 +366,8 @@ class Flooding:
                 arrivals.append(ta)
             if listening:
                 handed.append(Delivery(t, uid, sender, int(flood.msg), hl, flood.message))
+        if watching:
+            self.monitor.watch_many(w_floods, w_senders, w_receivers, t)
         return relays, relay_copies, arrivals, handed
 
     def _hand_over(self, d: Delivery) -> None:

@@ -71,8 +71,9 @@ class InvarianceMonitor:
         self.trace = trace
         #: msg -> (flood, relay tree)
         self.trees: dict[int, tuple[Any, Tree]] = {}
-        # link (u < v) -> floods whose trees hold it, in the order of use
-        self._floods_of: dict[tuple[int, int], list[int]] = {}
+        # link (u < v) -> floods whose trees hold it, in the order of use (dict keys:
+        # a flood is accepted over a link at most once, and leaves it in O(1))
+        self._floods_of: dict[tuple[int, int], dict[int, None]] = {}
         #: Every violation seen, in order.
         self.violations: list[Violation] = []
 
@@ -92,9 +93,26 @@ class InvarianceMonitor:
         entry[1][link] = (sender, receiver, t)
         floods = self._floods_of.get(link)
         if floods is None:
-            self._floods_of[link] = [msg]
+            self._floods_of[link] = {msg: None}
         else:
-            floods.append(msg)
+            floods[msg] = None
+
+    def watch_many(self, floods: list[Any], senders: list[int], receivers: list[int],
+                   t: float) -> None:
+        """:meth:`watch` for each ``(floods[k], senders[k], receivers[k])`` in turn."""
+        trees, floods_of = self.trees, self._floods_of
+        for flood, sender, receiver in zip(floods, senders, receivers, strict=True):
+            msg = flood.msg
+            entry = trees.get(msg)
+            if entry is None:
+                continue
+            link = (sender, receiver) if sender < receiver else (receiver, sender)
+            entry[1][link] = (sender, receiver, t)
+            using = floods_of.get(link)
+            if using is None:
+                floods_of[link] = {msg: None}
+            else:
+                using[msg] = None
 
     def tree(self, msg: int) -> nx.Graph | None:
         """The relay tree of a running flood (None once its go-ahead time has passed).
@@ -119,15 +137,14 @@ class InvarianceMonitor:
         entry = self.trees.pop(msg, None)
         if entry is None:
             return
+        floods_of = self._floods_of
         for link in entry[1]:
-            floods = self._floods_of.get(link)
+            floods = floods_of.get(link)
             if floods is None:
                 continue
-            floods = [m for m in floods if m != msg]
-            if floods:
-                self._floods_of[link] = floods
-            else:
-                del self._floods_of[link]
+            floods.pop(msg, None)
+            if not floods:
+                del floods_of[link]
 
     def check(self, t: float, down: np.ndarray) -> list[Violation]:
         """Report the tree edges among the links ``down`` (keys of

@@ -32,6 +32,11 @@ class _Both:
         self.new.watch(flood, sender, receiver, t)
         self.old.watch(flood, sender, receiver, t)
 
+    def watch_many(self, floods, senders, receivers, t):
+        self.new.watch_many(floods, senders, receivers, t)
+        for flood, sender, receiver in zip(floods, senders, receivers, strict=True):
+            self.old.watch(flood, sender, receiver, t)
+
     def check(self, t, down):
         a = self.new.check(t, down)
         b = self.old.check(t, down)
