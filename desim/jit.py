@@ -262,6 +262,12 @@ def load() -> None:
     _load_numba()
 
 
+def numba_loaded() -> bool:
+    """Whether Numba is loaded in this process (then a kernel call costs no start-up):
+    for code that has an array path too and takes the kernel only when it is free."""
+    return _numba is not None
+
+
 def compilations() -> int:
     """Kernels compiled (not found in the cache) in this process so far."""
     return _compiled
@@ -278,4 +284,4 @@ def loaded(k: Kernel) -> bool:
 
 
 __all__ = ["COMPILING", "INTERPRET_BUDGET", "Kernel", "compilations", "fallback_cache_dir",
-           "kernel", "kernels", "load", "loaded"]
+           "kernel", "kernels", "load", "loaded", "numba_loaded"]

@@ -112,6 +112,9 @@ def _encode_fields(fields: dict[str, np.ndarray], n: int) -> list[str]:
 #: columns (:meth:`Trace.to_arrow`); fewer become rows like the others.
 BULK_ROWS = 2000
 
+#: From this many rows, a ``Trace.block`` call is kept as columns; fewer become rows.
+BLOCK_ROWS = 32
+
 #: ``|x|`` in ``[_POSITIONAL_LO, _POSITIONAL_HI)`` (or 0): Arrow's shortest text of a
 #: float64 is Python's ``repr`` of it, but for the ``.0`` of an integral value.
 _POSITIONAL_LO, _POSITIONAL_HI = 1e-4, 1e10
@@ -332,9 +335,11 @@ class Trace:
         :func:`encode`). Nothing is converted or checked: the rows are those of
         ``extend(zip(...))`` over the same columns, without a tuple per row.
         """
-        if n:
+        if n >= BLOCK_ROWS:
             self._blocks.append(_Block(len(self._rows), n, columns))
             self._block_rows += n
+        elif n:  # a few rows: as tuples (a column part per block would cost more on export)
+            self._rows.extend(zip(*(_column_values(v, n) for v in columns), strict=True))
 
     def events(
         self,

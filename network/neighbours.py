@@ -8,8 +8,9 @@ from its reference position (two UAVs within range now
 were within ``comm_range + skin`` then), so a query takes the candidates
 from the list and keeps those the exact link predicate accepts. The list is
 rebuilt when a UAV moved farther, or when the set of live slots changed;
-the check costs one vectorised pass over the fleet per batch of queries and
-is robust to velocities or positions changed between ticks.
+the check costs one pass over the fleet per batch of queries (compiled, and
+stopping at the first UAV that moved too far, once Numba is loaded) and is
+robust to velocities or positions changed between ticks.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from desim import jit
+from desim.jit import kernel
 from desim.network.links import _DENSE_MAX, within
 
 #: Skin of the list as a fraction of ``comm_range``.
@@ -55,6 +58,23 @@ def _pairs_within(ref: np.ndarray, r: float) -> np.ndarray:
     return cKDTree(ref).query_pairs(r, output_type="ndarray").astype(np.int64)
 
 
+@kernel
+def _moved_within(pos, vel, h, live, ref, limit2):  # pragma: no cover - compiled
+    """Whether every slot of ``live`` is, ``h`` s after the fleet's tick (positions
+    ``pos + vel * h``, as :meth:`desim.fleet.Fleet.positions_at`), within
+    ``sqrt(limit2)`` of its row of ``ref``; stops at the first that is not."""
+    for k in range(live.shape[0]):
+        s = live[k]
+        d2 = 0.0
+        for c in range(ref.shape[1]):
+            p = pos[s, c] if h == 0.0 else pos[s, c] + vel[s, c] * h
+            e = p - ref[k, c]
+            d2 += e * e
+        if d2 > limit2:
+            return False
+    return True
+
+
 class NeighbourIndex:
     """Unit-disk neighbours of fleet slots at any time, from a Verlet list.
 
@@ -89,8 +109,15 @@ class NeighbourIndex:
             return False
         if not len(self._live) or self.skin == np.inf:
             return True
-        d = f.positions_at(t, self._live) - self._ref
-        return float(np.einsum("ij,ij->i", d, d).max()) <= 0.25 * self.skin * self.skin
+        limit2 = 0.25 * self.skin * self.skin
+        if jit.numba_loaded():  # one pass, stopping at the first UAV that moved too far
+            return bool(_moved_within(f.pos, f.vel, float(t - f.t_tick), self._live,
+                                      self._ref, limit2))
+        d = f.positions_at(t, self._live) - self._ref  # the same test as arrays
+        d2 = d[:, 0] * d[:, 0]  # summed in the kernel's order: the same bits
+        for c in range(1, d.shape[1]):
+            d2 += d[:, c] * d[:, c]
+        return float(d2.max()) <= limit2
 
     def _build(self, t: float) -> None:
         f = self.fleet

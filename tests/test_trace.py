@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from desim.atomic import atomic_path, write_json
-from desim.trace import BULK_ROWS, COLUMNS, SCHEMA, Trace, _number_texts, decode_data
+from desim.trace import BLOCK_ROWS, BULK_ROWS, COLUMNS, SCHEMA, Trace, _number_texts, decode_data
 
 
 @settings(max_examples=100, deadline=None)
@@ -156,7 +156,8 @@ def test_no_fields_give_empty_objects_on_both_paths():
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.lists(st.tuples(st.integers(0, 6), st.booleans(), st.booleans()), max_size=8),
+@given(st.lists(st.tuples(st.sampled_from([0, 1, 5, BLOCK_ROWS - 1, BLOCK_ROWS, BLOCK_ROWS + 7]),
+                          st.booleans(), st.booleans()), max_size=8),
        st.sampled_from([3, BULK_ROWS]))
 def test_blocks_are_the_rows_of_extend(blocks, batch):
     """Blocks between single rows and ``events(fields=...)`` batches, small and bulk."""

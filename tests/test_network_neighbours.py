@@ -1,0 +1,43 @@
+"""The Verlet list's validity test: its compiled pass is the array test (network/neighbours.py)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+from unittest import mock
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from desim import jit
+from desim.network.neighbours import NeighbourIndex, _moved_within
+
+
+def _array_test(index, pos, vel, h, live, ref, skin):
+    """NeighbourIndex._valid's array path on these arrays (Numba not asked)."""
+    f = SimpleNamespace(pos=pos, vel=vel, t_tick=0.0, alive=np.ones(len(pos), dtype=bool),
+                        positions_at=lambda t, s: pos[s] if t == 0.0 else pos[s] + vel[s] * t)
+    index.fleet, index._alive, index._live, index._ref = f, f.alive.copy(), live, ref
+    index.skin = skin
+    with mock.patch.object(jit, "numba_loaded", return_value=False):
+        return index._valid(h)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 40), st.sampled_from([0.0, 0.05, 0.7, 3.0]))
+def test_the_compiled_validity_pass_is_the_array_test(seed, n, h):
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(-1e3, 1e3, (n + 3, 3))
+    vel = rng.normal(0.0, 20.0, (n + 3, 3))
+    live = np.sort(rng.choice(n + 3, size=n, replace=False)).astype(np.int64)
+    ref = pos[live] + rng.normal(0.0, 5.0, (n, 3))
+    d = (pos[live] + vel[live] * h if h else pos[live]) - ref
+    d2 = (d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + d[:, 2] * d[:, 2]
+    index = NeighbourIndex(SimpleNamespace(), 100.0)
+    edge = 2.0 * float(np.sqrt(d2.max()))
+    for skin in (edge, np.nextafter(edge, 0.0), np.nextafter(edge, np.inf),
+                 2.0 * float(np.sqrt(np.median(d2))), 3.0 * edge):  # to the last bit, too
+        limit2 = 0.25 * skin * skin  # as NeighbourIndex._valid
+        want = bool(d2.max() <= limit2)
+        assert _moved_within(pos, vel, h, live, ref, limit2) == want
+        assert _array_test(index, pos, vel, h, live, ref, skin) == want
