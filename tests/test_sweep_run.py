@@ -207,3 +207,59 @@ def test_resume_of_a_linked_sweep_counts_only_its_own_tuples(tmp_path):
         "random_flights.measure": [30.0, 60.0]}))
     assert run_sweep(plain, tmp_path, workers=0).skipped == 4  # same runs, now crossed
     assert read_results(tmp_path / "short").attrs["linked"] == []
+
+
+def _dask_cluster(tmp_path, worker_cmd):
+    """A scheduler and one worker started as separate processes (as the README does)."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NPY_DISABLE_CPU_FEATURES", "DESIM_NATIVE_SIMD")}
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    sched_file = tmp_path / "scheduler.json"
+    procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1",
+                               "--port", "0", "--no-dashboard", "--scheduler-file",
+                               str(sched_file)], env=env, cwd=tmp_path,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    deadline = time.monotonic() + 60
+    while not sched_file.is_file() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    procs.append(subprocess.Popen([*worker_cmd, "--scheduler-file", str(sched_file),
+                                   "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+                                  env=env, cwd=tmp_path, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL))
+    return procs, sched_file
+
+
+@pytest.mark.skipif(not desim.simd._cpu_has_avx512(), reason="the CPU has no AVX-512")
+def test_desim_worker_runs_the_jobs_a_plain_dask_worker_refuses(tmp_path):
+    """`dask worker` loads NumPy before desim (its AVX-512 routines stay on): the jobs of a
+    pinned `desim sweep` refuse it, with the way out; `desim worker` runs them, the rows
+    those of local processes."""
+    import json
+
+    from dask.distributed import Client
+
+    sw = load_sweep(write_sweep(tmp_path, seeds=1, grid={"random_flights.count": [4]}))
+    local = run_sweep(sw, tmp_path / "local", workers=0)
+    assert local.failed == 0
+    for name, cmd in (("dask", [sys.executable, "-m", "dask", "worker"]),
+                      ("desim", [sys.executable, "-m", "desim", "worker"])):
+        (tmp_path / name).mkdir()
+        procs, sched_file = _dask_cluster(tmp_path / name, cmd)
+        try:
+            address = json.loads(sched_file.read_text())["address"]
+            with Client(address, timeout=60) as client:
+                client.wait_for_workers(1, timeout=120)
+                out = run_sweep(sw, tmp_path / f"out-{name}", scheduler=client)
+        finally:
+            for p in procs:
+                p.terminate()
+            for p in procs:
+                p.wait(timeout=30)
+        rows = read_results(tmp_path / f"out-{name}" / "short")
+        if name == "dask":
+            assert out.failed == 1
+            assert "AVX-512" in rows["error"][0] and "desim worker" in rows["error"][0]
+        else:
+            assert out.failed == 0
+            pd.testing.assert_frame_equal(_rows(tmp_path / "local" / "short"),
+                                          rows.drop(columns="wall_time_s"))

@@ -92,6 +92,11 @@ def _limits(args: argparse.Namespace):
 
 
 def _sweep_parsers(sub: Any) -> None:
+    w = sub.add_parser("worker", help="start a Dask worker for `desim sweep --scheduler`, "
+                       "with NumPy on the code `desim run` uses (as `dask worker`, whose "
+                       "options follow)")
+    w.add_argument("dask_args", nargs=argparse.REMAINDER, metavar="SCHEDULER [OPTION ...]",
+                   help="the scheduler's address and any `dask worker` options")
     s = sub.add_parser("sweep", help="run a sweep file's grid x seeds; one result row per run")
     s.add_argument("sweep", type=Path, help="sweep file (TOML)")
     where = s.add_mutually_exclusive_group()
@@ -330,6 +335,28 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_worker(args: argparse.Namespace) -> int:
+    """``dask worker`` in this process's place, started after ``import desim``.
+
+    ``dask worker`` imports NumPy before anything imports ``desim``, so on a CPU
+    with AVX-512 its NumPy would keep its AVX-512 routines and the jobs of a
+    sweep made by ``desim sweep`` refuse to run there (:mod:`desim.simd`). This
+    process imported ``desim`` first, which set ``NPY_DISABLE_CPU_FEATURES``
+    in its environment; the worker inherits it.
+    """
+    import os
+
+    if not args.dask_args:
+        print("desim: worker: expected the scheduler's address (e.g. tcp://127.0.0.1:8786) "
+              "or `dask worker` options (e.g. --scheduler-file FILE)", file=sys.stderr)
+        return EXIT_INPUT
+    cmd = [sys.executable, "-m", "dask", "worker", *args.dask_args]
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execv(sys.executable, cmd)
+    return EXIT_ERROR  # pragma: no cover - execv does not return
+
+
 def _cmd_compile(args: argparse.Namespace) -> int:
     from desim.scenarios.warmup import warm_up
 
@@ -339,11 +366,16 @@ def _cmd_compile(args: argparse.Namespace) -> int:
 
 COMMANDS = {"compile": _cmd_compile, "run": _cmd_run, "validate": _cmd_validate,
             "plot-run": _cmd_plot_run, "trace": _cmd_trace, "sweep": _cmd_sweep,
-            "results": _cmd_results, "plot": _cmd_plot, "view": _cmd_view}
+            "results": _cmd_results, "plot": _cmd_plot, "view": _cmd_view,
+            "worker": _cmd_worker}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``desim`` console script; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["worker"] and not {"-h", "--help"} & set(argv[1:2]):
+        # everything after `worker` is `dask worker`'s, options first or not
+        return _cmd_worker(argparse.Namespace(dask_args=argv[1:]))
     args = _parser().parse_args(argv)
     from desim.errors import InputError, one_line
 

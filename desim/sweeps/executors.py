@@ -71,7 +71,7 @@ def run_job(job: Job) -> Outcome:
             raise RuntimeError(
                 "this worker's NumPy runs its AVX-512 routines (NumPy was imported before "
                 "desim) and the sweep's does not: its runs could differ in the last bits; "
-                f"start the worker with {setting()}")
+                f"start it with `desim worker` in place of `dask worker`, or with {setting()}")
         sc = load_document(job.document, job.source, path=Path(job.path),
                            overrides={**job.point, "scenario.seed": job.seed})
         summary = run(sc, job.run_dir).summary
