@@ -19,8 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from desim import jit
-from desim.jit import kernel
+from desim.jit import kernel, numba_loaded
 from desim.network.links import _DENSE_MAX, within
 
 #: Skin of the list as a fraction of ``comm_range``.
@@ -110,7 +109,7 @@ class NeighbourIndex:
         if not len(self._live) or self.skin == np.inf:
             return True
         limit2 = 0.25 * self.skin * self.skin
-        if jit.numba_loaded():  # one pass, stopping at the first UAV that moved too far
+        if numba_loaded():  # one pass, stopping at the first UAV that moved too far
             return bool(_moved_within(f.pos, f.vel, float(t - f.t_tick), self._live,
                                       self._ref, limit2))
         d = f.positions_at(t, self._live) - self._ref  # the same test as arrays

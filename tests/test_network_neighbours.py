@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from desim import jit
+import desim.network.neighbours as neighbours
 from desim.network.neighbours import NeighbourIndex, _moved_within
 
 
@@ -19,7 +19,7 @@ def _array_test(index, pos, vel, h, live, ref, skin):
                         positions_at=lambda t, s: pos[s] if t == 0.0 else pos[s] + vel[s] * t)
     index.fleet, index._alive, index._live, index._ref = f, f.alive.copy(), live, ref
     index.skin = skin
-    with mock.patch.object(jit, "numba_loaded", return_value=False):
+    with mock.patch.object(neighbours, "numba_loaded", return_value=False):
         return index._valid(h)
 
 
