@@ -116,8 +116,8 @@ def arrow_from_parts(parts: Sequence[tuple[int, Any]], type: pa.DataType) -> pa.
                                                               pa.py_buffer(b"".join(data))])
     elif type in (pa.float64(), pa.int64()):
         dtype = _NUMPY[type]
-        arrays = [np.full(n, v, dtype=dtype) if np.ndim(v) == 0 and not isinstance(v, list)
-                  else np.asarray(v, dtype=dtype) for n, v in parts]
+        arrays = [np.full(n, v, dtype=dtype) if np.ndim(v) == 0 else np.asarray(v, dtype=dtype)
+                  for n, v in parts]
         data = np.concatenate(arrays) if arrays else np.empty(0, dtype=dtype)
         return pa.Array.from_buffers(type, len(data), [None, pa.py_buffer(data)])
     values: list[Any] = []

@@ -69,6 +69,12 @@ def _targets() -> str:
     return _TARGETS_2_4 if (major, minor) >= (2, 4) else _TARGETS_OLD
 
 
+def _user_chose() -> bool:
+    """Whether ``NPY_DISABLE_CPU_FEATURES`` or ``DESIM_NATIVE_SIMD`` says what to run."""
+    return ("NPY_DISABLE_CPU_FEATURES" in os.environ
+            or os.environ.get("DESIM_NATIVE_SIMD", "0") not in ("", "0"))
+
+
 def pin() -> bool:
     """Turn NumPy's AVX-512 paths off for this process and its children, if still possible.
 
@@ -77,9 +83,7 @@ def pin() -> bool:
     bool
         True if the variable was set now.
     """
-    if ("numpy" in sys.modules or "NPY_DISABLE_CPU_FEATURES" in os.environ
-            or os.environ.get("DESIM_NATIVE_SIMD", "0") not in ("", "0")
-            or not _cpu_has_avx512()):
+    if "numpy" in sys.modules or _user_chose() or not _cpu_has_avx512():
         return False
     os.environ["NPY_DISABLE_CPU_FEATURES"] = _targets()
     return True
@@ -107,11 +111,6 @@ def setting() -> str:
     """The environment setting that pins a process started by someone else (a Dask
     worker, a notebook kernel): ``NPY_DISABLE_CPU_FEATURES='...'``."""
     return f"NPY_DISABLE_CPU_FEATURES={_targets()!r}"
-
-
-def _user_chose() -> bool:
-    return ("NPY_DISABLE_CPU_FEATURES" in os.environ
-            or os.environ.get("DESIM_NATIVE_SIMD", "0") not in ("", "0"))
 
 
 def warn_unpinned() -> bool:

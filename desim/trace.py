@@ -257,6 +257,19 @@ def _column_values(v: Any, n: int) -> Iterable[Any]:
     return itertools.repeat(v, n)
 
 
+def _block_tuples(n: int, columns: tuple[Any, ...]) -> Iterable[tuple[Any, ...]]:
+    """The rows of a block as tuples, what ``extend`` takes."""
+    return zip(*(_column_values(v, n) for v in columns), strict=True)
+
+
+def one_or_each(values: list[Any], at: list[int] | None = None) -> Any:
+    """A column for :meth:`Trace.block`: ``values[0]`` when every value is the same
+    (one value for all rows), else the values, taken at ``at`` when given."""
+    if values.count(values[0]) == len(values):
+        return values[0]
+    return values if at is None else [values[k] for k in at]
+
+
 class Trace:
     """Append-only event log.
 
@@ -339,7 +352,7 @@ class Trace:
             self._blocks.append(_Block(len(self._rows), n, columns))
             self._block_rows += n
         elif n:  # a few rows: as tuples (a column part per block would cost more on export)
-            self._rows.extend(zip(*(_column_values(v, n) for v in columns), strict=True))
+            self._rows.extend(_block_tuples(n, columns))
 
     def events(
         self,
@@ -416,17 +429,27 @@ class Trace:
         self._table = table
         return table
 
+    def _own_pieces(self) -> list[list[tuple[Any, ...]] | _Block]:
+        """The rows of ``event``, ``extend`` and ``block`` calls in order: runs of row
+        tuples and the blocks between them."""
+        pieces: list[list[tuple[Any, ...]] | _Block] = []
+        start = 0
+        for b in self._blocks:
+            if b.at > start:
+                pieces.append(self._rows[start:b.at])
+            pieces.append(b)
+            start = b.at
+        if len(self._rows) > start:
+            pieces.append(self._rows[start:])
+        return pieces
+
     def _own_rows(self) -> list[tuple[Any, ...]]:
         """The rows of ``event``, ``extend`` and ``block`` calls in order, as tuples."""
         if not self._blocks:
             return self._rows
         rows: list[tuple[Any, ...]] = []
-        start = 0
-        for b in self._blocks:
-            rows.extend(self._rows[start:b.at])
-            rows.extend(zip(*(_column_values(v, b.n) for v in b.columns), strict=True))
-            start = b.at
-        rows.extend(self._rows[start:])
+        for p in self._own_pieces():
+            rows.extend(_block_tuples(p.n, p.columns) if isinstance(p, _Block) else p)
         return rows
 
     def _own_table(self) -> pa.Table:
@@ -435,20 +458,13 @@ class Trace:
         (:func:`~desim.columns.arrow_from_parts`; no tuple per row of a block)."""
         if not self._blocks:
             return _rows_table(self._rows)
-        rows = self._rows
+        pieces = self._own_pieces()
         columns = []
         for i, field in enumerate(SCHEMA):
             get = itemgetter(i)
-            parts: list[tuple[int, Any]] = []
-            start = 0
-            for b in self._blocks:
-                if b.at > start:
-                    parts.append((b.at - start, list(map(get, rows[start:b.at]))))
-                parts.append((b.n, b.columns[i]))
-                start = b.at
-            if len(rows) > start:
-                parts.append((len(rows) - start, list(map(get, rows[start:]))))
-            columns.append(arrow_from_parts(parts, field.type))
+            columns.append(arrow_from_parts(
+                [(p.n, p.columns[i]) if isinstance(p, _Block) else (len(p), list(map(get, p)))
+                 for p in pieces], field.type))
         return pa.Table.from_arrays(columns, schema=SCHEMA)
 
     def _merged_rows(self) -> list[tuple[Any, ...]]:
@@ -562,4 +578,5 @@ def decode_data(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([frame.drop(columns="data"), details], axis=1)
 
 
-__all__ = ["COLUMNS", "SCHEMA", "Trace", "decode_data", "read_trace", "write_table"]
+__all__ = ["COLUMNS", "SCHEMA", "Trace", "decode_data", "one_or_each", "read_trace",
+           "write_table"]

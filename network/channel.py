@@ -31,7 +31,7 @@ from desim.network.faults import Faults
 from desim.network.links import link_key, stays_in_range, within
 from desim.network.neighbours import NeighbourIndex
 from desim.network.timing import exact_delay
-from desim.trace import encode
+from desim.trace import encode, one_or_each
 
 MODES = ("limited", "global")
 
@@ -266,9 +266,8 @@ class Channel:
             origin = [int(c.origin) for c in copies]
             self.n_origin_sent += sum(u == o for u, o in zip(uids, origin, strict=True))
             if tr is not None:
-                mtypes = [c.mtype for c in copies]
                 tr.block(len(uids), float(t), "send", uids, -1, -1, [int(c.msg) for c in copies],
-                         origin, mtypes[0] if mtypes.count(mtypes[0]) == len(mtypes) else mtypes,
+                         origin, one_or_each([c.mtype for c in copies]),
                          [int(c.hops_left) for c in copies], "{}")
             return list(range(len(uids))), uids
         failed = f.failed[at].tolist()
@@ -395,9 +394,7 @@ class Channel:
         hl = np.array([int(c.hops_left) for c in copies], dtype=np.int64)
         msg = np.array([int(c.msg) for c in copies], dtype=np.int64)
         origin = np.array([int(c.origin) for c in copies], dtype=np.int64)
-        mtypes = [c.mtype for c in copies]
-        mtype: Any = mtypes[0] if mtypes.count(mtypes[0]) == len(mtypes) else [
-            mtypes[k] for k in tx_of.tolist()]
+        mtype = one_or_each([c.mtype for c in copies], tx_of.tolist())
         if n_ok == n:  # no copy dropped: recv rows only
             kinds: Any = "recv"
             datas: Any = "{}"

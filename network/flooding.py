@@ -46,7 +46,7 @@ from desim.network.channel import Channel, Reception
 from desim.network.messages import Delivery, Message
 from desim.network.relaylog import RelayLog
 from desim.network.timing import arrival, deadline
-from desim.trace import encode
+from desim.trace import encode, one_or_each
 
 
 class Flood:
@@ -307,9 +307,7 @@ class Flooding:
         if self.trace is not None:
             msg = np.array([int(fl.msg) for fl in floods], dtype=np.int64)
             origin = np.array([int(fl.origin) for fl in floods], dtype=np.int64)
-            mtypes = [fl.mtype for fl in floods]
-            mtype: Any = (mtypes[0] if mtypes.count(mtypes[0]) == len(mtypes)
-                          else [mtypes[k] for k in txl])
+            mtype = one_or_each([fl.mtype for fl in floods], txl)
             sender = np.array([int(c.sender) for c in copies], dtype=np.int64)
             relayed = (code == _RELAY).astype(np.int64)
             hl = np.array(hl_tx, dtype=np.int64)[tx] - relayed

@@ -85,17 +85,7 @@ class InvarianceMonitor:
 
     def watch(self, flood: Any, sender: int, receiver: int, t: float) -> None:
         """Record that ``receiver`` accepted ``flood`` from ``sender`` at ``t`` (s)."""
-        msg = flood.msg
-        entry = self.trees.get(msg)
-        if entry is None:
-            return
-        link = (sender, receiver) if sender < receiver else (receiver, sender)
-        entry[1][link] = (sender, receiver, t)
-        floods = self._floods_of.get(link)
-        if floods is None:
-            self._floods_of[link] = {msg: None}
-        else:
-            floods[msg] = None
+        self.watch_many([flood], [sender], [receiver], t)
 
     def watch_many(self, floods: list[Any], senders: list[int], receivers: list[int],
                    t: float) -> None:
