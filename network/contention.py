@@ -128,6 +128,7 @@ class ContentionChannel(Channel):
             raise ValueError(f"counter threshold must be >= 2 copies, got {counter}")
         self.counter = None if counter is None else int(counter)
         self._pending: dict[tuple[int, int], Frame] = {}  # (slot, msg) -> relay not on air
+        self._nbytes: dict[int, int] = {}  # msg -> frame size, bytes
         #: Relay frames the counter-based scheme cancelled.
         self.n_suppressed = 0
         self.bitrate = float(bitrate)
@@ -164,7 +165,11 @@ class ContentionChannel(Channel):
                 q = self._queues.get(slot)
             if q is None:
                 q = self._queues[slot] = deque()
-            fr = Frame(copies[k], slot, uids[k], frame_bytes(copies[k]))
+            c = copies[k]
+            nbytes = self._nbytes.get(c.msg)
+            if nbytes is None:  # every copy of a message has its size
+                nbytes = self._nbytes[c.msg] = frame_bytes(c)
+            fr = Frame(c, slot, uids[k], nbytes)
             q.append(fr)
             if self.counter is not None and fr.uid != fr.copy.origin:
                 self._pending[slot, int(fr.copy.msg)] = fr
@@ -320,7 +325,11 @@ class ContentionChannel(Channel):
         t = self.env.now
         f = self.fleet
         s = fr.slot
-        nbrs, _bounds = self.neighbours_many(np.array([s]), t)
+        d2 = None
+        if self.limited:  # the neighbours and their squared distances at the frame's end
+            nbrs, d2 = self.index.query_one(s, t)
+        else:
+            nbrs, _bounds = self.neighbours_many(np.array([s]), t)
         n = len(nbrs)
         if n == 0:
             return
@@ -332,11 +341,8 @@ class ContentionChannel(Channel):
         status[failed] = _FAILED
         cand = present & ~failed
         link = self.link
-        d2 = None
-        keys = link_key(ids, np.full(n, fr.uid, dtype=np.int64))
+        keys = None if link is None else link_key(ids, np.full(n, fr.uid, dtype=np.int64))
         if self.limited:
-            d = f.positions_at(t, nbrs) - f.positions_at(t, s)
-            d2 = np.einsum("ij,ij->i", d, d)
             cand &= within(d2, self.comm_range) if link is None else link.decodable(d2, keys)
         status[cand] = _OK
         captured = np.zeros(n, dtype=bool)
@@ -385,7 +391,7 @@ class ContentionChannel(Channel):
                                       nbrs[ok], ids[ok], np.full(n_ok, s, dtype=np.int64)))
 
     def _interference(self, fr: Frame, nbrs: np.ndarray, ids: np.ndarray,
-                      d2: np.ndarray | None, keys: np.ndarray, cand: np.ndarray,
+                      d2: np.ndarray | None, keys: np.ndarray | None, cand: np.ndarray,
                       g_slots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """Collided and captured copies among ``cand`` (module notes, rule 4), and SINRs (dB)."""
         n = len(nbrs)
@@ -405,6 +411,7 @@ class ContentionChannel(Channel):
         g_ids = np.array([g.uid for g in fr.overlaps], dtype=np.int64)
         p_g = link.rx_dbm(dg2, link_key(ids[r][:, None], g_ids[None, :]))
         audible = (p_g - link.noise_dbm >= link.snr_threshold_db).any(axis=1)
+        assert keys is not None and d2 is not None  # a link model: both computed
         p_s = dbm_to_mw(link.rx_dbm(d2[r], keys[r]))
         sinr_r = mw_to_db(p_s / (dbm_to_mw(link.noise_dbm) + dbm_to_mw(p_g).sum(axis=1)))
         survive = np.where(audible, sinr_r >= self.capture_db,

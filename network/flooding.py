@@ -253,6 +253,13 @@ class Flooding:
         (the receiver has handled the message by then). Only the accepted
         copies -- one per receiver and message -- take a step each in Python.
         """
+        if len(rec.copies) == 1:
+            self._on_receive_one(rec)
+        else:
+            self._on_receive_many(rec)
+
+    def _on_receive_many(self, rec: Reception) -> None:
+        """:meth:`_on_receive` of any batch, with array code over its copies."""
         t = float(rec.t)
         copies = rec.copies
         floods = [c.flood for c in copies]
@@ -315,6 +322,60 @@ class Flooding:
             self.trace.block(n, t, _KIND[one] if one >= 0 else _KINDS[code].tolist(), rec.ids,
                              sender[tx], -1, msg[tx], origin[tx], mtype, hl,
                              _DATA[one] if one >= 0 else _DATAS[code].tolist())
+        self.n_accepted += len(accepted)
+        self.n_relays += len(relays)
+        if relays:
+            self.channel.transmit_many(relays, relay_copies, arrivals)
+        for d in handed:
+            self._hand_over(d)
+
+    def _on_receive_one(self, rec: Reception) -> None:
+        """:meth:`_on_receive` of a batch of one transmission (the contending channel's
+        frames, a few receivers each): the same rules, decisions, counters and rows.
+
+        Its receivers are distinct, so every open copy is its (message, receiver)
+        group's only one: accepted when its link is predicted invariant, else
+        ``not_invariant``. Written with Python scalars, as the batch is small.
+        """
+        t = float(rec.t)
+        copy = rec.copies[0]
+        flood = copy.flood
+        uids = rec.ids.tolist()
+        n = len(uids)
+        handled = self.log.handlers(flood.msg)
+        if handled is None or t > flood.go_ahead:
+            codes = [_STALE] * n
+        else:
+            invariant = self.channel.stays_in_range(rec.sender_slots, rec.slots, t,
+                                                    flood.go_ahead).tolist()
+            codes = [_DUP if u in handled else _ACCEPT if inv else _NOT_INV
+                     for u, inv in zip(uids, invariant, strict=True)]
+        hl = int(copy.hops_left)
+        accepted = [i for i, c in enumerate(codes) if c == _ACCEPT]
+        suppressed = None if self.rng is None else set()
+        if accepted and hl <= 0:
+            for i in accepted:
+                codes[i] = _TTL_END
+        elif accepted and self.rng is not None:
+            drawn = (self.rng.random(len(accepted)) < self.relay_p).tolist()
+            suppressed = {i for i, d in zip(accepted, drawn, strict=True) if not d}
+            for i in suppressed:
+                codes[i] = _SUPPRESSED
+        relays, relay_copies, arrivals, handed = self._accept(
+            rec, t, [flood], [copy], [hl], np.array(accepted, dtype=np.int64), [handled],
+            uids, suppressed)
+        drops = self.drops
+        for c in dict.fromkeys(codes):  # counters in the order their first copy met them
+            if c != _RELAY:
+                drops[_REASON_OF[c]] += codes.count(c)
+        if self.trace is not None:
+            one = codes[0] if codes.count(codes[0]) == n else -1
+            self.trace.block(n, t, _KIND[one] if one >= 0 else [_KIND[c] for c in codes],
+                             rec.ids, int(copy.sender), -1, int(flood.msg), int(flood.origin),
+                             flood.mtype,
+                             [hl - 1 if c == _RELAY else hl for c in codes] if _RELAY in codes
+                             else hl,
+                             _DATA[one] if one >= 0 else [_DATA[c] for c in codes])
         self.n_accepted += len(accepted)
         self.n_relays += len(relays)
         if relays:

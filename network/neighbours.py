@@ -7,14 +7,19 @@ superset of the true links while no UAV has moved more than ``skin / 2``
 from its reference position (two UAVs within range now
 were within ``comm_range + skin`` then), so a query takes the candidates
 from the list and keeps those the exact link predicate accepts. The list is
-rebuilt when a UAV moved farther, or when the set of live slots changed;
-the check costs one pass over the fleet per batch of queries (compiled, and
-stopping at the first UAV that moved too far, once Numba is loaded) and is
-robust to velocities or positions changed between ticks.
+rebuilt when a UAV moved farther, or when the set of live slots changed.
+The check first bounds the displacement by the largest one at the last tick
+plus the fleet's top speed times the time since (one reduction over the
+velocities per query); only when that bound exceeds ``skin / 2`` does it
+take one pass over the fleet's positions (compiled, and stopping at the
+first UAV that moved too far, once Numba is loaded). It is robust to
+velocities changed between ticks. Which test decides changes when the list
+is rebuilt, never what a query returns.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -97,6 +102,9 @@ class NeighbourIndex:
         self._row = np.empty(0, dtype=np.int64)
         self._indptr = np.zeros(1, dtype=np.int64)
         self._nbr = np.empty(0, dtype=np.int64)
+        #: (fleet tick state, list build) -> the farthest any UAV was from its
+        #: reference position at that tick, m (see :meth:`_valid`).
+        self._at_tick: tuple[Any, float] | None = None
         #: Number of list rebuilds.
         self.builds = 0
 
@@ -108,6 +116,8 @@ class NeighbourIndex:
             return False
         if not len(self._live) or self.skin == np.inf:
             return True
+        if self._moved_at_most(t) <= 0.5 * self.skin:
+            return True
         limit2 = 0.25 * self.skin * self.skin
         if numba_loaded():  # one pass, stopping at the first UAV that moved too far
             return bool(_moved_within(f.pos, f.vel, float(t - f.t_tick), self._live,
@@ -117,6 +127,28 @@ class NeighbourIndex:
         for c in range(1, d.shape[1]):
             d2 += d[:, c] * d[:, c]
         return float(d2.max()) <= limit2
+
+    def _moved_at_most(self, t: float) -> float:
+        """An upper bound of how far a UAV is at ``t`` from its reference position, m.
+
+        The largest distance at the fleet's last tick (computed once per tick
+        and list) plus ``|t - t_tick|`` times a bound of every UAV's speed (the
+        largest velocity component, times the square root of the dimension),
+        with a relative and an absolute slack over the rounding of the exact
+        test. When it is within ``skin / 2`` the list is valid without a pass
+        over the fleet's positions (the exact test would say so too); when not,
+        the exact test decides. A static or slow fleet needs no pass per query.
+        """
+        f = self.fleet
+        key = (f.t_tick, f.changes, id(f.pos), id(self._ref))
+        if self._at_tick is None or self._at_tick[0] != key:
+            d = f.pos[self._live] - self._ref
+            self._at_tick = (key, math.sqrt(float(np.einsum("ij,ij->i", d, d).max())))
+        moved = self._at_tick[1]
+        h = abs(t - f.t_tick)
+        if h:
+            moved += h * math.sqrt(f.vel.shape[1]) * float(np.abs(f.vel).max())
+        return moved * (1.0 + 1e-9) + 1e-6  # nan (a nan velocity) fails the test
 
     def _build(self, t: float) -> None:
         f = self.fleet
@@ -175,6 +207,29 @@ class NeighbourIndex:
         nbrs, owner = cand[keep], owner[keep]
         bounds = np.searchsorted(owner, np.arange(len(senders) + 1))
         return nbrs, bounds
+
+    def query_one(self, slot: int, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Neighbours of one slot at time ``t`` (s), with their squared distances.
+
+        Returns
+        -------
+        nbrs : ndarray of int64
+            As :meth:`query` of ``[slot]``: ascending, without ``slot``.
+        d2 : ndarray of float64, m^2
+            Their squared distances to ``slot`` at ``t``, as the link predicate
+            saw them.
+        """
+        if not self._valid(t):
+            self._build(t)
+        row = int(self._row[slot]) if 0 <= slot < len(self._row) else -1
+        if row < 0:
+            return self._nbr[:0], np.empty(0)
+        cand = self._nbr[self._indptr[row]:self._indptr[row + 1]]
+        f = self.fleet
+        d = f.positions_at(t, cand) - f.positions_at(t, slot)
+        d2 = np.einsum("ij,ij->i", d, d)
+        keep = within(d2, self.comm_range)
+        return cand[keep], d2[keep]
 
 
 __all__ = ["SKIN", "NeighbourIndex"]

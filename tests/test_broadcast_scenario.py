@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import copy
 import tomllib
+from unittest import mock
 
+import numpy as np
 import pytest
 
 from desim.scenarios import ScenarioError, load, load_document
@@ -195,3 +197,46 @@ def test_relay_schemes_from_the_file():
     d["network"].update(relay="probabilistic", relay_p=1.0)
     s = run(load_document(d, "p.toml")).summary
     assert s["dropped_suppressed"] == 0 and s["relays"] == 2  # p = 1: the chain as before
+
+
+def _moving_doc(mac: str, **network) -> dict:
+    """30 UAVs crossing a 600 m square: floods with stale, duplicate, not-invariant,
+    lost and failed copies, under the given channel access."""
+    rng = np.random.default_rng(7)
+    uavs = [{"id": k + 1, "pos": rng.uniform(0.0, 600.0, 2).tolist(),
+             "heading_deg": float(rng.uniform(0.0, 360.0)), "speed": float(rng.uniform(5, 40))}
+            for k in range(30)]
+    net = {"mode": "limited", "comm_range": 150.0, "hmax": 3, "hop_delay": 0.05,
+           "loss": 0.1, "mac": mac, **network}
+    if mac == "csma":
+        net.update(bitrate=2e5, slot=2e-4, cw=8, cw_max=64)
+    return {"scenario": {"kind": "broadcast", "name": "moving", "seed": 3, "dt": 0.5,
+                         "duration": 12.0},
+            "network": net, "trace": {"sample_every": 1.0}, "uavs": uavs,
+            "broadcasts": [{"t": 1.0 + 0.7 * k, "uav": 1 + (7 * k) % 30,
+                            "go_ahead_after": 0.12 if k == 3 else 4.0} for k in range(8)],
+            "failures": [{"uav": 5, "t": 2.0}, {"uav": 12, "t": 3.3}]}
+
+
+@pytest.mark.parametrize(("mac", "network"), [
+    ("ideal", {}), ("ideal", {"relay": "probabilistic", "relay_p": 0.6}),
+    ("csma", {}), ("csma", {"relay": "probabilistic", "relay_p": 0.6}),
+    ("csma", {"relay": "counter", "relay_counter": 2}),
+])
+def test_a_batch_of_one_copy_meets_the_rules_of_any_batch(tmp_path, mac, network):
+    """The flooding rules written for a batch of one transmission (every frame under
+    CSMA) give the trace and counters of the rules for any batch."""
+    from desim.network.flooding import Flooding
+
+    doc = _moving_doc(mac, **network)
+    one = run(load_document(copy.deepcopy(doc), "m.toml"), tmp_path / "one")
+    with mock.patch.object(Flooding, "_on_receive_one", Flooding._on_receive_many):
+        many = run(load_document(copy.deepcopy(doc), "m.toml"), tmp_path / "many")
+    assert (tmp_path / "one" / "trace.parquet").read_bytes() == \
+        (tmp_path / "many" / "trace.parquet").read_bytes()
+    timing = ("timers_s", "wall_time_s")
+    assert {k: v for k, v in one.summary.items() if k not in timing} == \
+        {k: v for k, v in many.summary.items() if k not in timing}
+    s = one.summary
+    assert s["dropped_duplicate"] > 0 and s["dropped_lost"] > 0 and s["dropped_ttl"] > 0
+    assert s["dropped_not_invariant"] > 0
