@@ -51,6 +51,7 @@ same seed gives a byte-identical trace. Frame times are whole nanoseconds.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Sequence
 from typing import Any
@@ -322,6 +323,11 @@ class ContentionChannel(Channel):
 
     # -- reception --------------------------------------------------------------
     def _receive(self, fr: Frame) -> None:
+        """Decide every copy of frame ``fr`` at its end (module notes, rules 1-5).
+
+        A frame has a few receivers, so the rules run over Python lists; only
+        the geometry (the neighbour query, the interference) is array code.
+        """
         t = self.env.now
         f = self.fleet
         s = fr.slot
@@ -334,41 +340,45 @@ class ContentionChannel(Channel):
         if n == 0:
             return
         ids = f.ids[nbrs]
-        s_ok = bool(f.alive[s]) and int(f.ids[s]) == fr.uid
-        present = f.alive[nbrs] & s_ok
-        failed = present & f.failed[nbrs]
-        status = np.full(n, _OUT, dtype=np.int8)
-        status[failed] = _FAILED
-        cand = present & ~failed
         link = self.link
         keys = None if link is None else link_key(ids, np.full(n, fr.uid, dtype=np.int64))
-        if self.limited:
-            cand &= within(d2, self.comm_range) if link is None else link.decodable(d2, keys)
-        status[cand] = _OK
-        captured = np.zeros(n, dtype=bool)
+        if bool(f.alive[s]) and int(f.ids[s]) == fr.uid:  # rule 1
+            present = f.alive[nbrs].tolist()
+            failed = f.failed[nbrs].tolist()
+            if not self.limited:
+                linked = [True] * n
+            elif link is None:  # rule 2
+                r2 = self.comm_range * self.comm_range  # as links.within
+                linked = [x <= r2 for x in d2.tolist()]
+            else:
+                linked = link.decodable(d2, keys).tolist()
+            status = [(_FAILED if fl else _OK if lk else _OUT) if p else _OUT
+                      for p, fl, lk in zip(present, failed, linked, strict=True)]
+        else:  # the sender left the fleet with its frame on the air
+            present = [False] * n
+            status = [_OUT] * n
+        captured: list[int] = []
         sinr = None
-        if fr.overlaps and cand.any():
-            g_slots = np.array([g.slot for g in fr.overlaps], dtype=np.int64)
-            at = np.searchsorted(nbrs, g_slots)  # nbrs ascending: which of them transmit
-            hit = at < n
-            hit[hit] = nbrs[at[hit]] == g_slots[hit]
-            half = np.zeros(n, dtype=bool)
-            half[at[hit]] = True
-            half &= cand
-            status[half] = _HALF
-            cand &= ~half
-            if cand.any():
-                collided, captured, sinr = self._interference(fr, nbrs, ids, d2, keys, cand,
-                                                              g_slots)
-                status[collided] = _COLLIDED
-                cand &= ~collided
-        if self.faults.loss > 0.0:
-            idx = np.flatnonzero(cand)
-            status[idx[self.faults.lost(len(idx))]] = _LOST
-        ok = status == _OK
-        n_ok = int(np.count_nonzero(ok))
-        n_col = int(np.count_nonzero(status == _COLLIDED))
-        captured &= ok
+        if fr.overlaps and _OK in status:
+            sending = {g.slot for g in fr.overlaps}
+            nbr_slots = nbrs.tolist()
+            for i, code in enumerate(status):  # rule 3: itself on the air
+                if code == _OK and nbr_slots[i] in sending:
+                    status[i] = _HALF
+            rest = [i for i, code in enumerate(status) if code == _OK]
+            if rest:  # rule 4
+                collided, captured, sinr = self._interference(fr, nbrs, ids, d2, keys, rest)
+                for i in collided:
+                    status[i] = _COLLIDED
+        if self.faults.loss > 0.0:  # rule 5
+            idx = [i for i, code in enumerate(status) if code == _OK]
+            for i, lost in zip(idx, self.faults.lost(len(idx)).tolist(), strict=True):
+                if lost:
+                    status[i] = _LOST
+        ok = [i for i, code in enumerate(status) if code == _OK]
+        n_ok = len(ok)
+        n_col = status.count(_COLLIDED)
+        captured = [i for i in captured if status[i] == _OK]
         if self._pending and n_ok:
             pending, msg = self._pending, int(fr.copy.msg)
             for r in nbrs[ok].tolist():
@@ -377,75 +387,74 @@ class ContentionChannel(Channel):
                     waiting.heard += 1
         self.n_received += n_ok
         self.n_collisions += n_col
-        self.n_captures += int(np.count_nonzero(captured))
+        self.n_captures += len(captured)
         self.n_dropped += n - n_ok - n_col
         if n_ok + n_col < n:
-            per_code = np.bincount(status, minlength=6).tolist()
             for code in (_FAILED, _OUT, _LOST, _HALF):
-                if per_code[code]:
-                    self.drops[_REASONS[code]] += per_code[code]
+                count = status.count(code)
+                if count:
+                    self.drops[_REASONS[code]] += count
         if self.trace is not None:
-            self._trace(fr, t, ids, status, captured, present, d2, sinr)
+            self._trace(fr, t, ids, status, set(captured), present, d2, sinr)
         if n_ok and self.on_receive is not None:
+            if n_ok < n:
+                nbrs, ids = nbrs[ok], ids[ok]
             self.on_receive(Reception(t, [fr.copy], [fr.uid], np.zeros(n_ok, dtype=np.int64),
-                                      nbrs[ok], ids[ok], np.full(n_ok, s, dtype=np.int64)))
+                                      nbrs, ids, np.full(n_ok, s, dtype=np.int64)))
 
     def _interference(self, fr: Frame, nbrs: np.ndarray, ids: np.ndarray,
-                      d2: np.ndarray | None, keys: np.ndarray | None, cand: np.ndarray,
-                      g_slots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Collided and captured copies among ``cand`` (module notes, rule 4), and SINRs (dB)."""
-        n = len(nbrs)
-        collided = np.zeros(n, dtype=bool)
-        captured = np.zeros(n, dtype=bool)
+                      d2: np.ndarray | None, keys: np.ndarray | None, rest: list[int],
+                      ) -> tuple[list[int], list[int], dict[int, float] | None]:
+        """Of the receivers ``rest`` (indices into ``nbrs``), those whose copy collided
+        and those whose copy captured (module notes, rule 4), and their SINRs (dB)."""
         if not self.limited:  # everyone hears everyone
-            collided[cand] = True
-            return collided, captured, None
+            return rest, [], None
         f, t = self.fleet, self.env.now
-        r = np.flatnonzero(cand)
+        r = np.array(rest, dtype=np.int64)
+        g_slots = np.array([g.slot for g in fr.overlaps], dtype=np.int64)
         dg = f.positions_at(t, nbrs[r])[:, None, :] - f.positions_at(t, g_slots)[None, :, :]
         dg2 = np.einsum("ijk,ijk->ij", dg, dg)
         link = self.link
         if link is None:
-            collided[r] = within(dg2, self.comm_range).any(axis=1)
-            return collided, captured, None
+            hit = within(dg2, self.comm_range).any(axis=1).tolist()
+            return [i for i, h in zip(rest, hit, strict=True) if h], [], None
+        assert keys is not None and d2 is not None  # a link model: both computed
         g_ids = np.array([g.uid for g in fr.overlaps], dtype=np.int64)
         p_g = link.rx_dbm(dg2, link_key(ids[r][:, None], g_ids[None, :]))
         audible = (p_g - link.noise_dbm >= link.snr_threshold_db).any(axis=1)
-        assert keys is not None and d2 is not None  # a link model: both computed
         p_s = dbm_to_mw(link.rx_dbm(d2[r], keys[r]))
         sinr_r = mw_to_db(p_s / (dbm_to_mw(link.noise_dbm) + dbm_to_mw(p_g).sum(axis=1)))
         survive = np.where(audible, sinr_r >= self.capture_db,
                            sinr_r >= link.snr_threshold_db)
-        collided[r] = ~survive
-        captured[r] = survive & audible
-        sinr = np.full(n, np.nan)
-        sinr[r] = sinr_r
-        return collided, captured, sinr
+        collided = [i for i, v in zip(rest, survive.tolist(), strict=True) if not v]
+        captured = [i for i, v in zip(rest, (survive & audible).tolist(), strict=True) if v]
+        return collided, captured, dict(zip(rest, sinr_r.tolist(), strict=True))
 
-    def _trace(self, fr: Frame, t: float, ids: np.ndarray, status: np.ndarray,
-               captured: np.ndarray, present: np.ndarray, d2: np.ndarray | None,
-               sinr: np.ndarray | None) -> None:
+    def _trace(self, fr: Frame, t: float, ids: np.ndarray, status: list[int],
+               captured: set[int], present: list[bool], d2: np.ndarray | None,
+               sinr: dict[int, float] | None) -> None:
         c = fr.copy
         msg, origin, mtype, hl = int(c.msg), int(c.origin), c.mtype, int(c.hops_left)
         n_over = len(fr.overlaps)
         rows = []
         t = float(t)
-        for i, (uid, code) in enumerate(zip(ids.tolist(), status.tolist(), strict=True)):
+        for i, (uid, code) in enumerate(zip(ids.tolist(), status, strict=True)):
             if code == _OK:
-                if captured[i]:
+                if i in captured:
+                    assert sinr is not None
                     rows.append((t, "capture", uid, fr.uid, -1, msg, origin, mtype, hl,
-                                 encode({"overlaps": n_over, "sinr_db": float(sinr[i])})))
+                                 encode({"overlaps": n_over, "sinr_db": sinr[i]})))
                 rows.append((t, "recv", uid, fr.uid, -1, msg, origin, mtype, hl, "{}"))
                 continue
             if code == _COLLIDED:
                 data: dict[str, Any] = {"overlaps": n_over}
                 if sinr is not None:
-                    data["sinr_db"] = float(sinr[i])
+                    data["sinr_db"] = sinr[i]
                 rows.append((t, "collision", uid, fr.uid, -1, msg, origin, mtype, hl,
                              encode(data)))
                 continue
             if code == _OUT and present[i] and d2 is not None:
-                text = encode({"reason": "out_of_range", "distance": float(np.sqrt(d2[i]))})
+                text = encode({"reason": "out_of_range", "distance": math.sqrt(d2[i])})
             elif code == _HALF:
                 text = _HALF_JSON
             else:
