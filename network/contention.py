@@ -217,7 +217,9 @@ class ContentionChannel(Channel):
             k = 1
         self.n_backoffs += 1
         fr = self._queues[slot][0]
-        self._row("backoff", fr, encode({"slots": k, "cw": cw, "busy": busy}))
+        if self.trace is not None:  # encode's text, written out (two ints and a bool)
+            self._row("backoff", fr,
+                      f'{{"busy":{"true" if busy else "false"},"cw":{cw},"slots":{k}}}')
         self._at(self._now_ns() + k * self._slot_ns, self._sense, fr)
 
     def _sense(self, fr: Frame) -> None:
@@ -225,12 +227,11 @@ class ContentionChannel(Channel):
         if not self._sender_ok(slot):
             return
         now = self._now_ns()
-        air = [g for g in self._on_air if g.start < now < g.end and g.slot != slot]
+        air = [g.slot for g in self._on_air if g.start < now < g.end and g.slot != slot]
         if air:
-            if self.limited:
-                f = self.fleet
-                d = f.positions_at(self.env.now, np.array([g.slot for g in air])) - \
-                    f.positions_at(self.env.now, slot)
+            if self.limited:  # the sender's position first, then those on the air
+                p = self.fleet.positions_at(self.env.now, np.array([slot, *air]))
+                d = p[1:] - p[0]
                 busy = bool(within(np.einsum("ij,ij->i", d, d), self.comm_range).any())
             else:
                 busy = True
@@ -306,7 +307,8 @@ class ContentionChannel(Channel):
         self._on_air = on_air
         self.n_frames += 1
         self.airtime += (fr.end - fr.start) / _NS
-        self._row("transmit", fr, encode({"end": fr.end / _NS, "bytes": fr.nbytes}))
+        if self.trace is not None:  # encode's text, written out (an int, a finite float)
+            self._row("transmit", fr, f'{{"bytes":{fr.nbytes},"end":{fr.end / _NS!r}}}')
         call_at(self.env, max(fr.end / _NS, self.env.now),
                 lambda _ev: self._end(fr) if self._heads(fr) else None)
 
@@ -331,9 +333,10 @@ class ContentionChannel(Channel):
         t = self.env.now
         f = self.fleet
         s = fr.slot
-        d2 = None
+        d2 = pos = None
         if self.limited:  # the neighbours and their squared distances at the frame's end
-            nbrs, d2 = self.index.query_one(s, t)
+            pos = f.positions_at(t)  # every UAV's, for the query and the interference
+            nbrs, d2 = self.index.query_one(s, t, pos)
         else:
             nbrs, _bounds = self.neighbours_many(np.array([s]), t)
         n = len(nbrs)
@@ -367,7 +370,8 @@ class ContentionChannel(Channel):
                     status[i] = _HALF
             rest = [i for i, code in enumerate(status) if code == _OK]
             if rest:  # rule 4
-                collided, captured, sinr = self._interference(fr, nbrs, ids, d2, keys, rest)
+                collided, captured, sinr = self._interference(fr, nbrs, ids, d2, keys, rest,
+                                                              pos)
                 for i in collided:
                     status[i] = _COLLIDED
         if self.faults.loss > 0.0:  # rule 5
@@ -404,15 +408,16 @@ class ContentionChannel(Channel):
 
     def _interference(self, fr: Frame, nbrs: np.ndarray, ids: np.ndarray,
                       d2: np.ndarray | None, keys: np.ndarray | None, rest: list[int],
-                      ) -> tuple[list[int], list[int], dict[int, float] | None]:
+                      pos: np.ndarray | None) -> tuple[list[int], list[int],
+                                                       dict[int, float] | None]:
         """Of the receivers ``rest`` (indices into ``nbrs``), those whose copy collided
-        and those whose copy captured (module notes, rule 4), and their SINRs (dB)."""
-        if not self.limited:  # everyone hears everyone
+        and those whose copy captured (module notes, rule 4), and their SINRs (dB).
+        ``pos``: every UAV's position now (limited mode)."""
+        if pos is None:  # global mode: everyone hears everyone
             return rest, [], None
-        f, t = self.fleet, self.env.now
         r = np.array(rest, dtype=np.int64)
         g_slots = np.array([g.slot for g in fr.overlaps], dtype=np.int64)
-        dg = f.positions_at(t, nbrs[r])[:, None, :] - f.positions_at(t, g_slots)[None, :, :]
+        dg = pos[nbrs[r]][:, None, :] - pos[g_slots][None, :, :]
         dg2 = np.einsum("ijk,ijk->ij", dg, dg)
         link = self.link
         if link is None:

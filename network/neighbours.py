@@ -208,8 +208,12 @@ class NeighbourIndex:
         bounds = np.searchsorted(owner, np.arange(len(senders) + 1))
         return nbrs, bounds
 
-    def query_one(self, slot: int, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def query_one(self, slot: int, t: float, positions: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
         """Neighbours of one slot at time ``t`` (s), with their squared distances.
+
+        ``positions``, if given, are the fleet's (every slot's) at ``t``, as
+        ``fleet.positions_at(t)`` gives them.
 
         Returns
         -------
@@ -225,8 +229,11 @@ class NeighbourIndex:
         if row < 0:
             return self._nbr[:0], np.empty(0)
         cand = self._nbr[self._indptr[row]:self._indptr[row + 1]]
-        f = self.fleet
-        d = f.positions_at(t, cand) - f.positions_at(t, slot)
+        if positions is None:
+            f = self.fleet
+            d = f.positions_at(t, cand) - f.positions_at(t, slot)
+        else:
+            d = positions[cand] - positions[slot]
         d2 = np.einsum("ij,ij->i", d, d)
         keep = within(d2, self.comm_range)
         return cand[keep], d2[keep]
