@@ -206,3 +206,19 @@ def test_copies_of_a_flood_are_delivered_after_the_frames_airtime():
     first = rec[rec.uav == 2].t.iloc[0]
     assert first == pytest.approx(AIRTIME, abs=1e-9)
     assert rec[rec.uav == 3].t.iloc[0] == pytest.approx(2 * AIRTIME, abs=1e-9)
+
+
+def test_backoff_and_transmit_rows_carry_what_encode_writes():
+    """Their data text is written out by hand; it is encode's text of the same fields."""
+    import json
+
+    from desim.trace import encode
+
+    _radio, tr = _run([(0, 0), (100, 0), (200, 0), (50, 80)], [(1, 0.0), (3, 0.0), (4, 1e-4)],
+                      access=Csma(cw=4, slot=20e-6, cw_max=32), hmax=3)
+    df = tr.to_arrow().to_pandas()
+    rows = df[df.kind.isin(["backoff", "transmit"])]
+    assert set(rows.kind) == {"backoff", "transmit"}
+    assert {True, False} <= {json.loads(d).get("busy") for d in rows.data}
+    for text in rows.data:
+        assert text == encode(json.loads(text))
