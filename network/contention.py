@@ -333,10 +333,9 @@ class ContentionChannel(Channel):
         t = self.env.now
         f = self.fleet
         s = fr.slot
-        d2 = pos = None
+        d2 = None
         if self.limited:  # the neighbours and their squared distances at the frame's end
-            pos = f.positions_at(t)  # every UAV's, for the query and the interference
-            nbrs, d2 = self.index.query_one(s, t, pos)
+            nbrs, d2 = self.index.query_one(s, t)
         else:
             nbrs, _bounds = self.neighbours_many(np.array([s]), t)
         n = len(nbrs)
@@ -370,8 +369,7 @@ class ContentionChannel(Channel):
                     status[i] = _HALF
             rest = [i for i, code in enumerate(status) if code == _OK]
             if rest:  # rule 4
-                collided, captured, sinr = self._interference(fr, nbrs, ids, d2, keys, rest,
-                                                              pos)
+                collided, captured, sinr = self._interference(fr, nbrs, ids, d2, keys, rest)
                 for i in collided:
                     status[i] = _COLLIDED
         if self.faults.loss > 0.0:  # rule 5
@@ -408,16 +406,17 @@ class ContentionChannel(Channel):
 
     def _interference(self, fr: Frame, nbrs: np.ndarray, ids: np.ndarray,
                       d2: np.ndarray | None, keys: np.ndarray | None, rest: list[int],
-                      pos: np.ndarray | None) -> tuple[list[int], list[int],
-                                                       dict[int, float] | None]:
+                      ) -> tuple[list[int], list[int], dict[int, float] | None]:
         """Of the receivers ``rest`` (indices into ``nbrs``), those whose copy collided
-        and those whose copy captured (module notes, rule 4), and their SINRs (dB).
-        ``pos``: every UAV's position now (limited mode)."""
-        if pos is None:  # global mode: everyone hears everyone
+        and those whose copy captured (module notes, rule 4), and their SINRs (dB)."""
+        if not self.limited:  # everyone hears everyone
             return rest, [], None
         r = np.array(rest, dtype=np.int64)
-        g_slots = np.array([g.slot for g in fr.overlaps], dtype=np.int64)
-        dg = pos[nbrs[r]][:, None, :] - pos[g_slots][None, :, :]
+        g_slots = [g.slot for g in fr.overlaps]
+        at = np.concatenate((nbrs[r], g_slots))  # the receivers, then the other senders
+        pos = self.fleet.positions_at(self.env.now, at)
+        m = len(rest)
+        dg = pos[:m, None, :] - pos[None, m:, :]
         dg2 = np.einsum("ijk,ijk->ij", dg, dg)
         link = self.link
         if link is None:

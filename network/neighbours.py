@@ -7,7 +7,8 @@ superset of the true links while no UAV has moved more than ``skin / 2``
 from its reference position (two UAVs within range now
 were within ``comm_range + skin`` then), so a query takes the candidates
 from the list and keeps those the exact link predicate accepts. The list is
-rebuilt when a UAV moved farther, or when the set of live slots changed.
+rebuilt when a UAV moved farther, or when the set of live slots changed (a
+spawn or a removal).
 The check first bounds the displacement by the largest one at the last tick
 plus the fleet's top speed times the time since (one reduction over the
 velocities per query); only when that bound exceeds ``skin / 2`` does it
@@ -96,7 +97,9 @@ class NeighbourIndex:
         self.skin = SKIN * self.comm_range if skin is None else float(skin)
         if not np.isfinite(self.skin):
             self.skin = np.inf
-        self._alive: np.ndarray | None = None
+        #: The fleet's membership (spawns and removals so far, its ``alive`` array) at
+        #: the last build, as :meth:`desim.fleet.Fleet.live` keys its cache.
+        self._members: tuple[int, int] | None = None
         self._live = np.empty(0, dtype=np.int64)
         self._ref = np.empty((0, 3))
         self._row = np.empty(0, dtype=np.int64)
@@ -110,9 +113,7 @@ class NeighbourIndex:
 
     def _valid(self, t: float) -> bool:
         f = self.fleet
-        if self._alive is None or self._alive.shape != f.alive.shape:
-            return False
-        if not np.array_equal(self._alive, f.alive):
+        if self._members != (f.changes, id(f.alive)):  # the live slots changed
             return False
         if not len(self._live) or self.skin == np.inf:
             return True
@@ -173,7 +174,7 @@ class NeighbourIndex:
         row[live] = np.arange(n)
         self._row = row
         self._live, self._ref = live, ref
-        self._alive = f.alive.copy()
+        self._members = (f.changes, id(f.alive))
         self.builds += 1
 
     def query(self, senders: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -208,12 +209,8 @@ class NeighbourIndex:
         bounds = np.searchsorted(owner, np.arange(len(senders) + 1))
         return nbrs, bounds
 
-    def query_one(self, slot: int, t: float, positions: np.ndarray | None = None
-                  ) -> tuple[np.ndarray, np.ndarray]:
+    def query_one(self, slot: int, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Neighbours of one slot at time ``t`` (s), with their squared distances.
-
-        ``positions``, if given, are the fleet's (every slot's) at ``t``, as
-        ``fleet.positions_at(t)`` gives them.
 
         Returns
         -------
@@ -229,11 +226,11 @@ class NeighbourIndex:
         if row < 0:
             return self._nbr[:0], np.empty(0)
         cand = self._nbr[self._indptr[row]:self._indptr[row + 1]]
-        if positions is None:
-            f = self.fleet
-            d = f.positions_at(t, cand) - f.positions_at(t, slot)
-        else:
-            d = positions[cand] - positions[slot]
+        at = np.empty(len(cand) + 1, dtype=np.int64)  # the slot first, then its candidates
+        at[0] = slot
+        at[1:] = cand
+        p = self.fleet.positions_at(t, at)
+        d = p[1:] - p[0]
         d2 = np.einsum("ij,ij->i", d, d)
         keep = within(d2, self.comm_range)
         return cand[keep], d2[keep]

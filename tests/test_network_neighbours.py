@@ -20,7 +20,7 @@ def _array_test(index, pos, vel, h, live, ref, skin):
     f = SimpleNamespace(pos=pos, vel=vel, t_tick=0.0, changes=0,
                         alive=np.ones(len(pos), dtype=bool),
                         positions_at=lambda t, s: pos[s] if t == 0.0 else pos[s] + vel[s] * t)
-    index.fleet, index._alive, index._live, index._ref = f, f.alive.copy(), live, ref
+    index.fleet, index._members, index._live, index._ref = f, (0, id(f.alive)), live, ref
     index.skin = skin
     with mock.patch.object(neighbours, "numba_loaded", return_value=False):
         return index._valid(h)
