@@ -346,7 +346,7 @@ class Flooding:
         if handled is None or t > flood.go_ahead:
             codes = [_STALE] * n
         else:
-            invariant = self.channel.stays_in_range(rec.sender_slots, rec.slots, t,
+            invariant = self.channel.stays_in_range(int(rec.sender_slots[0]), rec.slots, t,
                                                     flood.go_ahead).tolist()
             codes = [_DUP if u in handled else _ACCEPT if inv else _NOT_INV
                      for u, inv in zip(uids, invariant, strict=True)]

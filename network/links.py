@@ -183,8 +183,11 @@ def stays_in_range(
     ndarray of bool, shape (...)
     """
     dp = np.asarray(dp, dtype=np.float64)
-    duration = np.maximum(np.asarray(duration, dtype=np.float64), 0.0)
-    end = dp + np.asarray(dv, dtype=np.float64) * duration[..., None]
+    if isinstance(duration, float):  # one look-ahead for all: the same products
+        end = dp + np.asarray(dv, dtype=np.float64) * max(duration, 0.0)
+    else:
+        duration = np.maximum(np.asarray(duration, dtype=np.float64), 0.0)
+        end = dp + np.asarray(dv, dtype=np.float64) * duration[..., None]
     return within(np.sum(dp * dp, axis=-1), comm_range) & within(
         np.sum(end * end, axis=-1), comm_range
     )
