@@ -289,6 +289,42 @@ def test_a_large_run_plays_in_chromium(tmp_path):
             assert len(after) == 200 and after != before
             # it plays and measures itself; how fast is bench/viewer.py's to say
             assert fps > 0, f"{fps:.1f} frames/s"
+            _check_the_triangles(page, tmp_path / "big")
             assert errors == []
         finally:
             browser.close()
+
+
+def _check_the_triangles(page, run: Path) -> None:
+    """A large planar run's UAVs are filled triangles, one path per mode: each is
+    centred on its UAV's sample, points along its heading, sits in its mode's path,
+    and hovers and clicks as the UAV."""
+    assert page.evaluate("desimViewer.shapes")
+    r = load(run)
+    t = page.evaluate("desimViewer.data.frames.t")[37]
+    page.evaluate(f"desimViewer.setTime({t})")
+    st = r.states[r.states["t"] == t].set_index("uav")
+    drawn = page.evaluate("""() => { const m = document.getElementById('map');
+        return m.data.map((tr, c) => [c, tr.name, tr.fill, tr.x, tr.y, tr.customdata])
+            .filter((tr) => tr[2] === 'toself'); }""")
+    assert sorted(name for _c, name, *_rest in drawn) == ["UAVs, avoiding", "UAVs, homing"]
+    seen = set()
+    for _c, name, _fill, xs, ys, ids in drawn:
+        for k in range(0, len(xs) - 4, 5):
+            uav = ids[k]
+            seen.add(uav)
+            assert xs[k + 4] is None and ids[k + 1: k + 5] == [uav] * 4
+            cx, cy = sum(xs[k:k + 3]) / 3, sum(ys[k:k + 3]) / 3
+            assert (cx, cy) == pytest.approx((st.x[uav], st.y[uav]), abs=1e-2)
+            h = st.heading[uav]
+            tip = np.array([xs[k] - cx, ys[k] - cy])
+            assert tip @ [np.cos(h), np.sin(h)] == pytest.approx(np.hypot(*tip), rel=1e-3)
+            assert name == f"UAVs, {st['mode'][uav]}"
+    assert seen == set(st.index)
+    c, _name, _fill, _xs, _ys, ids = drawn[0]
+    assert page.evaluate(f"""() => {{ const m = document.getElementById('map');
+        Plotly.Fx.hover(m, [{{curveNumber: {c}, pointNumber: 6}}]);
+        return m.querySelector('.hoverlayer').textContent; }}""").startswith(f"U{ids[6]} ")
+    page.evaluate(f"""document.getElementById('map').emit('plotly_click',
+        {{points: [{{curveNumber: {c}, customdata: {ids[6]}}}]}})""")
+    assert f"selected UAV {ids[6]}" in page.inner_text("#sel-info")

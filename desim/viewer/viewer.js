@@ -18,6 +18,7 @@
   const TAIL = 10;       // samples of track behind each UAV
   const GL_FROM = 1000;  // UAVs in a frame beyond which the map draws with WebGL
   const MAX_LABELS = 60; // UAVs in a frame (the most of any) beyond which ids are only hovered
+  const GLYPH_PX = [13, 10]; // a UAV's triangle (filled shapes of a large run), length, width
   const MAX_LINKS = 400; // UAVs beyond which radio links are not drawn
   const TABLE_ROWS = 200;         // trace rows shown around the clock when paused
   const TABLE_ROWS_PLAYING = 40;  // and while playing (redrawn at most 4 times a second)
@@ -129,6 +130,11 @@
   const pad = 0.05 * Math.max(x1 - x0, y1 - y0, 1);
   const modeNames = F.modes;
   const threeD = F.three_d;
+  // beyond MAX_LABELS UAVs (no ids) on a planar SVG map, the UAVs are filled triangles,
+  // one path per mode colour, not one marker element each: a frame sets a few path
+  // attributes instead of a transform and a style per UAV (the triangles' vertices
+  // carry the hover text and the id; threeD runs keep markers, coloured by altitude)
+  const SHAPES = !!R && !GL && !threeD && most > MAX_LABELS;
 
   // the map's traces: only those the run needs (each trace costs its share of every
   // frame's update, drawn or not); a message's drops and hops are added while it is
@@ -163,10 +169,23 @@
     glyph.cmin = ext[4]; glyph.cmax = ext[5]; glyph.colorscale = "Viridis";
     glyph.colorbar = { title: { text: "altitude (m)" }, len: 0.6, thickness: 12 };
   }
-  addTrace("uavs", { type: DYN, mode: most <= MAX_LABELS ? "markers+text" : "markers",
-    name: "UAVs", x: [], y: [],
-    text: [], textposition: "top right", textfont: { size: 9 }, marker: glyph,
-    customdata: [], hovertext: [], hoverinfo: "text" });
+  const SHAPE_KEYS = []; // per mode drawn as filled triangles: [trace key, mode number]
+  if (SHAPES) {
+    const usedModes = [...new Set(R.mode)].sort((a, b) => a - b);
+    for (const k of usedModes) {
+      SHAPE_KEYS.push([`uavs${k}`, k]);
+      addTrace(`uavs${k}`, { type: DYN, mode: "lines", name: `UAVs, ${modeNames[k]}`,
+        showlegend: false, x: [], y: [], fill: "toself",
+        fillcolor: MODE_COLOURS[modeNames[k]] || "#000", line: { width: 0.5, color: "#000" },
+        hoveron: "points", customdata: [], hovertext: [], hoverinfo: "text" });
+    }
+  } else {
+    addTrace("uavs", { type: DYN, mode: most <= MAX_LABELS ? "markers+text" : "markers",
+      name: "UAVs", x: [], y: [],
+      text: [], textposition: "top right", textfont: { size: 9 }, marker: glyph,
+      customdata: [], hovertext: [], hoverinfo: "text" });
+  }
+  const UAV_TRACES = new Set(SHAPES ? SHAPE_KEYS.map(([key]) => I[key]) : [I.uavs]);
   I.drops = data.length; // the selected message's traces: its drops, then one per hop
   I.hop0 = data.length + 1;
   function messageTraces(nHops) {
@@ -231,8 +250,8 @@
     return [x, y];
   }
 
-  const BASE = ["targets", "tails", "links", "circles", "near", "uavs"]
-    .filter((k) => I[k] !== undefined).map((k) => I[k]);
+  const BASE = ["targets", "tails", "links", "circles", "near", "uavs",
+    ...SHAPE_KEYS.map(([key]) => key)].filter((k) => I[k] !== undefined).map((k) => I[k]);
   let DYNAMIC = BASE;
   let msgHops = 0; // hop traces of the selected message
   function setMessageTraces(m) { // the selected message's drops and hops, or none
@@ -270,10 +289,13 @@
         tx.push(null); ty.push(null);
       }
     }
-    g(I.uavs).x = ux; g(I.uavs).y = uy; g(I.uavs).customdata = ud;
-    if (most <= MAX_LABELS) g(I.uavs).text = ut; // else the trace draws no text at all
-    g(I.uavs).hovertext = uh;
-    g(I.uavs).marker = { angle: ua, color: uc };
+    if (SHAPES) drawShapes(G, f, ux, uy, ua, uh, ud);
+    else {
+      g(I.uavs).x = ux; g(I.uavs).y = uy; g(I.uavs).customdata = ud;
+      if (most <= MAX_LABELS) g(I.uavs).text = ut; // else the trace draws no text at all
+      g(I.uavs).hovertext = uh;
+      g(I.uavs).marker = { angle: ua, color: uc };
+    }
     g(I.tails).x = tx; g(I.tails).y = ty;
     // radio links
     const lx = [], ly = [];
@@ -364,6 +386,25 @@
     } else { // SVG: the animation path redraws only those traces' points
       Plotly.animate(mapDiv, { data: changed.map((k) => G[k]), traces: changed },
         { transition: { duration: 0 }, frame: { duration: 0, redraw: false }, mode: "immediate" });
+    }
+  }
+  function drawShapes(G, f, ux, uy, ua, uh, ud) {
+    // each UAV a triangle pointing along its heading (the marker's angle: degrees
+    // clockwise from +y), its centroid at the UAV, GLYPH_PX long and wide on screen
+    const xa = mapDiv._fullLayout.xaxis;
+    const m = 1 / Math.abs(xa._m || 1); // metres per pixel (both axes: the same scale)
+    const len = GLYPH_PX[0] * m, half = 0.5 * GLYPH_PX[1] * m;
+    const per = new Map(SHAPE_KEYS.map(([key, k]) => [k, G[I[key]] = { x: [], y: [],
+      hovertext: [], customdata: [] }]));
+    for (let n = 0, i = off[f]; i < off[f + 1]; n++, i++) {
+      const out = per.get(R.mode[i]);
+      const a = (ua[n] * Math.PI) / 180, ux1 = Math.sin(a), uy1 = Math.cos(a);
+      const px = ux[n], py = uy[n];
+      const bx = px - (len / 3) * ux1, by = py - (len / 3) * uy1; // the base's middle
+      const tipX = px + ((2 * len) / 3) * ux1, tipY = py + ((2 * len) / 3) * uy1;
+      out.x.push(tipX, bx + half * uy1, bx - half * uy1, tipX, null);
+      out.y.push(tipY, by - half * ux1, by + half * ux1, tipY, null);
+      for (let k = 0; k < 5; k++) { out.hovertext.push(uh[n]); out.customdata.push(ud[n]); }
     }
   }
   const sent = new Map();
@@ -565,8 +606,10 @@
   document.getElementById("clear").addEventListener("click", () => {
     state.uav = null; state.coalition = null; selectMessage(null);
   });
+  // a zoom changes the metres per pixel: the triangles are drawn again at their size
+  if (SHAPES) mapDiv.on("plotly_relayout", () => render());
   mapDiv.on("plotly_click", (ev) => {
-    const p = ev.points && ev.points.find((q) => q.curveNumber === I.uavs);
+    const p = ev.points && ev.points.find((q) => UAV_TRACES.has(q.curveNumber));
     if (!p) return;
     state.uav = p.customdata;
     if (state.msg === null) { rowsSel = selectedRows(); tableKey = null; }
@@ -654,10 +697,22 @@
   // for scripts driving the page (and the tests)
   window.desimViewer = {
     data: D, state, setTime, selectMessage, setPlaying,
-    uavPositions() {
-      const G = mapDiv.data[I.uavs];
-      return G.x.map((x, k) => [G.customdata[k], x, G.y[k]]).filter((u) => u[1] !== null);
+    uavPositions() { // [id, x, y] of every UAV drawn (a filled triangle's: its centroid)
+      if (!SHAPES) {
+        const G = mapDiv.data[I.uavs];
+        return G.x.map((x, k) => [G.customdata[k], x, G.y[k]]).filter((u) => u[1] !== null);
+      }
+      const out = [];
+      for (const [key] of SHAPE_KEYS) {
+        const G = mapDiv.data[I[key]];
+        for (let k = 0; k + 4 < G.x.length; k += 5) {
+          out.push([G.customdata[k], (G.x[k] + G.x[k + 1] + G.x[k + 2]) / 3,
+            (G.y[k] + G.y[k + 1] + G.y[k + 2]) / 3]);
+        }
+      }
+      return out;
     },
+    shapes: SHAPES,
     traces: I,
   };
   describe();
