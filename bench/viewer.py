@@ -7,8 +7,10 @@ itself measures and shows (``#fps``, over each second of playing) for
 ``--seconds``: the frames drawn per second of wall time (each one the map as of
 the clock), and of those the frames in which the map changed (a new sample, a
 target moved half a pixel, ...), as a frame that shows nothing new costs next
-to nothing. Prints the median and the lowest of those readings, and what the
-page says of downsampling.
+to nothing. Prints the median and the lowest of those readings, the
+renderer's main-thread time per frame over the whole playing (steadier than
+the rates on a machine whose speed drifts), and what the page says of
+downsampling.
 
 Each case plays twice: at the page's default speed (the whole run in about a
 minute), and at the speed at which each frame up to 60 frames/s passes at
@@ -59,12 +61,15 @@ def build(name: str, out: Path) -> Path:
 
 
 def frame_rates(page_file: Path, chromium: str, seconds: float,
-                fast: bool) -> tuple[list[float], list[float], float, str]:
+                fast: bool) -> tuple[list[float], list[float], float, str, float]:
     """The page's own readings while playing.
 
     Returns the frames/s readings, the readings of frames with a change on the map,
-    the speed played at (simulated s per s) and the page's downsampling note;
-    ``fast`` plays 60 sample intervals a second (every frame new samples).
+    the speed played at (simulated s per s), the page's downsampling note, and the
+    renderer's main-thread time per animation frame while playing (ms; Chromium's
+    ``TaskDuration`` over the frames counted by a ``requestAnimationFrame`` loop:
+    steadier than the rate on a machine whose speed drifts); ``fast`` plays 60
+    sample intervals a second (every frame new samples).
     """
     from playwright.sync_api import sync_playwright
 
@@ -82,7 +87,17 @@ def frame_rates(page_file: Path, chromium: str, seconds: float,
                     const d = t.slice(1).map((v, i) => v - t[i]).sort((a, b) => a - b);
                     desimViewer.state.speed = 60 * d[d.length >> 1]; }""")
             speed = page.evaluate("desimViewer.state.speed")
+            page.evaluate("() => { window.benchFrames = 0; (function count() { "
+                          "window.benchFrames++; requestAnimationFrame(count); })(); }")
+            cdp = page.context.new_cdp_session(page)
+            cdp.send("Performance.enable")
+
+            def task_s() -> float:
+                return next(m["value"] for m in cdp.send("Performance.getMetrics")["metrics"]
+                            if m["name"] == "TaskDuration")
+
             page.click("#play")
+            busy0, frames0 = task_s(), page.evaluate("window.benchFrames")
             end = time.monotonic() + seconds
             last = ""
             while time.monotonic() < end:
@@ -97,9 +112,11 @@ def frame_rates(page_file: Path, chromium: str, seconds: float,
                     last = text
                 if not page.evaluate("desimViewer.state.playing"):  # at the end: again
                     page.evaluate("desimViewer.setTime(0); desimViewer.setPlaying(true)")
+            busy = task_s() - busy0
+            ms_per_frame = 1000 * busy / max(1, page.evaluate("window.benchFrames") - frames0)
         finally:
             browser.close()
-    return frames, changed, speed, note
+    return frames, changed, speed, note, ms_per_frame
 
 
 def main() -> None:
@@ -112,21 +129,22 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = args.keep or Path(tmp)
         print("| case | page MB | speed (s/s) | readings | frames/s median | lowest "
-              "| with a change on the map: median | lowest | the page's title line |")
-        print("|---|---|---|---|---|---|---|---|---|")
+              "| with a change on the map: median | lowest | main thread ms/frame "
+              "| the page's title line |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
         for name in CASES:
             page_file = build(name, out)
             size = page_file.stat().st_size / 1e6
             for fast in (False, True):
-                rates, changed, speed, note = frame_rates(page_file, args.chromium,
-                                                          args.seconds, fast)
+                rates, changed, speed, note, cost = frame_rates(page_file, args.chromium,
+                                                                args.seconds, fast)
                 med = statistics.median(rates) if rates else float("nan")
                 low = min(rates) if rates else float("nan")
                 cmed = statistics.median(changed) if changed else float("nan")
                 clow = min(changed) if changed else float("nan")
                 how = f"{speed:g}" + (" (every frame new samples)" if fast else "")
                 print(f"| {name} | {size:.1f} | {how} | {len(rates)} | {med:.0f} | {low:.0f} "
-                      f"| {cmed:.0f} | {clow:.0f} | {note} |", flush=True)
+                      f"| {cmed:.0f} | {clow:.0f} | {cost:.1f} | {note} |", flush=True)
 
 if __name__ == "__main__":
     main()
