@@ -322,12 +322,7 @@ class Flooding:
             self.trace.block(n, t, _KIND[one] if one >= 0 else _KINDS[code].tolist(), rec.ids,
                              sender[tx], -1, msg[tx], origin[tx], mtype, hl,
                              _DATA[one] if one >= 0 else _DATAS[code].tolist())
-        self.n_accepted += len(accepted)
-        self.n_relays += len(relays)
-        if relays:
-            self.channel.transmit_many(relays, relay_copies, arrivals)
-        for d in handed:
-            self._hand_over(d)
+        self._send_on(len(accepted), relays, relay_copies, arrivals, handed)
 
     def _on_receive_one(self, rec: Reception) -> None:
         """:meth:`_on_receive` of a batch of one transmission (the contending channel's
@@ -376,7 +371,12 @@ class Flooding:
                              [hl - 1 if c == _RELAY else hl for c in codes] if _RELAY in codes
                              else hl,
                              _DATA[one] if one >= 0 else [_DATA[c] for c in codes])
-        self.n_accepted += len(accepted)
+        self._send_on(len(accepted), relays, relay_copies, arrivals, handed)
+
+    def _send_on(self, n_accepted: int, relays: list[int], relay_copies: list[Copy],
+                 arrivals: list[float], handed: list[Delivery]) -> None:
+        """Count a batch's acceptances, send its relays and hand its deliveries over."""
+        self.n_accepted += n_accepted
         self.n_relays += len(relays)
         if relays:
             self.channel.transmit_many(relays, relay_copies, arrivals)
