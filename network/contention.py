@@ -108,6 +108,11 @@ class ContentionChannel(Channel):
         SINR at which a copy survives an audible overlapping frame (log distance only).
     seed : None, int or numpy.random.Generator
         The MAC's random stream (backoff draws).
+    cs_threshold_dbm : float, dBm, optional
+        Carrier sense by energy (CSMA with a power-based link model): the channel
+        is busy when the summed power of the frames on the air, each over its
+        link's frozen shadowing, reaches it at the sensing node. ``None``: busy
+        when a frame's sender is within the link's range (``R50``).
     counter : int, optional
         The counter-based scheme (Ni, Tseng, Chen and Sheu, MobiCom 1999, Section
         3.2): a relay's frame is cancelled when, by the time its backoff ends and it
@@ -119,7 +124,8 @@ class ContentionChannel(Channel):
     def __init__(self, env: simpy.Environment, fleet: Any, *, comm_range: float,
                  mode: str = "limited", faults: Faults, access: Csma | Aloha,
                  bitrate: float, capture_db: float = 10.0, seed: SeedLike = None,
-                 trace: Any = None, link: Any = None, counter: int | None = None) -> None:
+                 trace: Any = None, link: Any = None, counter: int | None = None,
+                 cs_threshold_dbm: float | None = None) -> None:
         super().__init__(env, fleet, comm_range=comm_range, mode=mode, faults=faults,
                          trace=trace, link=link)
         if not (np.isfinite(bitrate) and bitrate > 0):
@@ -128,6 +134,9 @@ class ContentionChannel(Channel):
         if counter is not None and int(counter) < 2:
             raise ValueError(f"counter threshold must be >= 2 copies, got {counter}")
         self.counter = None if counter is None else int(counter)
+        if cs_threshold_dbm is not None and (self.link is None or not self.limited):
+            raise ValueError("a carrier-sense threshold needs a power-based link model")
+        self._cs_mw = None if cs_threshold_dbm is None else float(dbm_to_mw(cs_threshold_dbm))
         self._pending: dict[tuple[int, int], Frame] = {}  # (slot, msg) -> relay not on air
         self._nbytes: dict[int, int] = {}  # msg -> frame size, bytes
         #: Relay frames the counter-based scheme cancelled.
@@ -227,12 +236,19 @@ class ContentionChannel(Channel):
         if not self._sender_ok(slot):
             return
         now = self._now_ns()
-        air = [g.slot for g in self._on_air if g.start < now < g.end and g.slot != slot]
+        air = [g for g in self._on_air if g.start < now < g.end and g.slot != slot]
         if air:
             if self.limited:  # the sender's position first, then those on the air
-                p = self.fleet.positions_at(self.env.now, np.array([slot, *air]))
+                at = np.array([slot, *(g.slot for g in air)], dtype=np.int64)
+                p = self.fleet.positions_at(self.env.now, at)
                 d = p[1:] - p[0]
-                busy = bool(within(np.einsum("ij,ij->i", d, d), self.comm_range).any())
+                d2 = np.einsum("ij,ij->i", d, d)
+                if self._cs_mw is None:
+                    busy = bool(within(d2, self.comm_range).any())
+                else:  # the energy of every frame on the air, summed
+                    keys = link_key(np.full(len(air), fr.uid, dtype=np.int64),
+                                    np.array([g.uid for g in air], dtype=np.int64))
+                    busy = float(dbm_to_mw(self.link.rx_dbm(d2, keys)).sum()) >= self._cs_mw
             else:
                 busy = True
             if busy:

@@ -89,6 +89,10 @@ class Radio:
         Channel bit rate (with ``access``).
     capture_db : float, dB
         Capture threshold (with ``access`` and a power-based link model).
+    cs_threshold_dbm : float, dBm, optional
+        Carrier sense by the summed power of the frames on the air (CSMA with a
+        power-based link model; :class:`~desim.network.contention.ContentionChannel`);
+        ``None``: a sender within the link's range.
     mac_seed : None, int or numpy.random.Generator
         The MAC's random stream (with ``access``).
     relay_p : float
@@ -119,6 +123,7 @@ class Radio:
         access: Any = None,
         bitrate: float = 1e6,
         capture_db: float = 10.0,
+        cs_threshold_dbm: float | None = None,
         mac_seed: SeedLike = None,
         relay_p: float = 1.0,
         relay_counter: int | None = None,
@@ -141,7 +146,8 @@ class Radio:
             self.channel = ContentionChannel(
                 env, fleet, comm_range=comm_range, mode=mode, faults=self.faults,
                 trace=copies, link=link, access=access, bitrate=bitrate,
-                capture_db=capture_db, seed=mac_seed, counter=relay_counter)
+                capture_db=capture_db, seed=mac_seed, counter=relay_counter,
+                cs_threshold_dbm=cs_threshold_dbm)
         self.graph = DynamicGraph(fleet, comm_range=self.channel.comm_range, mode=mode)
         self.monitor = InvarianceMonitor(env, graph=self.graph, trace=trace)
         self.log = RelayLog(env)

@@ -17,7 +17,7 @@ import numpy as np
 
 from desim.errors import ScenarioError
 from desim.network.mac import MACS, Aloha, Csma
-from desim.network.pathloss import LINK_MODELS, LogDistance
+from desim.network.pathloss import LINK_MODELS, SHADOW_CLIP, LogDistance
 from desim.scenarios.schema import Checked, Field
 
 #: Keys of ``network.link = "log_distance"`` and their defaults (file units).
@@ -57,6 +57,11 @@ MAC_KEYS = {
     "capture_db": (Field("float", None,
                          doc="SINR at which a copy survives an audible overlapping frame, "
                              "dB (csma, aloha with log_distance; 10)"), ("csma", "aloha")),
+    "cs_threshold_dbm": (Field("float", None,
+                               doc="carrier sense by energy, dBm: busy when the summed power "
+                                   "of the frames on the air reaches it (csma with "
+                                   "log_distance; default: busy when a sender is within the "
+                                   "median range)"), ("csma",)),
 }
 MAC_DEFAULTS = {"bitrate": 1e6, "slot": 20e-6, "cw": 32, "slotted": False, "capture_db": 10.0}
 
@@ -115,6 +120,21 @@ def validate(c: Checked, src: str) -> None:
         raise ScenarioError(src, "network.capture_db", 'no capture threshold with network.link'
                             ' = "unit_disk" (no power model: an overlap always collides)',
                             net["capture_db"])
+    cs = net["cs_threshold_dbm"]
+    if cs is not None and link == "unit_disk":
+        raise ScenarioError(src, "network.cs_threshold_dbm", 'no carrier-sense threshold with '
+                            'network.link = "unit_disk" (no power model: the carrier is sensed '
+                            'within comm_range)', cs)
+    if cs is not None and np.isfinite(cs):
+        model = make_link(c.si["network"], None)
+        strongest = model.tx_power_dbm - model.ref_loss_db + SHADOW_CLIP * model.shadowing_db
+        if cs > strongest:
+            warnings.warn(f"{src}: network.cs_threshold_dbm = {cs:g}: above the strongest "
+                          f"power a frame arrives with ({strongest:g} dBm at ref_distance, "
+                          f"shadowing at its clip): the carrier is never sensed busy",
+                          stacklevel=2)
+    elif cs is not None:
+        raise ScenarioError(src, "network.cs_threshold_dbm", "a finite power, dBm", cs)
     relay = net["relay"]
     for k, scheme in (("relay_p", "probabilistic"), ("relay_counter", "counter")):
         if net[k] is not None and relay != scheme:
@@ -219,6 +239,8 @@ def radio_options(net: Mapping[str, Any], world: Any) -> dict[str, Any]:
         out.update(access=access, bitrate=_value(net, "bitrate", MAC_DEFAULTS),
                    capture_db=_value(net, "capture_db", MAC_DEFAULTS),
                    mac_seed=world.rng.get("network.mac"))
+        if net.get("cs_threshold_dbm") is not None:
+            out["cs_threshold_dbm"] = net["cs_threshold_dbm"]
     return out
 
 

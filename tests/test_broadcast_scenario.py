@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import tomllib
+import warnings
 from unittest import mock
 
 import numpy as np
@@ -120,6 +121,10 @@ def _csma_doc() -> dict:
     (lambda d: d["network"].update(relay="counter"), "network.relay", "csma"),
     (lambda d: d["network"].update(relay="probabilistic", relay_p=1.5), "network.relay_p",
      "at most 1"),
+    (lambda d: d["network"].update(mac="csma", cs_threshold_dbm=-90.0),
+     "network.cs_threshold_dbm", "no power model"),
+    (lambda d: d["network"].update(mac="aloha", cs_threshold_dbm=-90.0),
+     "network.cs_threshold_dbm", "csma"),
 ])
 def test_model_keys_the_models_do_not_take_are_refused(edit, key, says):
     d = _doc()
@@ -153,6 +158,25 @@ def test_a_budget_that_reaches_no_neighbour_is_an_error_when_static_a_warning_wh
         u["speed"] = 10.0
     with pytest.warns(UserWarning, match="no UAV can hear another"):
         load_document(d, "moving.toml")
+
+
+def test_an_energy_threshold_no_frame_reaches_is_a_warning_and_one_it_does_changes_the_run():
+    d = _csma_doc()  # 20 dBm, 40 dB at 1 m, shadowing 4 dB clipped at 3 sigma: -8 dBm at most
+    d["network"]["cs_threshold_dbm"] = -7.0
+    with pytest.warns(UserWarning, match=r"cs_threshold_dbm = -7: .*-8 dBm.*never sensed busy"):
+        load_document(copy.deepcopy(d), "deaf.toml")
+    d["network"]["cs_threshold_dbm"] = -9.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_document(copy.deepcopy(d), "loud.toml")
+    median = run(load(CSMA)).summary
+    d["network"]["cs_threshold_dbm"] = -110.0  # hears every frame on the air
+    low = run(load_document(copy.deepcopy(d), "low.toml")).summary
+    # hearing every frame on the air, the nodes defer where the median range let them
+    # collide (28 -> 240 busy senses, 136 -> 0 collisions here), and the floods reach further
+    assert low["mac_busy"] > median["mac_busy"]
+    assert low["mac_collisions"] < median["mac_collisions"]
+    assert low["mean_reach"] > median["mean_reach"]
 
 
 def test_bad_model_key_exits_2_with_one_line(tmp_path, capsys):

@@ -98,11 +98,11 @@ def test_pure_and_slotted_differ_at_the_same_load():
     assert pure / n1 < 0.2 < 0.3 < slot / n2
 
 
-def _run(positions, sends, *, access, link=None, trace=True, mac_seed=0, hmax=1):
+def _run(positions, sends, *, access, link=None, trace=True, mac_seed=0, hmax=1, **radio):
     env, fleet = _fleet(positions)
     tr = Trace() if trace else None
     radio = Radio(env, fleet, comm_range=150.0, hmax=hmax, bitrate=BITRATE, access=access,
-                  link=link, mac_seed=mac_seed, trace=tr)
+                  link=link, mac_seed=mac_seed, trace=tr, **radio)
 
     def send(uav, t):
         yield env.timeout(t)
@@ -177,6 +177,46 @@ def test_a_strong_frame_captures_over_a_weak_audible_one():
     assert list(zip(cap.uav, cap.other, strict=True)) == [(2, 1)]
     assert (2, 3) in set(zip(col.uav, col.other, strict=True))
     assert radio.mac_stats()["captures"] == 1
+
+
+def _busy_senses(positions, sends, **radio):
+    csma = Csma(cw=1, cw_max=4, slot=AIRTIME / 4)  # cw = 1: each first sense at once
+    radio_, tr = _run(positions, sends, access=csma, link=_log_link(), **radio)
+    return radio_.mac_stats()["busy"], tr
+
+
+def test_energy_carrier_sense_hears_beyond_the_median_range():
+    """UAV 2, 300 m from UAV 1 (R50 = 146.8 m; received at -94.3 dBm), defers to its
+    frame only when the carrier is sensed by energy below that power."""
+    sends = [(1, 0.0), (2, AIRTIME / 2)]
+    assert _busy_senses([(0, 0), (300, 0)], sends)[0] == 0  # the median range: idle
+    busy, tr = _busy_senses([(0, 0), (300, 0)], sends, cs_threshold_dbm=-96.0)
+    tx = _rows(tr, "transmit")
+    assert busy >= 1 and tx[tx.uav == 2].t.iloc[0] >= AIRTIME  # on the air after UAV 1's
+    assert _busy_senses([(0, 0), (300, 0)], sends, cs_threshold_dbm=-93.0)[0] == 0
+    # within the median range but weaker than a high threshold: not heard
+    assert _busy_senses([(0, 0), (100, 0)], sends, cs_threshold_dbm=-70.0)[0] == 0
+    assert _busy_senses([(0, 0), (100, 0)], sends)[0] >= 1
+
+
+def test_energy_carrier_sense_adds_the_frames_on_the_air():
+    """Two frames each 2 dB below the threshold at UAV 3 (300 m away on either side),
+    together 1 dB above it: UAV 3 senses the channel busy; one alone, idle."""
+    alone = -20.0 - 30.0 * math.log10(300.0)  # dBm at 300 m
+    threshold = alone + 2.0
+    both = [(1, 0.0), (2, 0.0), (3, AIRTIME / 2)]
+    busy, tr = _busy_senses([(300, 0), (-300, 0), (0, 0)], both, cs_threshold_dbm=threshold)
+    tx = _rows(tr, "transmit")
+    assert busy >= 1 and tx[tx.uav == 3].t.iloc[0] >= AIRTIME
+    one = [(1, 0.0), (3, AIRTIME / 2)]
+    assert _busy_senses([(300, 0), (-300, 0), (0, 0)], one, cs_threshold_dbm=threshold)[0] == 0
+
+
+def test_an_energy_threshold_needs_a_power_model():
+    env, fleet = _fleet([(0, 0), (100, 0)])
+    with pytest.raises(ValueError, match="power-based link model"):
+        Radio(env, fleet, comm_range=150.0, access=Csma(cw=4, slot=20e-6),
+              cs_threshold_dbm=-90.0)
 
 
 def test_without_a_power_model_overlap_always_collides():
