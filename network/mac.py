@@ -12,7 +12,10 @@ fixed hop delay, keeps :class:`desim.network.channel.Channel`).
     ``[0, cw - 1]`` slots of ``slot`` s, waits ``k`` slots and senses the
     carrier: busy when a frame that started *before* that instant is still on
     the air from a sender within the link model's range of it (the median
-    range for ``log_distance``). Idle: it transmits at once. Busy: the window
+    range for ``log_distance``), or, with ``log_distance`` and a carrier-sense
+    threshold (``network.cs_threshold_dbm``), when the summed power of the
+    frames on the air reaches that threshold there (energy detection, each
+    frame over its link's shadowing). Idle: it transmits at once. Busy: the window
     doubles, up to ``cw_max`` slots (``cw_max = cw``, the default, keeps it
     fixed), and it draws again (with a window of one slot, which can only draw
     0, it waits one slot instead: at 0 it would sense the same busy instant
