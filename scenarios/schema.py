@@ -87,41 +87,43 @@ def _is_number(v: Any) -> bool:
 
 
 def _convert(f: Field, v: Any, length_unit: float, src: str, key: str) -> Any:
-    bad = ScenarioError(src, key, f.expectation(), v)
+    def bad() -> ScenarioError:  # made only when raised (a large file converts many values)
+        return ScenarioError(src, key, f.expectation(), v)
+
     k = f.kind
     if k in LIST_ELEMENTS:
         if not isinstance(v, list):
-            raise bad
+            raise bad()
         elem = LIST_ELEMENTS[k]
         if f.length and len(v) not in f.length:
-            raise bad
+            raise bad()
         sub = Field(elem, positive=f.positive, nonnegative=f.nonnegative, maximum=f.maximum)
         try:
             return [_convert(sub, x, length_unit, src, key) for x in v]
         except ScenarioError:
-            raise bad from None
+            raise bad() from None
     if k == "str":
         if not isinstance(v, str) or (f.choices and v not in f.choices):
-            raise bad
+            raise bad()
         return v
     if k == "bool":
         if not isinstance(v, bool):
-            raise bad
+            raise bad()
         return v
     if k == "int":
         if not isinstance(v, int) or isinstance(v, bool):
-            raise bad
+            raise bad()
         if abs(v) > INT_LIMIT:
             raise ScenarioError(src, key, f"{f.expectation()} of magnitude at most 2**63 - 1",
                                 v)
     elif not _is_number(v) or not math.isfinite(v):
-        raise bad
+        raise bad()
     if f.positive and not v > 0:
-        raise bad
+        raise bad()
     if f.nonnegative and not v >= 0:
-        raise bad
+        raise bad()
     if f.maximum is not None and v > f.maximum:
-        raise bad
+        raise bad()
     if k in ("length", "speed"):
         out = float(v) * length_unit
     elif k in ("angle", "rate"):
@@ -131,7 +133,7 @@ def _convert(f: Field, v: Any, length_unit: float, src: str, key: str) -> Any:
     else:
         return v
     if not math.isfinite(out):  # finite as written, not once in SI (1e306 nmi)
-        raise bad
+        raise bad()
     limit = SI_LIMITS.get(k)
     if limit is not None and abs(out) > limit:
         scale = (length_unit if k in ("length", "speed") else DEG if k in ("angle", "rate")
