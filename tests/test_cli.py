@@ -81,6 +81,21 @@ def test_bad_file_from_a_real_process_has_no_traceback(tmp_path):
     assert 'bad.toml: avoidance.method = "rca9": expected one of "none", "rca2d"' in p.stderr
 
 
+def test_a_warning_is_one_line_from_the_command_line(tmp_path):
+    """A legal but degenerate setting warns as ``desim: warning: ...`` on one line, not
+    as Python's file, line and source, in a real process."""
+    text = (SCENARIOS / "flood-csma.toml").read_text()
+    bad = tmp_path / "deaf.toml"
+    bad.write_text(text.replace("capture_db = 10.0", "capture_db = 10.0\ncs_threshold_dbm = 0.0"))
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    p = subprocess.run([sys.executable, "-m", "desim", "validate", str(bad)],
+                       capture_output=True, text=True, env=env, cwd=tmp_path, check=False)
+    assert p.returncode == 0
+    err = p.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("desim: warning: ") and "deaf.toml" in err[0]
+    assert "never sensed busy" in err[0] and "UserWarning" not in p.stderr
+
+
 def test_usage_error_exits_2():
     with pytest.raises(SystemExit) as ei:
         main(["frobnicate"])

@@ -370,6 +370,14 @@ COMMANDS = {"compile": _cmd_compile, "run": _cmd_run, "validate": _cmd_validate,
             "worker": _cmd_worker}
 
 
+def _show_warning(message: Warning | str, category: type[Warning], filename: str,
+                  lineno: int, file: Any = None, line: str | None = None) -> None:
+    """A warning as the command line shows it: one line, ``desim: warning: ...``."""
+    from desim.errors import one_line
+
+    print(f"desim: warning: {one_line(str(message))}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``desim`` console script; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -377,6 +385,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         # everything after `worker` is `dask worker`'s, options first or not
         return _cmd_worker(argparse.Namespace(dask_args=argv[1:]))
     args = _parser().parse_args(argv)
+    import warnings
+
+    with warnings.catch_warnings():  # (restores the caller's display on return)
+        warnings.showwarning = _show_warning
+        return _run_command(args)
+
+
+def _run_command(args: argparse.Namespace) -> int:
     from desim.errors import InputError, one_line
 
     try:
