@@ -2,10 +2,16 @@
 
 Two UAVs are linked while their distance is at most ``comm_range`` (a unit-disk
 graph). One predicate, :func:`within` (``d2 <= comm_range**2`` on the squared
-distance summed over the coordinates in order), decides every link in the
-package -- the compiled loops of the dense cases write out the same comparison
--- so the radio, the dynamic graph and the invariance prediction agree at the
-boundary (tested against brute force, boundary included).
+distance), decides every link in the package -- the compiled loops of the
+dense cases write out the same comparison -- so the radio, the dynamic graph
+and the invariance prediction agree at the boundary (tested against brute
+force, boundary included).
+
+Not yet one sum: the array paths take ``d2`` from ``np.einsum("ij,ij->i")``,
+which adds the squares as ``(x^2 + z^2) + y^2`` on the machines measured, and
+the compiled loops add them in coordinate order. For planar fleets (the z term
+exactly 0) the two are the same bits; in 3-D they can differ in the last bit,
+so exactly at the boundary two paths could disagree about one link.
 """
 
 from __future__ import annotations
