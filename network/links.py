@@ -8,7 +8,7 @@ and the invariance prediction agree at the boundary (tested against brute
 force, boundary included).
 
 Not yet one sum: the array paths take ``d2`` from ``np.einsum("ij,ij->i")``,
-which adds the squares as ``(x^2 + z^2) + y^2`` on the machines measured, and
+which adds the squares as ``(x^2 + z^2) + y^2`` on the development machine, and
 the compiled loops add them in coordinate order. For planar fleets (the z term
 exactly 0) the two are the same bits; in 3-D they can differ in the last bit,
 so exactly at the boundary two paths could disagree about one link.
