@@ -336,6 +336,21 @@ class Fleet:
             return self.pos.copy() if h == 0.0 else self.pos + self.vel * h
         return self.pos[slots] if h == 0.0 else self.pos[slots] + self.vel[slots] * h
 
+    def offsets_at(self, t: float, slot: int, slots: np.ndarray) -> np.ndarray:
+        """Positions of ``slots`` relative to ``slot`` at ``t``, from one lookup.
+
+        The same values as ``positions_at(t, slots) - positions_at(t, slot)``.
+
+        Returns
+        -------
+        ndarray, shape (len(slots), 3), m
+        """
+        at = np.empty(len(slots) + 1, dtype=np.int64)  # ``slot`` first, then ``slots``
+        at[0] = slot
+        at[1:] = slots
+        p = self.positions_at(t, at)
+        return p[1:] - p[0]
+
     @property
     def r_min(self) -> np.ndarray:
         """Minimum turn radius per slot, m (``speed / turn_rate_max``)."""

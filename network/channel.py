@@ -224,16 +224,11 @@ class Channel:
         if not self.limited:
             return np.ones(len(b), dtype=bool)
         f = self.fleet
-        if isinstance(a, int) and isinstance(until, float):  # one sender: one lookup each
-            at = np.empty(len(b) + 1, dtype=np.int64)
-            at[0] = a
-            at[1:] = b
-            p, v = f.positions_at(t, at), f.vel[at]
-            return stays_in_range(p[1:] - p[0], v[1:] - v[0], self.comm_range,
-                                  max(until - t, 0.0))
-        dp = f.positions_at(t, b) - f.positions_at(t, a)
+        dp = (f.offsets_at(t, a, b) if isinstance(a, int)  # one sender: one lookup
+              else f.positions_at(t, b) - f.positions_at(t, a))
         dv = f.vel[b] - f.vel[a]
-        duration = np.maximum(np.asarray(until, dtype=np.float64) - t, 0.0)
+        duration = (max(until - t, 0.0) if isinstance(until, float)  # one for all
+                    else np.maximum(np.asarray(until, dtype=np.float64) - t, 0.0))
         return stays_in_range(dp, dv, self.comm_range, duration)
 
     # -- transmission ------------------------------------------------------

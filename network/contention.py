@@ -238,10 +238,8 @@ class ContentionChannel(Channel):
         now = self._now_ns()
         air = [g for g in self._on_air if g.start < now < g.end and g.slot != slot]
         if air:
-            if self.limited:  # the sender's position first, then those on the air
-                at = np.array([slot, *(g.slot for g in air)], dtype=np.int64)
-                p = self.fleet.positions_at(self.env.now, at)
-                d = p[1:] - p[0]
+            if self.limited:
+                d = self.fleet.offsets_at(self.env.now, slot, [g.slot for g in air])
                 d2 = np.einsum("ij,ij->i", d, d)
                 if self._cs_mw is None:
                     busy = bool(within(d2, self.comm_range).any())
@@ -363,12 +361,9 @@ class ContentionChannel(Channel):
         if bool(f.alive[s]) and int(f.ids[s]) == fr.uid:  # rule 1
             present = f.alive[nbrs].tolist()
             failed = f.failed[nbrs].tolist()
-            if not self.limited:
+            if link is None or not self.limited:  # the query kept those within range
                 linked = [True] * n
-            elif link is None:  # rule 2
-                r2 = self.comm_range * self.comm_range  # as links.within
-                linked = [x <= r2 for x in d2.tolist()]
-            else:
+            else:  # rule 2
                 linked = link.decodable(d2, keys).tolist()
             status = [(_FAILED if fl else _OK if lk else _OUT) if p else _OUT
                       for p, fl, lk in zip(present, failed, linked, strict=True)]

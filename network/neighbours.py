@@ -226,11 +226,7 @@ class NeighbourIndex:
         if row < 0:
             return self._nbr[:0], np.empty(0)
         cand = self._nbr[self._indptr[row]:self._indptr[row + 1]]
-        at = np.empty(len(cand) + 1, dtype=np.int64)  # the slot first, then its candidates
-        at[0] = slot
-        at[1:] = cand
-        p = self.fleet.positions_at(t, at)
-        d = p[1:] - p[0]
+        d = self.fleet.offsets_at(t, slot, cand)
         d2 = np.einsum("ij,ij->i", d, d)
         keep = within(d2, self.comm_range)
         return cand[keep], d2[keep]

@@ -140,6 +140,9 @@ class LogDistance:
                 f"no link at any distance: P_tx - PL(d0) - N0 - threshold = {self.margin_db:g} dB")
         self.range = self.distance_at(self.margin_db)
         self.reach = self.distance_at(self.margin_db + SHADOW_CLIP * self.shadowing_db)
+        #: The strongest power a copy can arrive with (at ``d0``, shadowing at its clip), dBm.
+        self.strongest_dbm = (self.tx_power_dbm - self.ref_loss_db
+                              + SHADOW_CLIP * self.shadowing_db)
         self._salt = np.uint64(0)
         if self.shadowing_db > 0:
             from desim.network.faults import as_generator

@@ -17,7 +17,7 @@ import numpy as np
 
 from desim.errors import ScenarioError
 from desim.network.mac import MACS, Aloha, Csma
-from desim.network.pathloss import LINK_MODELS, SHADOW_CLIP, LogDistance
+from desim.network.pathloss import LINK_MODELS, LogDistance
 from desim.scenarios.schema import Checked, Field
 
 #: Keys of ``network.link = "log_distance"`` and their defaults (file units).
@@ -125,16 +125,13 @@ def validate(c: Checked, src: str) -> None:
         raise ScenarioError(src, "network.cs_threshold_dbm", 'no carrier-sense threshold with '
                             'network.link = "unit_disk" (no power model: the carrier is sensed '
                             'within comm_range)', cs)
-    if cs is not None and np.isfinite(cs):
-        model = make_link(c.si["network"], None)
-        strongest = model.tx_power_dbm - model.ref_loss_db + SHADOW_CLIP * model.shadowing_db
+    if cs is not None:  # (a finite number: the field's check)
+        strongest = make_link(c.si["network"], None).strongest_dbm
         if cs > strongest:
             warnings.warn(f"{src}: network.cs_threshold_dbm = {cs:g}: above the strongest "
                           f"power a frame arrives with ({strongest:g} dBm at ref_distance, "
                           f"shadowing at its clip): the carrier is never sensed busy",
                           stacklevel=2)
-    elif cs is not None:
-        raise ScenarioError(src, "network.cs_threshold_dbm", "a finite power, dBm", cs)
     relay = net["relay"]
     for k, scheme in (("relay_p", "probabilistic"), ("relay_counter", "counter")):
         if net[k] is not None and relay != scheme:
