@@ -258,8 +258,10 @@ def _column_values(v: Any, n: int) -> Iterable[Any]:
 
 
 def _block_tuples(n: int, columns: tuple[Any, ...]) -> Iterable[tuple[Any, ...]]:
-    """The rows of a block as tuples, what ``extend`` takes."""
-    return zip(*(_column_values(v, n) for v in columns), strict=True)
+    """The rows of a block as tuples, what ``extend`` takes (:func:`_column_values` of
+    each column, written out: a block of a few rows is the frequent case)."""
+    return zip(*[v.tolist() if isinstance(v, np.ndarray) else v if isinstance(v, list)
+                 else itertools.repeat(v, n) for v in columns], strict=True)
 
 
 def one_or_each(values: list[Any], at: list[int] | None = None) -> Any:

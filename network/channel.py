@@ -30,8 +30,9 @@ import simpy
 from desim.network.faults import Faults
 from desim.network.links import link_key, stays_in_range, within
 from desim.network.neighbours import NeighbourIndex
+from desim.network.offsets import stays
 from desim.network.timing import exact_delay
-from desim.trace import encode, one_or_each
+from desim.trace import BLOCK_ROWS, encode, one_or_each
 
 MODES = ("limited", "global")
 
@@ -224,11 +225,16 @@ class Channel:
         if not self.limited:
             return np.ones(len(b), dtype=bool)
         f = self.fleet
+        one = isinstance(until, float)  # one look-ahead for all
+        duration = (max(until - t, 0.0) if one
+                    else np.maximum(np.asarray(until, dtype=np.float64) - t, 0.0))
+        if one and isinstance(a, int):  # one sender: one compiled call, the same values
+            up = stays(f, t, a, b, duration, self.comm_range)
+            if up is not None:
+                return up
         dp = (f.offsets_at(t, a, b) if isinstance(a, int)  # one sender: one lookup
               else f.positions_at(t, b) - f.positions_at(t, a))
         dv = f.vel[b] - f.vel[a]
-        duration = (max(until - t, 0.0) if isinstance(until, float)  # one for all
-                    else np.maximum(np.asarray(until, dtype=np.float64) - t, 0.0))
         return stays_in_range(dp, dv, self.comm_range, duration)
 
     # -- transmission ------------------------------------------------------
@@ -264,7 +270,7 @@ class Channel:
         uids = f.ids[at].tolist()
         if not uids:
             return [], uids
-        if not f.failed[at].any():  # every transmitter sends: one block of rows
+        if len(uids) >= BLOCK_ROWS and not f.failed[at].any():  # all sent: one block of rows
             origin = [int(c.origin) for c in copies]
             self.n_origin_sent += sum(u == o for u, o in zip(uids, origin, strict=True))
             if tr is not None:
@@ -272,7 +278,7 @@ class Channel:
                          origin, one_or_each([c.mtype for c in copies]),
                          [int(c.hops_left) for c in copies], "{}")
             return list(range(len(uids))), uids
-        failed = f.failed[at].tolist()
+        failed = f.failed[at].tolist()  # a few, or some failed: a row each
         keep = []
         rows: list[tuple[Any, ...]] = []  # trace rows, appended in one go
         add = rows.append

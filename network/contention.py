@@ -51,6 +51,7 @@ same seed gives a byte-identical trace. Frame times are whole nanoseconds.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from collections.abc import Sequence
@@ -63,6 +64,7 @@ from desim.network.channel import _REASON_JSON, Channel, Reception
 from desim.network.faults import Faults, SeedLike, as_generator
 from desim.network.links import link_key, within
 from desim.network.mac import Aloha, Csma, frame_bytes
+from desim.network.offsets import hits, meets, sq_dists
 from desim.network.pathloss import dbm_to_mw, mw_to_db
 from desim.network.timing import call_at
 from desim.trace import encode
@@ -75,6 +77,12 @@ _HALF_JSON = encode({"reason": "transmitting"})
 
 def _ns(t: float) -> int:
     return round(t * _NS)
+
+
+@functools.cache
+def _overlaps_json(n: int) -> str:
+    """A unit-disk collision row's data: ``encode({"overlaps": n})``, made once per ``n``."""
+    return encode({"overlaps": n})
 
 
 class Frame:
@@ -167,8 +175,9 @@ class ContentionChannel(Channel):
         at = np.asarray(slots, dtype=np.int64)
         keep, uids = self._log_sends(at, copies, t)
         self.n_sent += len(keep)
+        at_slots = at.tolist()
         for k in keep:
-            slot = int(at[k])
+            slot = at_slots[k]
             q = self._queues.get(slot)
             if q is not None and q[0].uid != uids[k]:  # the slot's earlier UAV has left
                 self._purge(slot, q[0].uid)
@@ -221,7 +230,7 @@ class ContentionChannel(Channel):
 
     def _backoff(self, slot: int, *, busy: bool) -> None:
         cw = self._cw[slot]
-        k = int(self.rng.integers(cw))
+        k = self.rng.integers(cw).item()
         if busy and cw == 1:  # 0 slots would sense the same busy instant again, for ever
             k = 1
         self.n_backoffs += 1
@@ -237,24 +246,33 @@ class ContentionChannel(Channel):
             return
         now = self._now_ns()
         air = [g for g in self._on_air if g.start < now < g.end and g.slot != slot]
-        if air:
-            if self.limited:
-                d = self.fleet.offsets_at(self.env.now, slot, [g.slot for g in air])
-                d2 = np.einsum("ij,ij->i", d, d)
-                if self._cs_mw is None:
-                    busy = bool(within(d2, self.comm_range).any())
-                else:  # the energy of every frame on the air, summed
-                    keys = link_key(np.full(len(air), fr.uid, dtype=np.int64),
-                                    np.array([g.uid for g in air], dtype=np.int64))
-                    busy = float(dbm_to_mw(self.link.rx_dbm(d2, keys)).sum()) >= self._cs_mw
-            else:
-                busy = True
-            if busy:
-                self.n_busy += 1
-                self._cw[slot] = self.access.widen(self._cw[slot])
-                self._backoff(slot, busy=True)
-                return
+        if air and (not self.limited or self._heard(fr, air)):
+            self.n_busy += 1
+            self._cw[slot] = self.access.widen(self._cw[slot])
+            self._backoff(slot, busy=True)
+            return
         self._start(fr)
+
+    def _heard(self, fr: Frame, air: list[Frame]) -> bool:
+        """Whether ``fr``'s sender senses the frames ``air`` (on the air now): one of
+        their senders within range, or with an energy threshold their summed power."""
+        t, slot = self.env.now, fr.slot
+        others = np.array([g.slot for g in air], dtype=np.int64)
+        if self._cs_mw is None:
+            hit = hits(self.fleet, t, np.array([slot]), others, self.comm_range)
+            if hit is not None:  # one compiled call, the array path's answer
+                return bool(hit[0])
+            d = self.fleet.offsets_at(t, slot, others)
+            return bool(within(np.einsum("ij,ij->i", d, d), self.comm_range).any())
+        d2 = sq_dists(self.fleet, t, np.array([slot]), others)
+        if d2 is None:  # the array path
+            d = self.fleet.offsets_at(t, slot, others)
+            d2 = np.einsum("ij,ij->i", d, d)
+        else:
+            d2 = d2[0]
+        keys = link_key(np.full(len(air), fr.uid, dtype=np.int64),
+                        np.array([g.uid for g in air], dtype=np.int64))
+        return float(dbm_to_mw(self.link.rx_dbm(d2, keys)).sum()) >= self._cs_mw
 
     def _sender_ok(self, slot: int) -> bool:
         """Whether the head frame's sender can still send; if not, drop its frames."""
@@ -316,7 +334,7 @@ class ContentionChannel(Channel):
         on_air = [g for g in self._on_air if g.end > now]
         for g in on_air:
             g.overlaps.append(fr)
-            fr.overlaps.append(g)
+        fr.overlaps = on_air.copy()
         on_air.append(fr)
         self._on_air = on_air
         self.n_frames += 1
@@ -327,7 +345,8 @@ class ContentionChannel(Channel):
                 lambda _ev: self._end(fr) if self._heads(fr) else None)
 
     def _end(self, fr: Frame) -> None:
-        self._on_air = [g for g in self._on_air if g is not fr]
+        if fr in self._on_air:  # a frame that started at this instant may have let it go
+            self._on_air.remove(fr)
         q = self._queues[fr.slot]
         q.popleft()
         self._receive(fr)
@@ -341,8 +360,10 @@ class ContentionChannel(Channel):
     def _receive(self, fr: Frame) -> None:
         """Decide every copy of frame ``fr`` at its end (module notes, rules 1-5).
 
-        A frame has a few receivers, so the rules run over Python lists; only
-        the geometry (the neighbour query, the interference) is array code.
+        A frame has a few receivers, so the rules run over Python lists; the
+        geometry (the neighbour query, the half-duplex and overlap tests of the
+        unit disk, the interference) takes one compiled call each
+        (:mod:`desim.network.offsets`; array code in 3-D).
         """
         t = self.env.now
         f = self.fleet
@@ -372,17 +393,8 @@ class ContentionChannel(Channel):
             status = [_OUT] * n
         captured: list[int] = []
         sinr = None
-        if fr.overlaps and _OK in status:
-            sending = {g.slot for g in fr.overlaps}
-            nbr_slots = nbrs.tolist()
-            for i, code in enumerate(status):  # rule 3: itself on the air
-                if code == _OK and nbr_slots[i] in sending:
-                    status[i] = _HALF
-            rest = [i for i, code in enumerate(status) if code == _OK]
-            if rest:  # rule 4
-                collided, captured, sinr = self._interference(fr, nbrs, ids, d2, keys, rest)
-                for i in collided:
-                    status[i] = _COLLIDED
+        if fr.overlaps and _OK in status:  # rules 3 and 4
+            captured, sinr = self._overlapped(fr, nbrs, ids, d2, keys, status)
         if self.faults.loss > 0.0:  # rule 5
             idx = [i for i, code in enumerate(status) if code == _OK]
             for i, lost in zip(idx, self.faults.lost(len(idx)).tolist(), strict=True):
@@ -415,6 +427,33 @@ class ContentionChannel(Channel):
             self.on_receive(Reception(t, [fr.copy], [fr.uid], np.zeros(n_ok, dtype=np.int64),
                                       nbrs, ids, np.full(n_ok, s, dtype=np.int64)))
 
+    def _overlapped(self, fr: Frame, nbrs: np.ndarray, ids: np.ndarray,
+                    d2: np.ndarray | None, keys: np.ndarray | None, status: list[int],
+                    ) -> tuple[list[int], dict[int, float] | None]:
+        """Rules 3 and 4 for the receivers of ``fr`` still ``_OK`` in ``status``
+        (updated in place); the receivers whose copy captured, and the SINRs (dB)."""
+        rest = [i for i, code in enumerate(status) if code == _OK]
+        if self.limited and self.link is None:  # the unit disk: one compiled call
+            met = meets(self.fleet, self.env.now, nbrs if len(rest) == len(nbrs) else nbrs[rest],
+                        np.array([g.slot for g in fr.overlaps]), self.comm_range)
+            if met is not None:
+                for i, m in zip(rest, met.tolist(), strict=True):
+                    if m:
+                        status[i] = _HALF if m == 1 else _COLLIDED
+                return [], None
+        sending = {g.slot for g in fr.overlaps}
+        nbr_slots = nbrs.tolist()
+        for i in rest:  # rule 3: itself on the air
+            if nbr_slots[i] in sending:
+                status[i] = _HALF
+        rest = [i for i in rest if status[i] == _OK]
+        if not rest:
+            return [], None
+        collided, captured, sinr = self._interference(fr, nbrs, ids, d2, keys, rest)
+        for i in collided:  # rule 4
+            status[i] = _COLLIDED
+        return captured, sinr
+
     def _interference(self, fr: Frame, nbrs: np.ndarray, ids: np.ndarray,
                       d2: np.ndarray | None, keys: np.ndarray | None, rest: list[int],
                       ) -> tuple[list[int], list[int], dict[int, float] | None]:
@@ -423,13 +462,20 @@ class ContentionChannel(Channel):
         if not self.limited:  # everyone hears everyone
             return rest, [], None
         r = np.array(rest, dtype=np.int64)
-        g_slots = [g.slot for g in fr.overlaps]
-        at = np.concatenate((nbrs[r], g_slots))  # the receivers, then the other senders
-        pos = self.fleet.positions_at(self.env.now, at)
-        m = len(rest)
-        dg = pos[:m, None, :] - pos[None, m:, :]
-        dg2 = np.einsum("ijk,ijk->ij", dg, dg)
+        g_slots = np.array([g.slot for g in fr.overlaps], dtype=np.int64)
         link = self.link
+        t = self.env.now
+        if link is None:
+            hit = hits(self.fleet, t, nbrs[r], g_slots, self.comm_range)
+            if hit is not None:  # one compiled call, the array path's answer
+                return [i for i, h in zip(rest, hit.tolist(), strict=True) if h], [], None
+        dg2 = sq_dists(self.fleet, t, nbrs[r], g_slots)
+        if dg2 is None:  # the array path
+            at = np.concatenate((nbrs[r], g_slots))  # the receivers, then the other senders
+            pos = self.fleet.positions_at(t, at)
+            m = len(rest)
+            dg = pos[:m, None, :] - pos[None, m:, :]
+            dg2 = np.einsum("ijk,ijk->ij", dg, dg)
         if link is None:
             hit = within(dg2, self.comm_range).any(axis=1).tolist()
             return [i for i, h in zip(rest, hit, strict=True) if h], [], None
@@ -462,11 +508,11 @@ class ContentionChannel(Channel):
                 rows.append((t, "recv", uid, fr.uid, -1, msg, origin, mtype, hl, "{}"))
                 continue
             if code == _COLLIDED:
-                data: dict[str, Any] = {"overlaps": n_over}
-                if sinr is not None:
-                    data["sinr_db"] = sinr[i]
-                rows.append((t, "collision", uid, fr.uid, -1, msg, origin, mtype, hl,
-                             encode(data)))
+                if sinr is None:
+                    text = _overlaps_json(n_over)
+                else:
+                    text = encode({"overlaps": n_over, "sinr_db": sinr[i]})
+                rows.append((t, "collision", uid, fr.uid, -1, msg, origin, mtype, hl, text))
                 continue
             if code == _OUT and present[i] and d2 is not None:
                 text = encode({"reason": "out_of_range", "distance": math.sqrt(d2[i])})

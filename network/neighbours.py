@@ -27,6 +27,7 @@ import numpy as np
 
 from desim.jit import kernel, numba_loaded
 from desim.network.links import _DENSE_MAX, within
+from desim.network.offsets import abs_max, near
 
 #: Skin of the list as a fraction of ``comm_range``.
 SKIN = 0.25
@@ -148,7 +149,7 @@ class NeighbourIndex:
         moved = self._at_tick[1]
         h = abs(t - f.t_tick)
         if h:
-            moved += h * math.sqrt(f.vel.shape[1]) * float(np.abs(f.vel).max())
+            moved += h * math.sqrt(f.vel.shape[1]) * abs_max(f.vel)
         return moved * (1.0 + 1e-9) + 1e-6  # nan (a nan velocity) fails the test
 
     def _build(self, t: float) -> None:
@@ -226,6 +227,9 @@ class NeighbourIndex:
         if row < 0:
             return self._nbr[:0], np.empty(0)
         cand = self._nbr[self._indptr[row]:self._indptr[row + 1]]
+        found = near(self.fleet, t, slot, cand, self.comm_range)
+        if found is not None:  # one compiled call, the same values
+            return found
         d = self.fleet.offsets_at(t, slot, cand)
         d2 = np.einsum("ij,ij->i", d, d)
         keep = within(d2, self.comm_range)

@@ -31,6 +31,8 @@ WARM_UP: tuple[tuple[str, str], ...] = (
     ("ex-5.5.1.toml", "interception, moving targets, radio links and their changes"),
     ("fig-2.4.toml", "RCA-2D"),
     ("fig-3.15.toml", "3-D homing"),
+    ("flood-csma.toml", "a contended channel's frames with path loss"),
+    ("flood-csma-disk.toml", "a contended channel's frames over the unit disk"),
     ("perpendicular-flow.toml", "the 3-D kinematic model"),
     ("table-2.8-case1.toml", "RCA-3D-O"),
 )

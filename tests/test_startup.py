@@ -119,14 +119,15 @@ def _interpreted_kernels():
         world,  # noqa: F401  (the merge of the behaviours' commands)
     )
     from desim.agents.vehicles import kinematic2d  # noqa: F401  (defines its kernels)
-    from desim.network import dyngraph, links  # noqa: F401
+    from desim.network import dyngraph, links, offsets  # noqa: F401
 
     return {k.__name__: k for k in jit.kernels() if k.interpret_first}
 
 
 def test_the_interpreted_kernels_are_those_of_a_broadcast_study():
-    assert sorted(_interpreted_kernels()) == ["_dense_keys", "_dense_pairs", "_fleet_keys",
-                                              "_sorted_diff", "_step", "_take"]
+    assert sorted(_interpreted_kernels()) == [
+        "_dense_keys", "_dense_pairs", "_fleet_keys", "_hits", "_meets", "_near", "_sorted_diff",
+        "_sq_dists", "_stays", "_step", "_take"]  # those of offsets: tests/test_network_offsets.py
 
 
 @settings(max_examples=60, deadline=None)
