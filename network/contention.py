@@ -139,6 +139,7 @@ class ContentionChannel(Channel):
         if not (np.isfinite(bitrate) and bitrate > 0):
             raise ValueError(f"bitrate must be > 0 bit/s, got {bitrate}")
         self.access = access
+        self._csma = isinstance(access, Csma)
         if counter is not None and int(counter) < 2:
             raise ValueError(f"counter threshold must be >= 2 copies, got {counter}")
         self.counter = None if counter is None else int(counter)
@@ -147,6 +148,7 @@ class ContentionChannel(Channel):
         self._cs_mw = None if cs_threshold_dbm is None else float(dbm_to_mw(cs_threshold_dbm))
         self._pending: dict[tuple[int, int], Frame] = {}  # (slot, msg) -> relay not on air
         self._nbytes: dict[int, int] = {}  # msg -> frame size, bytes
+        self._airtime_ns: dict[int, int] = {}  # frame size -> airtime, ns
         #: Relay frames the counter-based scheme cancelled.
         self.n_suppressed = 0
         self.bitrate = float(bitrate)
@@ -219,7 +221,7 @@ class ContentionChannel(Channel):
             return
         acc = self.access
         fr = self._queues[slot][0]
-        if isinstance(acc, Csma):
+        if self._csma:
             self._cw[slot] = acc.cw
             self._backoff(slot, busy=False)
         elif acc.slotted:
@@ -251,7 +253,7 @@ class ContentionChannel(Channel):
             self._cw[slot] = self.access.widen(self._cw[slot])
             self._backoff(slot, busy=True)
             return
-        self._start(fr)
+        self._start(fr, checked=True)
 
     def _heard(self, fr: Frame, air: list[Frame]) -> bool:
         """Whether ``fr``'s sender senses the frames ``air`` (on the air now): one of
@@ -311,9 +313,11 @@ class ContentionChannel(Channel):
         if q and q[0].uid == uav:
             self._purge(slot, uav)
 
-    def _start(self, fr: Frame) -> None:
+    def _start(self, fr: Frame, *, checked: bool = False) -> None:
+        """Put ``fr`` on the air now (``checked``: its sender was found able to send
+        at this instant already)."""
         slot = fr.slot
-        if not self._sender_ok(slot):
+        if not checked and not self._sender_ok(slot):
             return
         if self._pending and self._pending.pop((slot, int(fr.copy.msg)), None) is fr \
                 and fr.heard >= self.counter:
@@ -330,7 +334,11 @@ class ContentionChannel(Channel):
             return
         now = self._now_ns()
         fr.start = now
-        fr.end = now + max(1, round(8 * fr.nbytes / self.bitrate * _NS))
+        airtime = self._airtime_ns.get(fr.nbytes)
+        if airtime is None:
+            airtime = self._airtime_ns[fr.nbytes] = max(1, round(8 * fr.nbytes / self.bitrate
+                                                                 * _NS))
+        fr.end = now + airtime
         on_air = [g for g in self._on_air if g.end > now]
         for g in on_air:
             g.overlaps.append(fr)

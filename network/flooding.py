@@ -303,9 +303,9 @@ class Flooding:
                 code[accepted[chosen[~drawn]]] = _SUPPRESSED
         suppressed = (set(np.flatnonzero(code == _SUPPRESSED).tolist())
                       if self.rng is not None else None)
-        relays, relay_copies, arrivals, handed = self._accept(rec, t, floods, copies, hl_tx,
-                                                               accepted, handled_tx, uids,
-                                                               suppressed)
+        relays, relay_copies, arrivals, handed = self._accept(
+            rec, t, floods, copies, hl_tx, accepted.tolist(), tx[accepted].tolist(), handled_tx,
+            uids, suppressed)
         drops = self.drops
         present = np.bincount(code, minlength=_N_CODES)
         firsts = sorted((int(np.argmax(code == c)), c) for c in _DROP_CODES if present[c])
@@ -357,8 +357,8 @@ class Flooding:
             for i in suppressed:
                 codes[i] = _SUPPRESSED
         relays, relay_copies, arrivals, handed = self._accept(
-            rec, t, [flood], [copy], [hl], np.array(accepted, dtype=np.int64), [handled],
-            uids, suppressed)
+            rec, t, [flood], [copy], [hl], accepted, [0] * len(accepted), [handled], uids,
+            suppressed)
         drops = self.drops
         for c in dict.fromkeys(codes):  # counters in the order their first copy met them
             if c != _RELAY:
@@ -385,10 +385,11 @@ class Flooding:
 
     def _accept(
         self, rec: Reception, t: float, floods: list[Flood], copies: list[Copy],
-        hl_tx: list[int], accepted: np.ndarray, handled_tx: list[Any], uids: list[int],
-        suppressed: set[int] | None = None,
+        hl_tx: list[int], accepted: list[int], tx: list[int], handled_tx: list[Any],
+        uids: list[int], suppressed: set[int] | None = None,
     ) -> tuple[list[int], list[Copy], list[float], list[Delivery]]:
-        """Log and watch the accepted copies, in delivery order.
+        """Log and watch the accepted copies (indices of the batch, in delivery order;
+        ``tx``: the transmission of each).
 
         Returns the relays to send (slots, copies, arrival times, s) and the
         deliveries to hand over. Copies (indices of the batch) in ``suppressed``
@@ -406,7 +407,7 @@ class Flooding:
         handed: list[Delivery] = []
         due: dict[tuple[int, int], float] = {}  # (msg, hop) -> arrival time of a relay
         slots = rec.slots
-        for i, k in zip(accepted.tolist(), rec.tx[accepted].tolist(), strict=True):
+        for i, k in zip(accepted, tx, strict=True):
             uid = uids[i]
             copy, flood = copies[k], floods[k]
             sender, hl = int(copy.sender), hl_tx[k]
