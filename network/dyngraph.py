@@ -7,6 +7,9 @@ tick's positions, found with :func:`desim.network.links.fleet_link_keys` -- and
 appends only the differences to the previous tick: one record ``(t, link,
 up)`` per link that came up or went down, and one ``(t, uav, up)`` per UAV
 that joined or left. Memory grows with the number of changes, not of ticks.
+A fleet too large for the dense table whose positions and ids are those of
+the last tick, bit for bit (a hovering or static fleet), keeps its links
+without a new KD-tree: they are a function of those alone.
 The current link set (sets of link keys and of node ids, rebuilt on the ticks
 that change them, which are few) answers :meth:`DynamicGraph.linked`, on
 which the invariance monitor checks each flood's relay tree
@@ -29,7 +32,7 @@ import numpy as np
 
 from desim.jit import kernel
 from desim.network.channel import MODES
-from desim.network.links import fleet_link_keys, link_key, split_key
+from desim.network.links import _DENSE_MAX, fleet_link_keys, link_key, split_key
 
 if TYPE_CHECKING:  # pragma: no cover
     import networkx as nx
@@ -155,6 +158,9 @@ class DynamicGraph:
         self.t_last = -np.inf
         self._ids = np.empty(0, dtype=np.int64)
         self._keys = np.empty(0, dtype=np.int64)
+        #: The positions and range ``_keys`` were computed from (a fleet beyond the
+        #: dense table's size).
+        self._placed: tuple[np.ndarray, float] | None = None
         self._nodes: tuple[Any, np.ndarray, np.ndarray] | None = None
         # the links and the nodes now, as Python sets for membership tests
         self._link_set: set[int] = set()
@@ -206,7 +212,8 @@ class DynamicGraph:
         live, ids = self._radio_nodes()
         old_ids = self._ids
         empty = np.empty(0, dtype=np.int64)
-        if ids is old_ids or _same(ids, old_ids):  # the common tick: nobody joined or left
+        same_nodes = ids is old_ids or _same(ids, old_ids)
+        if same_nodes:  # the common tick: nobody joined or left
             joined = left = empty
         else:
             joined = np.setdiff1d(ids, old_ids, assume_unique=True)
@@ -217,7 +224,17 @@ class DynamicGraph:
             self._node_set = set(ids.tolist())
         if self.limited:
             f = self.fleet
-            keys = fleet_link_keys(f.pos, f.vel, t - f.t_tick, live, ids, self.comm_range)
+            h = t - f.t_tick
+            placed = None
+            if len(live) > _DENSE_MAX:  # a KD-tree's worth: not again if nobody moved
+                placed = f.pos[live] + f.vel[live] * h  # the positions fleet_link_keys uses
+            last = self._placed
+            if (placed is not None and same_nodes and last is not None
+                    and last[1] == self.comm_range and np.array_equal(placed, last[0])):
+                keys = self._keys  # the same positions, ids and range: the same links
+            else:
+                keys = fleet_link_keys(f.pos, f.vel, h, live, ids, self.comm_range)
+            self._placed = None if placed is None else (placed, self.comm_range)
             if _same(keys, self._keys):  # no link changed (most ticks)
                 up = down = empty
             else:

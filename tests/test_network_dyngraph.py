@@ -222,3 +222,33 @@ def test_copy_in_flight_over_a_breaking_link_is_lost():
     data = json.loads(df.data.iloc[1])
     assert data["reason"] == "out_of_range"
     assert data["distance"] == pytest.approx(1.05)
+
+
+def test_a_static_fleet_keeps_its_links_without_a_new_search():
+    """Beyond the dense size, a tick whose positions and ids are the last one's, bit
+    for bit, reuses its links; a UAV that moves, or one that leaves, searches again."""
+    from unittest import mock
+
+    from desim.network import dyngraph
+
+    fleet, _rng = walk_fleet(120, 600.0, 0.0, seed=4)
+    g = DynamicGraph(fleet, comm_range=90.0)
+    calls = mock.Mock(side_effect=dyngraph.fleet_link_keys)
+    with mock.patch.object(dyngraph, "fleet_link_keys", calls):
+        for t in range(4):
+            fleet.t_tick = float(t)
+            g.update(float(t))
+            assert edge_set(g.now) == brute_edges(fleet, 90.0, float(t))
+        assert calls.call_count == 1
+        moved = fleet.live()[7]
+        fleet.pos[moved, 0] += 1e-9  # the least move counts
+        g.update(4.0)
+        assert calls.call_count == 2
+        fleet.pos[moved, 0] += 200.0
+        fleet.t_tick = 5.0
+        g.update(5.0)
+        assert edge_set(g.now) == brute_edges(fleet, 90.0, 5.0)
+        fleet.remove(fleet.live()[3])
+        g.update(6.0)
+        assert calls.call_count == 4
+        assert edge_set(g.now) == brute_edges(fleet, 90.0, 6.0)
