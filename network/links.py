@@ -43,13 +43,72 @@ def within(d2: np.ndarray | float, comm_range: float) -> np.ndarray | bool:
 #: Up to this many nodes the pairs come from a dense table (at most 2016 pairs).
 _DENSE_MAX = 64
 
+#: Beyond this many cell widths from the origin, a coordinate's rounding (half an
+#: ulp of it, 7e-12 cells here) could approach the cells' slack of 1e-9 of their
+#: side: :func:`cell_pairs` leaves such a fleet to the KD-tree.
+_CELLS_MAX = 1e5
+
+#: The cells a cell's pairs are sought in, as (dx, dy): itself and half of its
+#: neighbours, so that each pair of neighbouring cells is visited once.
+_HALF_SHELL = ((0, 0), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
+def cell_pairs(pos: np.ndarray, r: float) -> np.ndarray | None:
+    """Candidate pairs ``(i, j)``, ``i < j``, of rows of ``pos``: all within ``r``.
+
+    The rows are binned in square cells of the horizontal plane a little wider
+    than ``r``; two rows within ``r`` (in 3-D too, whatever the order of the
+    sum) lie in the same or neighbouring cells, so the pairs of each cell with
+    itself and four of its eight neighbours hold them all. Array code (a sort
+    and binary searches): no KD-tree, whose import alone costs about 0.3 s.
+    The candidates are not filtered.
+
+    Returns
+    -------
+    ndarray of int64, shape (k, 2), or None
+        In no particular order. ``None`` when a coordinate is not finite or lies
+        more than ``_CELLS_MAX`` cells from the origin (then use a KD-tree).
+    """
+    n = len(pos)
+    side = r * (1 + _SLACK) + _SLACK
+    xy = pos[:, :2] / side
+    if not (np.isfinite(xy).all() and side > 0.0):
+        return None
+    if float(np.abs(xy).max()) > _CELLS_MAX:
+        return None
+    cell = np.floor(xy).astype(np.int64)
+    cell -= cell.min(axis=0)
+    width = int(cell[:, 1].max()) + 3  # room for a neighbour's row either side
+    key = cell[:, 0] * width + cell[:, 1] + 1
+    order = np.argsort(key, kind="stable")
+    skey = key[order]
+    at = np.arange(n)
+    first, second = [], []
+    for dx, dy in _HALF_SHELL:
+        target = skey + (dx * width + dy)
+        start = at + 1 if dx == dy == 0 else np.searchsorted(skey, target, "left")
+        counts = np.maximum(np.searchsorted(skey, target, "right") - start, 0)
+        total = int(counts.sum())
+        if not total:
+            continue
+        a = np.repeat(at, counts)
+        b = np.arange(total) - np.repeat(np.cumsum(counts) - counts - start, counts)
+        first.append(order[a])
+        second.append(order[b])
+    if not first:
+        return np.empty((0, 2), dtype=np.int64)
+    i, j = np.concatenate(first), np.concatenate(second)
+    return np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)
+
 
 def unit_disk_pairs(pos: np.ndarray, comm_range: float) -> np.ndarray:
     """All pairs ``(i, j)``, ``i < j``, of rows of ``pos`` within ``comm_range``.
 
-    Uses :meth:`scipy.spatial.cKDTree.query_pairs`, then the exact predicate
-    :func:`within`; fleets of at most ``_DENSE_MAX`` nodes use a dense table of
-    all pairs instead, which is faster at that size and gives the same pairs.
+    Takes the candidates of :func:`cell_pairs` (or, for coordinates it cannot
+    bin, of :meth:`scipy.spatial.cKDTree.query_pairs`), then the exact
+    predicate :func:`within`; fleets of at most ``_DENSE_MAX`` nodes use a
+    dense table of all pairs instead, which is faster at that size. All three
+    give the same pairs.
 
     Parameters
     ----------
@@ -72,10 +131,13 @@ def unit_disk_pairs(pos: np.ndarray, comm_range: float) -> np.ndarray:
         return np.empty((0, 2), dtype=np.int64)
     if n <= _DENSE_MAX:  # a small fleet: one pass over all pairs beats building a tree
         return _dense_pairs(np.ascontiguousarray(pos), float(comm_range))
-    from scipy.spatial import cKDTree  # a large fleet only: the import takes 0.3 s
+    pairs = cell_pairs(pos, comm_range)
+    if pairs is None:  # coordinates a grid of cells cannot hold
+        from scipy.spatial import cKDTree
 
-    pairs = cKDTree(pos).query_pairs(comm_range * (1 + _SLACK) + _SLACK, output_type="ndarray")
-    pairs = np.sort(pairs.astype(np.int64, copy=False), axis=1)
+        pairs = cKDTree(pos).query_pairs(comm_range * (1 + _SLACK) + _SLACK,
+                                         output_type="ndarray")
+        pairs = np.sort(pairs.astype(np.int64, copy=False), axis=1)
     d = pos[pairs[:, 0]] - pos[pairs[:, 1]]
     pairs = pairs[within(np.einsum("ij,ij->i", d, d), comm_range)]
     if len(pairs):
@@ -219,6 +281,7 @@ def split_key(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 __all__ = [
+    "cell_pairs",
     "fleet_link_keys",
     "link_key",
     "split_key",

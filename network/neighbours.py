@@ -1,8 +1,8 @@
 """Neighbour lists for the unit-disk radio, kept valid between fleet ticks.
 
 A Verlet list (as in molecular dynamics): the pairs within ``comm_range +
-skin`` of the positions at a reference time (from a KD-tree, or from a dense
-table of all pairs for a small fleet), stored as CSR arrays. It stays a
+skin`` of the positions at a reference time (from a grid of cells, or from a
+dense table of all pairs for a small fleet), stored as CSR arrays. It stays a
 superset of the true links while no UAV has moved more than ``skin / 2``
 from its reference position (two UAVs within range now
 were within ``comm_range + skin`` then), so a query takes the candidates
@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from desim.jit import kernel, numba_loaded
-from desim.network.links import _DENSE_MAX, within
+from desim.network.links import _DENSE_MAX, cell_pairs, within
 from desim.network.offsets import abs_max, near
 
 #: Skin of the list as a fraction of ``comm_range``.
@@ -47,9 +47,10 @@ def _gather(indptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarra
 def _pairs_within(ref: np.ndarray, r: float) -> np.ndarray:
     """Candidate pairs ``(i, j)``, ``i < j``, of rows of ``ref`` within ``r`` (any order).
 
-    A dense table of all pairs for up to ``_DENSE_MAX`` rows (no KD-tree to
-    import or build), :meth:`scipy.spatial.cKDTree.query_pairs` beyond. Both
-    hold every pair within ``r``; ``r`` carries a slack over the range the
+    A dense table of all pairs for up to ``_DENSE_MAX`` rows, a grid of cells
+    beyond (:func:`~desim.network.links.cell_pairs`; no KD-tree to import or
+    build), :meth:`scipy.spatial.cKDTree.query_pairs` for coordinates the grid
+    cannot hold. All hold every pair within ``r``; ``r`` carries a slack over the range the
     list must cover, so a pair at the very boundary, where the two may
     disagree, is never one the exact predicate of a query accepts.
     """
@@ -59,7 +60,11 @@ def _pairs_within(ref: np.ndarray, r: float) -> np.ndarray:
         d = ref[i] - ref[j]
         keep = np.einsum("ij,ij->i", d, d) <= r * r
         return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)
-    from scipy.spatial import cKDTree
+    pairs = cell_pairs(ref, r)
+    if pairs is not None:
+        d = ref[pairs[:, 0]] - ref[pairs[:, 1]]
+        return pairs[np.einsum("ij,ij->i", d, d) <= r * r]
+    from scipy.spatial import cKDTree  # coordinates a grid of cells cannot hold
 
     return cKDTree(ref).query_pairs(r, output_type="ndarray").astype(np.int64)
 

@@ -132,3 +132,69 @@ def test_dense_and_tree_unit_disk_pairs_agree():
     finally:
         links._DENSE_MAX = old
     np.testing.assert_array_equal(dense, tree)
+
+
+def _all_pairs_within(pos, r):
+    """Every pair's squared distance as the array paths sum it, then the predicate."""
+    i, j = np.triu_indices(len(pos), k=1)
+    d = pos[i] - pos[j]
+    keep = within(np.einsum("ij,ij->i", d, d), r)
+    return np.stack([i[keep], j[keep]], axis=1)
+
+
+def _by_tree(pos, r):
+    from unittest import mock
+
+    from desim.network import links
+
+    with mock.patch.object(links, "cell_pairs", return_value=None):
+        return links.unit_disk_pairs(pos, r)
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(65, 260),
+       layout=st.sampled_from(["uniform", "clustered", "lattice", "3-d", "far"]),
+       r=st.floats(1.0, 300.0))
+def test_the_grid_of_cells_gives_the_pairs_of_every_pair(seed, n, layout, r):
+    """Beyond the dense size the pairs come from a grid of cells: the same pairs, in
+    the same order, as the predicate over all pairs and as the KD-tree, boundary
+    included (a lattice of spacing r puts its neighbours exactly at r)."""
+    from desim.network.links import cell_pairs
+
+    rng = np.random.default_rng(seed)
+    if layout == "lattice":
+        k = np.arange(n)
+        pos = np.stack([r * (k % 13), r * (k // 13), np.zeros(n)], axis=1)
+    elif layout == "clustered":
+        pos = rng.normal(0.0, r, (n, 3)) + rng.choice([0.0, 5 * r], (n, 1))
+        pos[:, 2] = 0.0
+        pos[: n // 4] = pos[0]  # coincident UAVs
+    else:
+        pos = rng.uniform(-2000.0, 2000.0, (n, 3))
+        if layout != "3-d":
+            pos[:, 2] = 0.0
+        if layout == "far":  # far from the origin, within the grid's reach (1e5 cells)
+            pos[:, :2] += 5e4 * r
+    want = _all_pairs_within(pos, r)
+    got = unit_disk_pairs(pos, r)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(_by_tree(pos, r), want)
+    cand = cell_pairs(pos, r)
+    assert cand is not None and (cand[:, 0] < cand[:, 1]).all()
+    assert len(np.unique(cand, axis=0)) == len(cand)  # each pair once
+
+
+def test_coordinates_the_cells_cannot_hold_go_to_the_tree():
+    from desim.network.links import cell_pairs
+
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(0.0, 500.0, (80, 3))
+    far = pos.copy()
+    far[0, 0] = 1e9  # 1e7 cells of 100 m from the origin
+    assert cell_pairs(far, 100.0) is None
+    np.testing.assert_array_equal(unit_disk_pairs(far, 100.0), _all_pairs_within(far, 100.0))
+    bad = pos.copy()
+    bad[5, 1] = np.nan
+    assert cell_pairs(bad, 100.0) is None
+    with pytest.raises(ValueError, match="finite"):  # the KD-tree's own refusal, as before
+        unit_disk_pairs(bad, 100.0)
