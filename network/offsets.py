@@ -36,30 +36,28 @@ from desim.jit import kernel, numba_loaded
 
 
 @kernel(interpret_first=True)
+def _at(pos, vel, h, s):  # pragma: no cover - compiled
+    """Slot ``s``'s position ``h`` s after the tick, as ``Fleet.positions_at``."""
+    if h == 0.0:
+        return pos[s, 0], pos[s, 1], pos[s, 2]
+    return pos[s, 0] + vel[s, 0] * h, pos[s, 1] + vel[s, 1] * h, pos[s, 2] + vel[s, 2] * h
+
+
+@kernel(interpret_first=True)
 def _sq_dists(pos, vel, h, a, b):  # pragma: no cover - compiled
     """``|p[b[j]] - p[a[i]]|^2`` for every ``i, j`` at ``h`` s after the tick, and
     whether every offset was level (when not, the table is incomplete)."""
     d2 = np.empty((a.size, b.size))
+    q = np.empty((b.size, 3))
+    for j in range(b.size):
+        q[j, 0], q[j, 1], q[j, 2] = _at(pos, vel, h, b[j])
     for i in range(a.size):
-        s = a[i]
-        if h == 0.0:
-            px, py, pz = pos[s, 0], pos[s, 1], pos[s, 2]
-        else:
-            px = pos[s, 0] + vel[s, 0] * h
-            py = pos[s, 1] + vel[s, 1] * h
-            pz = pos[s, 2] + vel[s, 2] * h
+        px, py, pz = _at(pos, vel, h, a[i])
         for j in range(b.size):
-            r = b[j]
-            if h == 0.0:
-                qx, qy, qz = pos[r, 0], pos[r, 1], pos[r, 2]
-            else:
-                qx = pos[r, 0] + vel[r, 0] * h
-                qy = pos[r, 1] + vel[r, 1] * h
-                qz = pos[r, 2] + vel[r, 2] * h
-            if qz - pz != 0.0:
+            if q[j, 2] - pz != 0.0:
                 return False, d2
-            dx = qx - px
-            dy = qy - py
+            dx = q[j, 0] - px
+            dy = q[j, 1] - py
             d2[i, j] = dx * dx + dy * dy
     return True, d2
 
@@ -67,31 +65,15 @@ def _sq_dists(pos, vel, h, a, b):  # pragma: no cover - compiled
 @kernel(interpret_first=True)
 def _hits(pos, vel, h, a, b, r):  # pragma: no cover - compiled
     """Whether each ``a[i]`` is within ``r`` of any ``b[j]`` at ``h`` s after the
-    tick (:func:`~desim.network.links.within`), and whether every offset it
-    looked at was level (it stops at a row's first hit)."""
+    tick (:func:`~desim.network.links.within`), and whether every offset was level."""
     hit = np.zeros(a.size, dtype=np.bool_)
+    level, d2 = _sq_dists(pos, vel, h, a, b)
+    if not level:
+        return False, hit
     r2 = r * r
     for i in range(a.size):
-        s = a[i]
-        if h == 0.0:
-            px, py, pz = pos[s, 0], pos[s, 1], pos[s, 2]
-        else:
-            px = pos[s, 0] + vel[s, 0] * h
-            py = pos[s, 1] + vel[s, 1] * h
-            pz = pos[s, 2] + vel[s, 2] * h
         for j in range(b.size):
-            q = b[j]
-            if h == 0.0:
-                qx, qy, qz = pos[q, 0], pos[q, 1], pos[q, 2]
-            else:
-                qx = pos[q, 0] + vel[q, 0] * h
-                qy = pos[q, 1] + vel[q, 1] * h
-                qz = pos[q, 2] + vel[q, 2] * h
-            if qz - pz != 0.0:
-                return False, hit
-            dx = qx - px
-            dy = qy - py
-            if dx * dx + dy * dy <= r2:
+            if d2[i, j] <= r2:
                 hit[i] = True
                 break
     return True, hit
@@ -100,18 +82,17 @@ def _hits(pos, vel, h, a, b, r):  # pragma: no cover - compiled
 @kernel(interpret_first=True)
 def _meets(pos, vel, h, a, b, r):  # pragma: no cover - compiled
     """Per slot of ``a``: 1 when it is one of ``b``, else 2 when it is within ``r`` of
-    one of them at ``h`` s after the tick, else 0; and whether every offset it
-    looked at was level."""
+    one of them at ``h`` s after the tick, else 0; and whether every offset was
+    level."""
     out = np.zeros(a.size, dtype=np.int64)
+    level, hit = _hits(pos, vel, h, a, b, r)
+    if not level:
+        return False, out
     for i in range(a.size):
         for j in range(b.size):
             if a[i] == b[j]:
                 out[i] = 1
                 break
-    level, hit = _hits(pos, vel, h, a, b, r)
-    if not level:
-        return False, out
-    for i in range(a.size):
         if out[i] == 0 and hit[i]:
             out[i] = 2
     return True, out
@@ -121,58 +102,33 @@ def _meets(pos, vel, h, a, b, r):  # pragma: no cover - compiled
 def _near(pos, vel, h, slot, cand, r):  # pragma: no cover - compiled
     """The slots of ``cand`` within ``r`` of ``slot`` (in order), their squared
     distances, and whether every offset was level."""
-    n = cand.size
-    keep = np.empty(n, dtype=np.int64)
-    d2 = np.empty(n)
+    one = np.empty(1, dtype=np.int64)
+    one[0] = slot
+    level, d2 = _sq_dists(pos, vel, h, one, cand)
+    keep = np.empty(cand.size, dtype=np.int64)
+    kept = np.empty(cand.size)
+    if not level:
+        return False, keep[:0], kept[:0]
     r2 = r * r
-    if h == 0.0:
-        px, py, pz = pos[slot, 0], pos[slot, 1], pos[slot, 2]
-    else:
-        px = pos[slot, 0] + vel[slot, 0] * h
-        py = pos[slot, 1] + vel[slot, 1] * h
-        pz = pos[slot, 2] + vel[slot, 2] * h
     m = 0
-    for j in range(n):
-        q = cand[j]
-        if h == 0.0:
-            qx, qy, qz = pos[q, 0], pos[q, 1], pos[q, 2]
-        else:
-            qx = pos[q, 0] + vel[q, 0] * h
-            qy = pos[q, 1] + vel[q, 1] * h
-            qz = pos[q, 2] + vel[q, 2] * h
-        if qz - pz != 0.0:
-            return False, keep[:0], d2[:0]
-        dx = qx - px
-        dy = qy - py
-        e = dx * dx + dy * dy
-        if e <= r2:
-            keep[m] = q
-            d2[m] = e
+    for j in range(cand.size):
+        if d2[0, j] <= r2:
+            keep[m] = cand[j]
+            kept[m] = d2[0, j]
             m += 1
-    return True, keep[:m], d2[:m]
+    return True, keep[:m], kept[:m]
 
 
 @kernel(interpret_first=True)
 def _stays(pos, vel, h, slot, b, duration, r):  # pragma: no cover - compiled
     """:func:`desim.network.links.stays_in_range` of the links ``slot``--``b[j]``
     over ``duration`` s, and whether every offset (now and at the end) was level."""
-    n = b.size
-    out = np.empty(n, dtype=np.bool_)
+    out = np.empty(b.size, dtype=np.bool_)
     r2 = r * r
-    if h == 0.0:
-        px, py, pz = pos[slot, 0], pos[slot, 1], pos[slot, 2]
-    else:
-        px = pos[slot, 0] + vel[slot, 0] * h
-        py = pos[slot, 1] + vel[slot, 1] * h
-        pz = pos[slot, 2] + vel[slot, 2] * h
-    for j in range(n):
+    px, py, pz = _at(pos, vel, h, slot)
+    for j in range(b.size):
         q = b[j]
-        if h == 0.0:
-            qx, qy, qz = pos[q, 0], pos[q, 1], pos[q, 2]
-        else:
-            qx = pos[q, 0] + vel[q, 0] * h
-            qy = pos[q, 1] + vel[q, 1] * h
-            qz = pos[q, 2] + vel[q, 2] * h
+        qx, qy, qz = _at(pos, vel, h, q)
         dx, dy, dz = qx - px, qy - py, qz - pz
         ex = dx + (vel[q, 0] - vel[slot, 0]) * duration
         ey = dy + (vel[q, 1] - vel[slot, 1]) * duration

@@ -126,8 +126,8 @@ def _interpreted_kernels():
 
 def test_the_interpreted_kernels_are_those_of_a_broadcast_study():
     assert sorted(_interpreted_kernels()) == [
-        "_dense_keys", "_dense_pairs", "_fleet_keys", "_hits", "_meets", "_near", "_sorted_diff",
-        "_sq_dists", "_stays", "_step", "_take"]  # those of offsets: tests/test_network_offsets.py
+        "_at", "_dense_keys", "_dense_pairs", "_fleet_keys", "_hits", "_meets", "_near",
+        "_sorted_diff", "_sq_dists", "_stays", "_step", "_take"]  # those of offsets: tests/test_network_offsets.py
 
 
 @settings(max_examples=60, deadline=None)
