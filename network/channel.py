@@ -28,7 +28,7 @@ import numpy as np
 import simpy
 
 from desim.network.faults import Faults
-from desim.network.links import link_key, stays_in_range, within
+from desim.network.links import link_key, sq_norms, stays_in_range, within
 from desim.network.neighbours import NeighbourIndex
 from desim.network.offsets import stays
 from desim.network.timing import exact_delay
@@ -195,7 +195,7 @@ class Channel:
         if not self.limited:
             return np.ones(len(slots), dtype=bool)
         d = self.fleet.positions_at(t, slots) - self.fleet.positions_at(t, slot)
-        return within(np.einsum("ij,ij->i", d, d), self.comm_range)
+        return within(sq_norms(d), self.comm_range)
 
     def stays_in_range(
         self, a: np.ndarray | int, b: np.ndarray, t: float, until: np.ndarray | float
@@ -229,9 +229,7 @@ class Channel:
         duration = (max(until - t, 0.0) if one
                     else np.maximum(np.asarray(until, dtype=np.float64) - t, 0.0))
         if one and isinstance(a, int):  # one sender: one compiled call, the same values
-            up = stays(f, t, a, b, duration, self.comm_range)
-            if up is not None:
-                return up
+            return stays(f, t, a, b, duration, self.comm_range)
         dp = (f.offsets_at(t, a, b) if isinstance(a, int)  # one sender: one lookup
               else f.positions_at(t, b) - f.positions_at(t, a))
         dv = f.vel[b] - f.vel[a]
@@ -369,7 +367,7 @@ class Channel:
         d2 = None
         if self.limited:
             d = f.positions_at(t, slots) - f.positions_at(t, sender_slots)
-            d2 = np.einsum("ij,ij->i", d, d)
+            d2 = sq_norms(d)
             if self.link is None:
                 cand &= within(d2, self.comm_range)
             else:

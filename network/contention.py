@@ -62,7 +62,7 @@ import simpy
 
 from desim.network.channel import _REASON_JSON, Channel, Reception
 from desim.network.faults import Faults, SeedLike, as_generator
-from desim.network.links import link_key, within
+from desim.network.links import link_key
 from desim.network.mac import Aloha, Csma, frame_bytes
 from desim.network.offsets import hits, meets, sq_dists
 from desim.network.pathloss import dbm_to_mw, mw_to_db
@@ -260,18 +260,9 @@ class ContentionChannel(Channel):
         their senders within range, or with an energy threshold their summed power."""
         t, slot = self.env.now, fr.slot
         others = np.array([g.slot for g in air], dtype=np.int64)
-        if self._cs_mw is None:
-            hit = hits(self.fleet, t, np.array([slot]), others, self.comm_range)
-            if hit is not None:  # one compiled call, the array path's answer
-                return bool(hit[0])
-            d = self.fleet.offsets_at(t, slot, others)
-            return bool(within(np.einsum("ij,ij->i", d, d), self.comm_range).any())
-        d2 = sq_dists(self.fleet, t, np.array([slot]), others)
-        if d2 is None:  # the array path
-            d = self.fleet.offsets_at(t, slot, others)
-            d2 = np.einsum("ij,ij->i", d, d)
-        else:
-            d2 = d2[0]
+        if self._cs_mw is None:  # one compiled call each
+            return bool(hits(self.fleet, t, np.array([slot]), others, self.comm_range)[0])
+        d2 = sq_dists(self.fleet, t, np.array([slot]), others)[0]
         keys = link_key(np.full(len(air), fr.uid, dtype=np.int64),
                         np.array([g.uid for g in air], dtype=np.int64))
         return float(dbm_to_mw(self.link.rx_dbm(d2, keys)).sum()) >= self._cs_mw
@@ -444,11 +435,10 @@ class ContentionChannel(Channel):
         if self.limited and self.link is None:  # the unit disk: one compiled call
             met = meets(self.fleet, self.env.now, nbrs if len(rest) == len(nbrs) else nbrs[rest],
                         np.array([g.slot for g in fr.overlaps]), self.comm_range)
-            if met is not None:
-                for i, m in zip(rest, met.tolist(), strict=True):
-                    if m:
-                        status[i] = _HALF if m == 1 else _COLLIDED
-                return [], None
+            for i, m in zip(rest, met.tolist(), strict=True):
+                if m:
+                    status[i] = _HALF if m == 1 else _COLLIDED
+            return [], None
         sending = {g.slot for g in fr.overlaps}
         nbr_slots = nbrs.tolist()
         for i in rest:  # rule 3: itself on the air
@@ -469,25 +459,11 @@ class ContentionChannel(Channel):
         and those whose copy captured (module notes, rule 4), and their SINRs (dB)."""
         if not self.limited:  # everyone hears everyone
             return rest, [], None
+        link = self.link
+        assert link is not None and keys is not None and d2 is not None  # the unit disk: meets
         r = np.array(rest, dtype=np.int64)
         g_slots = np.array([g.slot for g in fr.overlaps], dtype=np.int64)
-        link = self.link
-        t = self.env.now
-        if link is None:
-            hit = hits(self.fleet, t, nbrs[r], g_slots, self.comm_range)
-            if hit is not None:  # one compiled call, the array path's answer
-                return [i for i, h in zip(rest, hit.tolist(), strict=True) if h], [], None
-        dg2 = sq_dists(self.fleet, t, nbrs[r], g_slots)
-        if dg2 is None:  # the array path
-            at = np.concatenate((nbrs[r], g_slots))  # the receivers, then the other senders
-            pos = self.fleet.positions_at(t, at)
-            m = len(rest)
-            dg = pos[:m, None, :] - pos[None, m:, :]
-            dg2 = np.einsum("ijk,ijk->ij", dg, dg)
-        if link is None:
-            hit = within(dg2, self.comm_range).any(axis=1).tolist()
-            return [i for i, h in zip(rest, hit, strict=True) if h], [], None
-        assert keys is not None and d2 is not None  # a link model: both computed
+        dg2 = sq_dists(self.fleet, self.env.now, nbrs[r], g_slots)  # receivers x senders
         g_ids = np.array([g.uid for g in fr.overlaps], dtype=np.int64)
         p_g = link.rx_dbm(dg2, link_key(ids[r][:, None], g_ids[None, :]))
         audible = (p_g - link.noise_dbm >= link.snr_threshold_db).any(axis=1)

@@ -7,11 +7,11 @@ dense cases write out the same comparison -- so the radio, the dynamic graph
 and the invariance prediction agree at the boundary (tested against brute
 force, boundary included).
 
-Not yet one sum: the array paths take ``d2`` from ``np.einsum("ij,ij->i")``,
-which adds the squares as ``(x^2 + z^2) + y^2`` on the development machine, and
-the compiled loops add them in coordinate order. For planar fleets (the z term
-exactly 0) the two are the same bits; in 3-D they can differ in the last bit,
-so exactly at the boundary two paths could disagree about one link.
+One sum, too: every squared distance of the package is :func:`sq_norms`, the
+squares added in coordinate order, ``(x^2 + y^2) + z^2``, as the compiled loops
+add them. (``np.einsum("ij,ij->i")``, used before, adds ``(x^2 + z^2) + y^2`` on
+the development machines, so in 3-D exactly at the boundary two paths could
+disagree about one link.)
 """
 
 from __future__ import annotations
@@ -22,6 +22,21 @@ from desim.jit import kernel
 
 #: Relative slack of KD-tree range queries; candidates are then checked exactly.
 _SLACK = 1e-9
+
+
+def sq_norms(d: np.ndarray) -> np.ndarray:
+    """Squared lengths of the vectors along the last axis, m^2: the squares added in
+    coordinate order, ``(x^2 + y^2) + z^2`` (the one sum of the package).
+
+    Examples
+    --------
+    >>> sq_norms(np.array([[3.0, 4.0, 12.0], [1.0, 0.0, 0.0]])).tolist()
+    [169.0, 1.0]
+    """
+    out = d[..., 0] * d[..., 0]
+    for c in range(1, d.shape[-1]):
+        out += d[..., c] * d[..., c]
+    return out
 
 
 def within(d2: np.ndarray | float, comm_range: float) -> np.ndarray | bool:
@@ -139,7 +154,7 @@ def unit_disk_pairs(pos: np.ndarray, comm_range: float) -> np.ndarray:
                                          output_type="ndarray")
         pairs = np.sort(pairs.astype(np.int64, copy=False), axis=1)
     d = pos[pairs[:, 0]] - pos[pairs[:, 1]]
-    pairs = pairs[within(np.einsum("ij,ij->i", d, d), comm_range)]
+    pairs = pairs[within(sq_norms(d), comm_range)]
     if len(pairs):
         pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
     return pairs
@@ -256,9 +271,7 @@ def stays_in_range(
     else:
         duration = np.maximum(np.asarray(duration, dtype=np.float64), 0.0)
         end = dp + np.asarray(dv, dtype=np.float64) * duration[..., None]
-    return within(np.sum(dp * dp, axis=-1), comm_range) & within(
-        np.sum(end * end, axis=-1), comm_range
-    )
+    return within(sq_norms(dp), comm_range) & within(sq_norms(end), comm_range)
 
 
 def link_key(a: np.ndarray | int, b: np.ndarray | int) -> np.ndarray | int:
@@ -285,6 +298,7 @@ __all__ = [
     "fleet_link_keys",
     "link_key",
     "split_key",
+    "sq_norms",
     "stays_in_range",
     "unit_disk_keys",
     "unit_disk_pairs",

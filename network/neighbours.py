@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from desim.jit import kernel, numba_loaded
-from desim.network.links import _DENSE_MAX, cell_pairs, within
+from desim.network.links import _DENSE_MAX, cell_pairs, sq_norms, within
 from desim.network.offsets import abs_max, near
 
 #: Skin of the list as a fraction of ``comm_range``.
@@ -58,12 +58,12 @@ def _pairs_within(ref: np.ndarray, r: float) -> np.ndarray:
     if n <= _DENSE_MAX:
         i, j = np.triu_indices(n, k=1)
         d = ref[i] - ref[j]
-        keep = np.einsum("ij,ij->i", d, d) <= r * r
+        keep = sq_norms(d) <= r * r
         return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)
     pairs = cell_pairs(ref, r)
     if pairs is not None:
         d = ref[pairs[:, 0]] - ref[pairs[:, 1]]
-        return pairs[np.einsum("ij,ij->i", d, d) <= r * r]
+        return pairs[sq_norms(d) <= r * r]
     from scipy.spatial import cKDTree  # coordinates a grid of cells cannot hold
 
     return cKDTree(ref).query_pairs(r, output_type="ndarray").astype(np.int64)
@@ -130,10 +130,7 @@ class NeighbourIndex:
             return bool(_moved_within(f.pos, f.vel, float(t - f.t_tick), self._live,
                                       self._ref, limit2))
         d = f.positions_at(t, self._live) - self._ref  # the same test as arrays
-        d2 = d[:, 0] * d[:, 0]  # summed in the kernel's order: the same bits
-        for c in range(1, d.shape[1]):
-            d2 += d[:, c] * d[:, c]
-        return float(d2.max()) <= limit2
+        return float(sq_norms(d).max()) <= limit2  # summed in the kernel's order
 
     def _moved_at_most(self, t: float) -> float:
         """An upper bound of how far a UAV is at ``t`` from its reference position, m.
@@ -150,7 +147,7 @@ class NeighbourIndex:
         key = (f.t_tick, f.changes, id(f.pos), id(self._ref))
         if self._at_tick is None or self._at_tick[0] != key:
             d = f.pos[self._live] - self._ref
-            self._at_tick = (key, math.sqrt(float(np.einsum("ij,ij->i", d, d).max())))
+            self._at_tick = (key, math.sqrt(float(sq_norms(d).max())))
         moved = self._at_tick[1]
         h = abs(t - f.t_tick)
         if h:
@@ -210,7 +207,7 @@ class NeighbourIndex:
         cand = self._nbr[at]
         f = self.fleet
         d = f.positions_at(t, cand) - f.positions_at(t, senders)[owner]
-        keep = within(np.einsum("ij,ij->i", d, d), self.comm_range)
+        keep = within(sq_norms(d), self.comm_range)
         nbrs, owner = cand[keep], owner[keep]
         bounds = np.searchsorted(owner, np.arange(len(senders) + 1))
         return nbrs, bounds
@@ -232,13 +229,7 @@ class NeighbourIndex:
         if row < 0:
             return self._nbr[:0], np.empty(0)
         cand = self._nbr[self._indptr[row]:self._indptr[row + 1]]
-        found = near(self.fleet, t, slot, cand, self.comm_range)
-        if found is not None:  # one compiled call, the same values
-            return found
-        d = self.fleet.offsets_at(t, slot, cand)
-        d2 = np.einsum("ij,ij->i", d, d)
-        keep = within(d2, self.comm_range)
-        return cand[keep], d2[keep]
+        return near(self.fleet, t, slot, cand, self.comm_range)  # one compiled call
 
 
 __all__ = ["SKIN", "NeighbourIndex"]
