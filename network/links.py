@@ -63,20 +63,26 @@ _DENSE_MAX = 64
 #: side: :func:`cell_pairs` leaves such a fleet to the KD-tree.
 _CELLS_MAX = 1e5
 
-#: The cells a cell's pairs are sought in, as (dx, dy): itself and half of its
-#: neighbours, so that each pair of neighbouring cells is visited once.
-_HALF_SHELL = ((0, 0), (0, 1), (1, -1), (1, 0), (1, 1))
+#: The cells a cell's pairs are sought in: itself and half of its neighbours (those
+#: after it in the order of the cell keys), so that each pair of neighbouring cells
+#: is visited once; on a plane (dx, dy), in space (dx, dy, dz).
+_HALF_SHELL = {
+    2: [(0, 0), (0, 1), (1, -1), (1, 0), (1, 1)],
+    3: [(dx, dy, dz) for dx in (0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)
+        if (dx, dy, dz) >= (0, 0, 0)],
+}
 
 
 def cell_pairs(pos: np.ndarray, r: float) -> np.ndarray | None:
     """Candidate pairs ``(i, j)``, ``i < j``, of rows of ``pos``: all within ``r``.
 
-    The rows are binned in square cells of the horizontal plane a little wider
-    than ``r``; two rows within ``r`` (in 3-D too, whatever the order of the
-    sum) lie in the same or neighbouring cells, so the pairs of each cell with
-    itself and four of its eight neighbours hold them all. Array code (a sort
-    and binary searches): no KD-tree, whose import alone costs about 0.3 s.
-    The candidates are not filtered.
+    The rows are binned in cells a little wider than ``r`` (squares of the
+    horizontal plane, or cubes when the rows spread over more than one cell's
+    height); two rows within ``r`` (whatever the order of the sum) lie in the
+    same or neighbouring cells, so the pairs of each cell with itself and half
+    of its neighbours hold them all. Array code (a sort and binary searches):
+    no KD-tree, whose import alone costs about 0.3 s. The candidates are not
+    filtered.
 
     Returns
     -------
@@ -86,22 +92,30 @@ def cell_pairs(pos: np.ndarray, r: float) -> np.ndarray | None:
     """
     n = len(pos)
     side = r * (1 + _SLACK) + _SLACK
-    xy = pos[:, :2] / side
-    if not (np.isfinite(xy).all() and side > 0.0):
+    scaled = pos / side
+    if not (np.isfinite(scaled).all() and side > 0.0):
         return None
-    if float(np.abs(xy).max()) > _CELLS_MAX:
+    if float(np.abs(scaled).max()) > _CELLS_MAX:
         return None
-    cell = np.floor(xy).astype(np.int64)
+    cell = np.floor(scaled).astype(np.int64)
     cell -= cell.min(axis=0)
-    width = int(cell[:, 1].max()) + 3  # room for a neighbour's row either side
-    key = cell[:, 0] * width + cell[:, 1] + 1
+    top = cell.max(axis=0)
+    dim = 3 if cell.shape[1] > 2 and top[2] > 0 else 2
+    # keys with a free row of cells either side in every dimension after the first
+    widths = [1] * dim
+    for c in range(dim - 2, -1, -1):
+        widths[c] = widths[c + 1] * (int(top[c + 1]) + 3)
+    key = cell[:, 0] * widths[0]
+    for c in range(1, dim):
+        key = key + (cell[:, c] + 1) * widths[c]
     order = np.argsort(key, kind="stable")
     skey = key[order]
     at = np.arange(n)
     first, second = [], []
-    for dx, dy in _HALF_SHELL:
-        target = skey + (dx * width + dy)
-        start = at + 1 if dx == dy == 0 else np.searchsorted(skey, target, "left")
+    for offset in _HALF_SHELL[dim]:
+        step = sum(o * w for o, w in zip(offset, widths, strict=True))
+        target = skey + step
+        start = at + 1 if step == 0 else np.searchsorted(skey, target, "left")
         counts = np.maximum(np.searchsorted(skey, target, "right") - start, 0)
         total = int(counts.sum())
         if not total:

@@ -153,7 +153,7 @@ def _by_tree(pos, r):
 
 @settings(max_examples=80, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(65, 260),
-       layout=st.sampled_from(["uniform", "clustered", "lattice", "3-d", "far"]),
+       layout=st.sampled_from(["uniform", "clustered", "lattice", "3-d", "far", "column"]),
        r=st.floats(1.0, 300.0))
 def test_the_grid_of_cells_gives_the_pairs_of_every_pair(seed, n, layout, r):
     """Beyond the dense size the pairs come from a grid of cells: the same pairs, in
@@ -165,6 +165,9 @@ def test_the_grid_of_cells_gives_the_pairs_of_every_pair(seed, n, layout, r):
     if layout == "lattice":
         k = np.arange(n)
         pos = np.stack([r * (k % 13), r * (k // 13), np.zeros(n)], axis=1)
+    elif layout == "column":  # stacked: one horizontal cell, many heights
+        pos = np.stack([rng.uniform(0.0, r / 2, n), rng.uniform(0.0, r / 2, n),
+                        np.sort(rng.uniform(0.0, 0.8 * r * n / 4, n))], axis=1)
     elif layout == "clustered":
         pos = rng.normal(0.0, r, (n, 3)) + rng.choice([0.0, 5 * r], (n, 1))
         pos[:, 2] = 0.0
@@ -198,3 +201,15 @@ def test_coordinates_the_cells_cannot_hold_go_to_the_tree():
     assert cell_pairs(bad, 100.0) is None
     with pytest.raises(ValueError, match="finite"):  # the KD-tree's own refusal, as before
         unit_disk_pairs(bad, 100.0)
+
+
+def test_a_tall_column_is_binned_in_space():
+    """UAVs stacked over one horizontal cell are binned in cubes: their candidates
+    are those of the neighbouring heights, not every pair."""
+    from desim.network.links import cell_pairs
+
+    n = 400
+    pos = np.stack([np.full(n, 5.0), np.full(n, 7.0), 60.0 * np.arange(n)], axis=1)
+    cand = cell_pairs(pos, 100.0)
+    assert len(cand) <= 3 * n  # not n (n - 1) / 2 = 79,800
+    np.testing.assert_array_equal(unit_disk_pairs(pos, 100.0), _all_pairs_within(pos, 100.0))
