@@ -16,11 +16,18 @@
    events per second of a fresh interpreter that imports SimPy and processes
    as many timeouts, also timed from start to exit.
 
+4. With ``--mac``: the cost of the contending channel, ``desim run`` of the grid
+   file under ``network.mac = "csma"`` against the ideal channel, whole
+   processes alternating (``--repeats`` rounds), wall and CPU medians and their
+   ratio (the target of at most 3 times, docs/RESULTS.md "Cost of the
+   contending MAC").
+
 Run from the repository root::
 
     PYTHONPATH=. python bench/flooding.py            # full size
     PYTHONPATH=. python bench/flooding.py --quick    # a smoke run
     PYTHONPATH=. python bench/flooding.py --grid     # whole processes on the grid file
+    PYTHONPATH=. python bench/flooding.py --mac      # CSMA against the ideal channel
 """
 
 from __future__ import annotations
@@ -282,12 +289,33 @@ def grid_main(repeats: int) -> None:
                   "by CPU time)")
 
 
+def mac_main(repeats: int) -> None:
+    """CSMA against the ideal channel on the grid file, whole processes (section 4)."""
+    py = sys.executable
+    times: dict[str, list[tuple[float, float]]] = {"ideal": [], "csma": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):
+            for mac in times:  # alternating, so a slow spell falls on both
+                cmd = [py, "-m", "desim", "run", str(GRID), "--set", f"network.mac={mac}",
+                       "--out", f"{tmp}/{mac}", "--quiet"]
+                times[mac].append(whole_process(cmd, 1))
+    med = {mac: (float(np.median([w for w, _ in ts])), float(np.median([c for _, c in ts])))
+           for mac, ts in times.items()}
+    for mac, ts in times.items():
+        print(f"{mac:5s}: wall " + ", ".join(f"{w:.2f}" for w, _ in ts)
+              + " s; CPU " + ", ".join(f"{c:.2f}" for _, c in ts) + " s")
+    print(f"CSMA / ideal, medians: {med['csma'][0] / med['ideal'][0]:.2f} (wall), "
+          f"{med['csma'][1] / med['ideal'][1]:.2f} (CPU); target: at most 3")
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, for a smoke run")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--grid", action="store_true",
                     help="whole processes on scenarios/files/flood-grid.toml")
+    ap.add_argument("--mac", action="store_true",
+                    help="CSMA against the ideal channel on the grid file, whole processes")
     ap.add_argument("--grid-child", choices=("traced", "untraced"), help=argparse.SUPPRESS)
     ap.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -296,6 +324,9 @@ def main(argv: list[str] | None = None) -> None:
         return
     if args.grid:
         grid_main(args.repeats)
+        return
+    if args.mac:
+        mac_main(args.repeats)
         return
     n_raw = 20_000 if args.quick else 1_000_000
     floods = 10 if args.quick else 200
