@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from desim.errors import ScenarioError
+from desim.network.links import unit_disk_pairs
 from desim.network.mac import MACS, Aloha, Csma
 from desim.network.pathloss import LINK_MODELS, LogDistance
 from desim.scenarios.schema import Checked, Field
@@ -159,14 +160,18 @@ def warn_unreachable(c: Checked, src: str, positions: np.ndarray, moving: bool) 
     """Refuse (static fleet) or warn (moving fleet) when no UAV can hear any other at t = 0.
 
     ``positions`` are the UAVs' start positions (m). The farthest distance a copy is
-    ever decoded at is the link model's reach; when every UAV's nearest neighbour is
-    beyond it, no copy is delivered at the start.
+    ever decoded at is the link model's reach; when no pair of UAVs is within it (by
+    the radio's own link test, :func:`~desim.network.links.unit_disk_pairs`), no
+    copy is delivered at the start. SciPy's KD-tree is loaded only then, to name the
+    nearest spacing.
     """
     net = c.si["network"]
     if c.given["network"]["link"] == "unit_disk" or len(positions) < 2:
         return
     reach = make_link(net, None).reach
-    from scipy.spatial import cKDTree
+    if len(unit_disk_pairs(positions, reach)):  # a pair linked by the radio's own test
+        return
+    from scipy.spatial import cKDTree  # only to name the nearest spacing
 
     nearest = float(cKDTree(positions).query(positions, k=2)[0][:, 1].min())
     if nearest <= reach:

@@ -57,6 +57,18 @@ def test_the_api_run_of_a_broadcast_imports_pandas_only_for_its_frames(tmp_path)
     assert _imported(code, ("pandas",), ROOT) == {"pandas": True}
 
 
+def test_a_small_mission_imports_no_scipy_optimiser_or_kd_tree(tmp_path):
+    """The 10 x 10 mission (PTCFA, ten targets) needs neither the MILP of OCFA nor a
+    KD-tree for its sightings; a path-loss flood's reach check needs no KD-tree."""
+    names = ("scipy.optimize", "scipy.spatial", "pandas", "networkx")
+    for name in ("search-prosecute-10x10.toml", "flood-csma.toml"):
+        path = ROOT / "scenarios" / "files" / name
+        out = str(tmp_path / name)
+        code = (f"from desim.cli import main\n"
+                f"assert main(['run', {str(path)!r}, '--quiet', '--out', {out!r}]) == 0")
+        assert not any(_imported(code, names, ROOT).values()), name
+
+
 def test_loading_a_scenario_imports_its_kind_only():
     code = f"import desim.scenarios\ndesim.scenarios.load({str(FLOOD)!r})"
     found = _imported(code, KIND_MODULES, ROOT)

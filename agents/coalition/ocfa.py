@@ -26,7 +26,6 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 
 import numpy as np
-from scipy.optimize import LinearConstraint, milp
 
 from desim.agents.coalition.ptcfa import two_stage
 from desim.agents.coalition.resources import Candidate, Coalition, Pool, covers
@@ -59,6 +58,8 @@ def min_size_coalition(p: Pool, members: np.ndarray) -> np.ndarray:
         # No single member is redundant, so no smaller subset covers either
         # (resources are non-negative): the coalition is the unique optimum.
         return members
+    from scipy.optimize import LinearConstraint, milp  # here: scipy.optimize takes 0.3 s
+
     need = p.required > 0.0
     A = p.resources[members][:, need].T
     K = members.size

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from desim.jit import kernel
 
@@ -18,6 +17,8 @@ def sightings(uav_xy: np.ndarray, ranges: np.ndarray, target_xy: np.ndarray
     if uav_xy.shape[0] * target_xy.shape[0] <= _DENSE_PAIRS:
         return dense_sightings(np.ascontiguousarray(uav_xy), np.ascontiguousarray(ranges),
                                np.ascontiguousarray(target_xy))
+    from scipy.spatial import cKDTree  # here: a small mission needs no SciPy
+
     # candidates of the largest range from one tree-to-tree query, then the exact test
     reach = float(ranges.max()) * (1.0 + 1e-9) + 1e-9
     cand = cKDTree(uav_xy).sparse_distance_matrix(cKDTree(target_xy), reach,
