@@ -64,7 +64,7 @@ from desim.network.channel import _REASON_JSON, Channel, Reception
 from desim.network.faults import Faults, SeedLike, as_generator
 from desim.network.links import link_key
 from desim.network.mac import Aloha, Csma, frame_bytes
-from desim.network.offsets import hits, meets, sq_dists
+from desim.network.offsets import hits, receivers, sq_dists
 from desim.network.pathloss import dbm_to_mw, mw_to_db
 from desim.network.timing import call_at
 from desim.trace import encode
@@ -360,14 +360,25 @@ class ContentionChannel(Channel):
         """Decide every copy of frame ``fr`` at its end (module notes, rules 1-5).
 
         A frame has a few receivers, so the rules run over Python lists; the
-        geometry (the neighbour query, the half-duplex and overlap tests of the
-        unit disk, the interference) takes one compiled call each
-        (:mod:`desim.network.offsets`; array code in 3-D).
+        geometry takes one compiled call (:mod:`desim.network.offsets`): with the
+        unit disk, the neighbour query with rules 1, 3 and 4 together
+        (``receivers``); with a path-loss model, the neighbour query, then the
+        interference.
         """
         t = self.env.now
         f = self.fleet
         s = fr.slot
         d2 = None
+        link = self.link
+        sending = bool(f.alive[s]) and int(f.ids[s]) == fr.uid
+        if self.limited and link is None and sending:  # the unit disk: rules 1, 3, 4 at once
+            over = np.array([g.slot for g in fr.overlaps], dtype=np.int64)
+            nbrs, d2, codes = receivers(f, t, s, self.index.candidates(s, t), self.comm_range,
+                                        over)
+            if not len(nbrs):
+                return
+            self._decide(fr, t, nbrs, f.ids[nbrs], codes.tolist(), d2, None)
+            return
         if self.limited:  # the neighbours and their squared distances at the frame's end
             nbrs, d2 = self.index.query_one(s, t)
         else:
@@ -376,9 +387,8 @@ class ContentionChannel(Channel):
         if n == 0:
             return
         ids = f.ids[nbrs]
-        link = self.link
         keys = None if link is None else link_key(ids, np.full(n, fr.uid, dtype=np.int64))
-        if bool(f.alive[s]) and int(f.ids[s]) == fr.uid:  # rule 1
+        if sending:  # rule 1
             present = f.alive[nbrs].tolist()
             failed = f.failed[nbrs].tolist()
             if link is None or not self.limited:  # the query kept those within range
@@ -394,6 +404,17 @@ class ContentionChannel(Channel):
         sinr = None
         if fr.overlaps and _OK in status:  # rules 3 and 4
             captured, sinr = self._overlapped(fr, nbrs, ids, d2, keys, status)
+        self._decide(fr, t, nbrs, ids, status, d2, sinr, captured, present)
+
+    def _decide(self, fr: Frame, t: float, nbrs: np.ndarray, ids: np.ndarray,
+                status: list[int], d2: np.ndarray | None, sinr: dict[int, float] | None,
+                captured: Sequence[int] = (), present: list[bool] | None = None) -> None:
+        """Rule 5 and the outcome of frame ``fr``'s copies (``status``: their codes by
+        rules 1-4; ``present``: whether each receiver flies, by default unless its
+        code says it does not): counters, rows, and the copies handed over."""
+        n = len(status)
+        if present is None:
+            present = [code != _OUT for code in status]
         if self.faults.loss > 0.0:  # rule 5
             idx = [i for i, code in enumerate(status) if code == _OK]
             for i, lost in zip(idx, self.faults.lost(len(idx)).tolist(), strict=True):
@@ -424,7 +445,7 @@ class ContentionChannel(Channel):
             if n_ok < n:
                 nbrs, ids = nbrs[ok], ids[ok]
             self.on_receive(Reception(t, [fr.copy], [fr.uid], np.zeros(n_ok, dtype=np.int64),
-                                      nbrs, ids, np.full(n_ok, s, dtype=np.int64)))
+                                      nbrs, ids, np.full(n_ok, fr.slot, dtype=np.int64)))
 
     def _overlapped(self, fr: Frame, nbrs: np.ndarray, ids: np.ndarray,
                     d2: np.ndarray | None, keys: np.ndarray | None, status: list[int],
@@ -432,13 +453,6 @@ class ContentionChannel(Channel):
         """Rules 3 and 4 for the receivers of ``fr`` still ``_OK`` in ``status``
         (updated in place); the receivers whose copy captured, and the SINRs (dB)."""
         rest = [i for i, code in enumerate(status) if code == _OK]
-        if self.limited and self.link is None:  # the unit disk: one compiled call
-            met = meets(self.fleet, self.env.now, nbrs if len(rest) == len(nbrs) else nbrs[rest],
-                        np.array([g.slot for g in fr.overlaps]), self.comm_range)
-            for i, m in zip(rest, met.tolist(), strict=True):
-                if m:
-                    status[i] = _HALF if m == 1 else _COLLIDED
-            return [], None
         sending = {g.slot for g in fr.overlaps}
         nbr_slots = nbrs.tolist()
         for i in rest:  # rule 3: itself on the air
@@ -460,7 +474,7 @@ class ContentionChannel(Channel):
         if not self.limited:  # everyone hears everyone
             return rest, [], None
         link = self.link
-        assert link is not None and keys is not None and d2 is not None  # the unit disk: meets
+        assert link is not None and keys is not None and d2 is not None  # unit disk: receivers
         r = np.array(rest, dtype=np.int64)
         g_slots = np.array([g.slot for g in fr.overlaps], dtype=np.int64)
         dg2 = sq_dists(self.fleet, self.env.now, nbrs[r], g_slots)  # receivers x senders

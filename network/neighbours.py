@@ -223,13 +223,20 @@ class NeighbourIndex:
             Their squared distances to ``slot`` at ``t``, as the link predicate
             saw them.
         """
+        cand = self.candidates(slot, t)
+        if not len(cand):
+            return cand, np.empty(0)
+        return near(self.fleet, t, slot, cand, self.comm_range)  # one compiled call
+
+    def candidates(self, slot: int, t: float) -> np.ndarray:
+        """The list's candidates of one slot at ``t`` (s): every UAV within range of
+        it then, and others (ascending; empty for a slot that is not flying)."""
         if not self._valid(t):
             self._build(t)
         row = int(self._row[slot]) if 0 <= slot < len(self._row) else -1
         if row < 0:
-            return self._nbr[:0], np.empty(0)
-        cand = self._nbr[self._indptr[row]:self._indptr[row + 1]]
-        return near(self.fleet, t, slot, cand, self.comm_range)  # one compiled call
+            return self._nbr[:0]
+        return self._nbr[self._indptr[row]:self._indptr[row + 1]]
 
 
 __all__ = ["SKIN", "NeighbourIndex"]

@@ -106,6 +106,29 @@ def _near(pos, vel, h, slot, cand, r):  # pragma: no cover - compiled
 
 
 @kernel(interpret_first=True)
+def _receivers(pos, vel, h, alive, failed, slot, cand, r, over):  # pragma: no cover - compiled
+    """A unit-disk frame's receivers: the slots of ``cand`` within ``r`` of ``slot``
+    (as :func:`_near`), their squared distances, and each one's code by the
+    reception rules 1, 3 and 4 against the senders ``over`` of the overlapping
+    frames: 2 not flying, 1 failed, 4 itself one of ``over``, 5 within ``r`` of
+    one of them, else 0 (the codes of :mod:`desim.network.contention`)."""
+    nbrs, d2 = _near(pos, vel, h, slot, cand, r)
+    met = _meets(pos, vel, h, nbrs, over, r)
+    code = np.zeros(nbrs.size, dtype=np.int64)
+    for i in range(nbrs.size):
+        q = nbrs[i]
+        if not alive[q]:
+            code[i] = 2
+        elif failed[q]:
+            code[i] = 1
+        elif met[i] == 1:
+            code[i] = 4
+        elif met[i] == 2:
+            code[i] = 5
+    return nbrs, d2, code
+
+
+@kernel(interpret_first=True)
 def _stays(pos, vel, h, slot, b, duration, r):  # pragma: no cover - compiled
     """:func:`desim.network.links.stays_in_range` of the links ``slot``--``b[j]``
     over ``duration`` s."""
@@ -151,18 +174,20 @@ def hits(fleet: Any, t: float, a: np.ndarray, b: np.ndarray, comm_range: float,
     return _hits(fleet.pos, fleet.vel, float(t - fleet.t_tick), a, b, comm_range)
 
 
-def meets(fleet: Any, t: float, a: np.ndarray, b: np.ndarray, comm_range: float,
-          ) -> np.ndarray:
-    """Per slot of ``a``: 1 when it is one of ``b``, 2 when it is not but is linked at
-    ``t`` (s) to one of them (:func:`~desim.network.links.within`), else 0."""
-    return _meets(fleet.pos, fleet.vel, float(t - fleet.t_tick), a, b, comm_range)
-
-
 def near(fleet: Any, t: float, slot: int, cand: np.ndarray, comm_range: float,
          ) -> tuple[np.ndarray, np.ndarray]:
     """The slots of ``cand`` linked to ``slot`` at ``t`` (s) by
     :func:`~desim.network.links.within`, in order, and their squared distances, m^2."""
     return _near(fleet.pos, fleet.vel, float(t - fleet.t_tick), slot, cand, comm_range)
+
+
+def receivers(fleet: Any, t: float, slot: int, cand: np.ndarray, comm_range: float,
+              over: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A unit-disk frame's receivers at ``t`` (s) among ``cand``, their squared
+    distances (m^2) and their codes against the overlapping senders ``over``, in
+    one call (:func:`_receivers`)."""
+    return _receivers(fleet.pos, fleet.vel, float(t - fleet.t_tick), fleet.alive,
+                      fleet.failed, slot, cand, comm_range, over)
 
 
 def stays(fleet: Any, t: float, slot: int, b: np.ndarray, duration: float,
@@ -180,4 +205,4 @@ def abs_max(a: np.ndarray) -> float:
     return float(np.abs(a).max())
 
 
-__all__ = ["abs_max", "hits", "meets", "near", "sq_dists", "stays"]
+__all__ = ["abs_max", "hits", "near", "receivers", "sq_dists", "stays"]

@@ -79,6 +79,22 @@ def test_the_kernels_are_the_array_code(seed, n, three_d, h):
     keep, d2 = _both("_near", f.pos, f.vel, hh, s, cand, r)
     np.testing.assert_array_equal(keep, cand[within(full, r)])
     np.testing.assert_array_equal(d2, full[within(full, r)])
+    # a unit-disk frame's receivers: the neighbours, with rules 1, 3 and 4 by slot
+    alive, failed = rng.random(n) < 0.8, rng.random(n) < 0.2
+    over = b[rng.random(len(b)) < 0.3]
+    got, got_d2, code = _both("_receivers", f.pos, f.vel, hh, alive, failed, s, cand, r, over)
+    np.testing.assert_array_equal(got, keep)
+    np.testing.assert_array_equal(got_d2, d2)
+    near_over = np.zeros(len(keep), dtype=bool)
+    if len(over):
+        d_over = _positions(f, t, over)[None, :, :] - _positions(f, t, keep)[:, None, :]
+        near_over = within(sq_norms(d_over), r).any(axis=1)
+    want_code = np.select([~alive[keep], failed[keep], np.isin(keep, over), near_over],
+                          [2, 1, 4, 5], 0)
+    np.testing.assert_array_equal(code, want_code)
+    if len(keep):
+        f.alive, f.failed = alive, failed
+        np.testing.assert_array_equal(offsets.receivers(f, t, s, cand, r, over)[2], want_code)
     for duration in (0.0, float(rng.uniform(0.0, 20.0))):
         np.testing.assert_array_equal(
             _both("_stays", f.pos, f.vel, hh, s, cand, duration, r),

@@ -140,7 +140,7 @@ def test_the_interpreted_kernels_are_those_of_a_broadcast_study():
     # those of network/offsets.py are checked in tests/test_network_offsets.py
     assert sorted(_interpreted_kernels()) == [
         "_at", "_dense_keys", "_dense_pairs", "_fleet_keys", "_hits", "_meets", "_near",
-        "_sorted_diff", "_sq_dists", "_stays", "_step", "_take"]
+        "_receivers", "_sorted_diff", "_sq_dists", "_stays", "_step", "_take"]
 
 
 @settings(max_examples=60, deadline=None)
