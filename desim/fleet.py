@@ -18,6 +18,7 @@ import numpy as np
 
 from desim.jit import kernel
 from desim.sensing import pairs_within
+from desim.vectors import sq_norms
 
 #: Behaviour modes, stored in ``Fleet.mode`` (int8).
 MODE_IDLE = 0
@@ -265,7 +266,7 @@ class Fleet:
             gap[:, 2] = 0.0
         r = np.asarray(radius, dtype=float)
         r = r[slots] if r.ndim else r
-        return slots[np.einsum("ij,ij->i", gap, gap) <= r**2]
+        return slots[sq_norms(gap) <= r**2]
 
     def live_tree(self) -> tuple[np.ndarray, Any]:
         """Live slots and a :class:`scipy.spatial.cKDTree` of their positions at the tick.
@@ -363,9 +364,9 @@ def _level_within(pos, dest, slots, r, horizontal, out):  # pragma: no cover - c
     """The slots within ``r`` of their destination, into ``out``; their count.
 
     -1 (nothing decided) as soon as a gap has a vertical part and
-    ``horizontal`` is False: then the sum of three squares would have to be
-    taken in ``einsum``'s order, which is not fixed. A level gap's two squares
-    have one sum, so the test is the one of the array code.
+    ``horizontal`` is False: the array code then decides, with
+    :func:`desim.vectors.sq_norms`. A level gap's two squares have one sum, so
+    the test is the one of the array code.
     """
     r2 = r * r
     k = 0

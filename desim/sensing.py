@@ -18,6 +18,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from scipy.spatial import cKDTree
 
 from desim.jit import kernel
+from desim.vectors import sq_norms
 
 
 @dataclass(frozen=True)
@@ -166,7 +167,7 @@ def directed_pairs(
     i = np.concatenate([a, b])
     j = np.concatenate([b, a])
     d = pos[i] - pos[j]
-    keep = np.einsum("ij,ij->i", d, d) <= ranges[i] ** 2
+    keep = sq_norms(d) <= ranges[i] ** 2  # in the tree's order (desim/vectors.py)
     i, j = i[keep], j[keep]
     order = np.lexsort((j, i))
     return i[order], j[order]

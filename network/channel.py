@@ -28,11 +28,12 @@ import numpy as np
 import simpy
 
 from desim.network.faults import Faults
-from desim.network.links import link_key, sq_norms, stays_in_range, within
+from desim.network.links import link_key, stays_in_range, within
 from desim.network.neighbours import NeighbourIndex
 from desim.network.offsets import stays
 from desim.network.timing import exact_delay
 from desim.trace import BLOCK_ROWS, encode, one_or_each
+from desim.vectors import sq_norms
 
 MODES = ("limited", "global")
 

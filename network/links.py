@@ -7,10 +7,11 @@ dense cases write out the same comparison -- so the radio, the dynamic graph
 and the invariance prediction agree at the boundary (tested against brute
 force, boundary included).
 
-One sum, too: every squared distance of the package is :func:`sq_norms`, the
-squares added in coordinate order, ``(x^2 + y^2) + z^2``, as the compiled loops
-add them. (``np.einsum("ij,ij->i")``, used before, adds ``(x^2 + z^2) + y^2`` on
-the development machines, so in 3-D exactly at the boundary two paths could
+One sum, too: every squared distance of the package is
+:func:`desim.vectors.sq_norms` (imported here), the squares added in coordinate
+order, ``(x^2 + y^2) + z^2``, as the compiled loops add them.
+(``np.einsum("ij,ij->i")``, used before, adds ``(x^2 + z^2) + y^2`` on the
+development machines, so in 3-D exactly at the boundary two paths could
 disagree about one link.)
 """
 
@@ -19,24 +20,10 @@ from __future__ import annotations
 import numpy as np
 
 from desim.jit import kernel
+from desim.vectors import sq_norms
 
 #: Relative slack of KD-tree range queries; candidates are then checked exactly.
 _SLACK = 1e-9
-
-
-def sq_norms(d: np.ndarray) -> np.ndarray:
-    """Squared lengths of the vectors along the last axis, m^2: the squares added in
-    coordinate order, ``(x^2 + y^2) + z^2`` (the one sum of the package).
-
-    Examples
-    --------
-    >>> sq_norms(np.array([[3.0, 4.0, 12.0], [1.0, 0.0, 0.0]])).tolist()
-    [169.0, 1.0]
-    """
-    out = d[..., 0] * d[..., 0]
-    for c in range(1, d.shape[-1]):
-        out += d[..., c] * d[..., c]
-    return out
 
 
 def within(d2: np.ndarray | float, comm_range: float) -> np.ndarray | bool:

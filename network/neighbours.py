@@ -26,8 +26,9 @@ from typing import Any
 import numpy as np
 
 from desim.jit import kernel, numba_loaded
-from desim.network.links import _DENSE_MAX, cell_pairs, sq_norms, within
+from desim.network.links import _DENSE_MAX, cell_pairs, within
 from desim.network.offsets import abs_max, near
+from desim.vectors import sq_norms
 
 #: Skin of the list as a fraction of ``comm_range``.
 SKIN = 0.25

@@ -10,7 +10,7 @@ kernels compute the same values in one call (about 2 us).
 **The same bits as the array code.** Positions are extrapolated as
 :meth:`desim.fleet.Fleet.positions_at` does (``pos`` at the tick, else
 ``pos + vel * h``), offsets are the same differences, their squares are added
-in coordinate order as :func:`desim.network.links.sq_norms` adds them, and the
+in coordinate order as :func:`desim.vectors.sq_norms` adds them, and the
 link test is :func:`desim.network.links.within`. Neither NumPy's products and
 sums nor the kernels' are fused (no fast-math). Tested with hypothesis against
 the array expressions, compiled and as Python.

@@ -387,7 +387,7 @@ def test_dense_sensing_is_the_sensing_by_the_tree(seed, n, planar, mixed):
 @given(seed=seeds, n=st.integers(1, 40), level=st.booleans(), horizontal=st.booleans(),
        r=st.floats(0.0, 300.0))
 def test_at_destination_is_the_array_test(seed, n, level, horizontal, r):
-    """The compiled pass for level gaps and the einsum of the array code agree."""
+    """The compiled pass for level gaps and the array code (``sq_norms``) agree."""
     from desim.fleet import Fleet
 
     rng = np.random.default_rng(seed)
@@ -402,10 +402,48 @@ def test_at_destination_is_the_array_test(seed, n, level, horizontal, r):
     gap = f.pos[slots] - f.dest[slots]
     if horizontal:
         gap[:, 2] = 0.0
-    want = slots[np.einsum("ij,ij->i", gap, gap) <= np.float64(r) ** 2]
+    want = slots[(gap[:, 0] ** 2 + gap[:, 1] ** 2) + gap[:, 2] ** 2 <= np.float64(r) ** 2]
     assert f.at_destination(r, horizontal=horizontal).tolist() == want.tolist()
     assert f.at_destination(np.full(f.capacity, r), horizontal=horizontal).tolist() == \
         want.tolist()
+
+
+def _boundary_range():
+    """A range r whose square is the coordinate-order sum of (0.72, 0.23, 0.95)'s
+    squares, 1.4737999999999998, one ulp below the sum einsum takes for five rows or
+    more ((x^2 + z^2) + y^2 = 1.4738): a vector exactly at the boundary."""
+    d2 = (0.72 * 0.72 + 0.23 * 0.23) + 0.95 * 0.95
+    r = float(np.sqrt(d2))
+    for _ in range(8):  # the float whose square is d2 (exists for this value)
+        if r * r == d2:
+            return r, d2
+        r = float(np.nextafter(r, np.inf if r * r < d2 else -np.inf))
+    raise AssertionError("no float range squares to the boundary")
+
+
+def test_sensing_and_arrival_use_the_one_sum_at_the_boundary():
+    """3-D vectors exactly at the range: the heterogeneous-range sensing filter and the
+    arrival test add the squares in coordinate order, as the KD-tree and the compiled
+    passes do, whatever the number of rows (einsum's order changes at five)."""
+    from desim.fleet import Fleet
+    from desim.sensing import directed_pairs
+
+    r, d2 = _boundary_range()
+    offset = np.array([0.72, 0.23, 0.95])
+    assert (offset[0] ** 2 + offset[1] ** 2) + offset[2] ** 2 == d2 == r * r
+    # an observer at the origin with a neighbour exactly at its range r, and five more
+    # pairs well inside the others' range of 2 (so the filter takes more than five
+    # rows, and the ranges differ: the filtered path)
+    base = np.arange(6)[:, None] * np.array([100.0, 0.0, 0.0])
+    pos = np.concatenate([base, base + offset])
+    ranges = np.full(12, 2.0)
+    ranges[0] = r
+    i, j = directed_pairs(pos, ranges)
+    assert set(zip(i.tolist(), j.tolist(), strict=True)) >= {(k, k + 6) for k in range(6)}
+    f = Fleet(capacity=8)
+    for k in range(6):  # the first exactly at r from its destination, the others inside
+        f.spawn(0.0, pos=base[k] + offset * (1.0 if k == 0 else 0.5), dest=base[k])
+    assert f.at_destination(r).tolist() == f.live().tolist()
 
 
 @settings(max_examples=60, deadline=None)

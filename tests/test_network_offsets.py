@@ -20,7 +20,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from desim.network import offsets
-from desim.network.links import sq_norms, stays_in_range, within
+from desim.network.links import stays_in_range, within
+from desim.vectors import sq_norms
 from tests.golden import ROOT, SCENARIOS
 
 
