@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -148,11 +148,58 @@ def _absent(keys: np.ndarray, sorted_keys: np.ndarray) -> np.ndarray:
     return sorted_keys[at] != keys
 
 
+@kernel
+def _closest(pos, slots):  # pragma: no cover - compiled
+    """The nearest pair of the rows ``slots`` of ``pos``, as a k-d tree's query for
+    two neighbours names it (:class:`MinSeparation`): for each row the distance to
+    its nearest other row, ``sqrt`` of the squares added in coordinate order (the
+    tree's sum); the first row with the least such distance, and its nearest row.
+
+    Returns ``(distance, row, other, unique)``: ``unique`` is False when that row
+    has two nearest rows at the same distance, the distance is 0, or no distance
+    is a number, where the tree's choice is its own and the caller asks the tree.
+    """
+    n = slots.size
+    best = np.inf
+    row = -1
+    other = -1
+    unique = True
+    for a in range(n):
+        pa = slots[a]
+        near = np.inf
+        nb = -1
+        tie = False
+        for b in range(n):
+            if b == a:
+                continue
+            pb = slots[b]
+            d2 = 0.0
+            for c in range(pos.shape[1]):
+                e = pos[pb, c] - pos[pa, c]
+                d2 += e * e
+            d = np.sqrt(d2)
+            if d < near:
+                near = d
+                nb = b
+                tie = False
+            elif d == near:
+                tie = True
+        if near < best:
+            best = near
+            row = a
+            other = nb
+            unique = not tie
+    return best, row, other, unique and best > 0.0 and row >= 0
+
+
 class MinSeparation:
     """The least distance between any two UAVs over a run (at the ticks).
 
     One :class:`scipy.spatial.cKDTree` nearest-neighbour query per tick, no
-    pairwise loop.
+    pairwise loop; a fleet of at most :data:`~desim.sensing.DENSE_MAX` UAVs
+    takes one compiled pass over its pairs instead (:func:`_closest`), which
+    names the tree's pair and distance (tested), and asks the tree only where
+    its choice is its own (two nearest at one distance, or UAVs at one point).
 
     Attributes
     ----------
@@ -174,13 +221,22 @@ class MinSeparation:
         slots = f.live()
         if slots.size < 2:
             return
+        if slots.size <= DENSE_MAX:
+            dist, i, k, unique = _closest(f.pos, slots)
+            if unique:
+                self._seen(f, t, float(dist), slots[i], slots[k])
+                return
         slots, tree = f.live_tree()
         pos = f.pos[slots]
         d, j = tree.query(pos, k=2)
         i = int(np.argmin(d[:, 1]))
-        if d[i, 1] < self.distance:
-            a, b = int(f.ids[slots[i]]), int(f.ids[slots[j[i, 1]]])
-            self.distance = float(d[i, 1])
+        self._seen(f, t, float(d[i, 1]), slots[i], slots[j[i, 1]])
+
+    def _seen(self, f: Any, t: float, distance: float, a: int, b: int) -> None:
+        """Keep slots ``a`` and ``b`` at ``distance`` (m) at ``t`` if nearer than before."""
+        if distance < self.distance:
+            a, b = int(f.ids[a]), int(f.ids[b])
+            self.distance = distance
             self.t = float(t)
             self.pair = (min(a, b), max(a, b))
 

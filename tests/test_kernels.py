@@ -466,3 +466,61 @@ def test_near_miss_entries_kernel_is_the_array_code(seed, n, m, kept):
         k = fn(pairs, ids, inside, got_keys, order)
         assert got_keys.tolist() == np.sort(keys).tolist()
         assert order[:k].tolist() == np.flatnonzero(new)[np.argsort(keys[new])].tolist()
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=seeds, n=st.integers(2, 64), planar=st.booleans(), lattice=st.booleans(),
+       gone=st.floats(0.0, 0.5))
+def test_the_closest_pair_pass_names_the_trees_pair(seed, n, planar, lattice, gone):
+    """MinSeparation's compiled pass gives the k-d tree's distance and pair, or says
+    the tree must choose (ties, UAVs at one point), on random and lattice fleets
+    (where ties are many) with some slots not flying."""
+    from scipy.spatial import cKDTree
+
+    from desim.metrics import _closest
+
+    rng = np.random.default_rng(seed)
+    pos = (rng.integers(0, 4, (n, 3)).astype(float) * 50.0 if lattice
+           else rng.uniform(-1000.0, 1000.0, (n, 3)))
+    if planar:
+        pos[:, 2] = 0.0
+    slots = np.flatnonzero(rng.random(n) >= gone).astype(np.int64)
+    if slots.size < 2:
+        return
+    dist, i, k, unique = py(_closest)(pos, slots)
+    assert (dist, i, k, unique) == _closest(pos, slots)
+    d, j = cKDTree(pos[slots]).query(pos[slots], k=2)
+    row = int(np.argmin(d[:, 1]))
+    assert dist == d[row, 1]  # the least distance, always
+    if unique:
+        assert (i, k) == (row, j[row, 1])
+    else:  # a tie at the nearest, or two UAVs at one point
+        near = np.sqrt(((pos[slots][:, None] - pos[slots][None]) ** 2).sum(axis=2))
+        np.fill_diagonal(near, np.inf)
+        assert dist == 0.0 or (near[i] == dist).sum() > 1
+
+
+def test_min_separation_small_and_large_fleets_agree():
+    """The same fleet watched through the compiled pass (64 UAVs) and through the
+    tree (the same UAVs with far-away ones added beyond 64): the same record."""
+    from types import SimpleNamespace
+
+    from desim.metrics import MinSeparation
+
+    rng = np.random.default_rng(7)
+    small, large = Fleet(capacity=64), Fleet(capacity=96)
+    for _ in range(64):
+        p = rng.uniform(0.0, 5000.0, 3)
+        small.spawn(0.0, pos=p, dest=p)
+        large.spawn(0.0, pos=p, dest=p)
+    for k in range(20):  # far from everyone and from each other
+        p = np.array([1e7 * (k + 1), 0.0, 0.0])
+        large.spawn(0.0, pos=p, dest=p)
+    a, b = MinSeparation(), MinSeparation()
+    for t in range(5):
+        small.pos[:64] += rng.normal(0.0, 30.0, (64, 3))
+        large.pos[:64] = small.pos[:64]
+        small.t_tick = large.t_tick = float(t)  # a new tick: the tree is built again
+        a(SimpleNamespace(fleet=small), float(t))
+        b(SimpleNamespace(fleet=large), float(t))
+    assert (a.distance, a.t, a.pair) == (b.distance, b.t, b.pair)
