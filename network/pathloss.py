@@ -137,7 +137,9 @@ class LogDistance:
                           - self.snr_threshold_db)
         if self.margin_db < 0:
             raise ValueError(
-                f"no link at any distance: P_tx - PL(d0) - N0 - threshold = {self.margin_db:g} dB")
+                f"no link at any distance: P_tx - PL(d0) - N0 - threshold = "
+                f"{self.tx_power_dbm:g} - {self.ref_loss_db:g} - ({self.noise_dbm:g}) - "
+                f"{self.snr_threshold_db:g} = {self.margin_db:g} dB")
         self.range = self.distance_at(self.margin_db)
         self.reach = self.distance_at(self.margin_db + SHADOW_CLIP * self.shadowing_db)
         #: The strongest power a copy can arrive with (at ``d0``, shadowing at its clip), dBm.
