@@ -474,7 +474,7 @@ class ContentionChannel(Channel):
         if not self.limited:  # everyone hears everyone
             return rest, [], None
         link = self.link
-        assert link is not None and keys is not None and d2 is not None  # (unit disk: receivers)
+        assert link is not None and keys is not None and d2 is not None  # unit disk: _receive
         r = np.array(rest, dtype=np.int64)
         g_slots = np.array([g.slot for g in fr.overlaps], dtype=np.int64)
         dg2 = sq_dists(self.fleet, self.env.now, nbrs[r], g_slots)  # receivers x senders

@@ -117,12 +117,27 @@ def cell_pairs(pos: np.ndarray, r: float) -> np.ndarray | None:
     return np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)
 
 
+def candidate_pairs(pos: np.ndarray, r: float) -> np.ndarray:
+    """Candidate pairs ``(i, j)``, ``i < j``, of rows of ``pos``, all within ``r`` among
+    them: :func:`cell_pairs`, or for coordinates a grid of cells cannot hold,
+    :meth:`scipy.spatial.cKDTree.query_pairs` a slack beyond ``r``. Not filtered
+    (follow with :func:`within`), in no particular order.
+    """
+    pairs = cell_pairs(pos, r)
+    if pairs is None:  # coordinates a grid of cells cannot hold
+        from scipy.spatial import cKDTree
+
+        pairs = cKDTree(pos).query_pairs(r * (1 + _SLACK) + _SLACK, output_type="ndarray")
+        pairs = np.sort(pairs.astype(np.int64, copy=False), axis=1)
+    return pairs
+
+
 def unit_disk_pairs(pos: np.ndarray, comm_range: float) -> np.ndarray:
     """All pairs ``(i, j)``, ``i < j``, of rows of ``pos`` within ``comm_range``.
 
-    Takes the candidates of :func:`cell_pairs` (or, for coordinates it cannot
-    bin, of :meth:`scipy.spatial.cKDTree.query_pairs`), then the exact
-    predicate :func:`within`; fleets of at most ``_DENSE_MAX`` nodes use a
+    Takes the candidates of :func:`candidate_pairs` (a grid of cells, or a
+    KD-tree for coordinates it cannot bin), then the exact predicate
+    :func:`within`; fleets of at most ``_DENSE_MAX`` nodes use a
     dense table of all pairs instead, which is faster at that size. All three
     give the same pairs.
 
@@ -147,13 +162,7 @@ def unit_disk_pairs(pos: np.ndarray, comm_range: float) -> np.ndarray:
         return np.empty((0, 2), dtype=np.int64)
     if n <= _DENSE_MAX:  # a small fleet: one pass over all pairs beats building a tree
         return _dense_pairs(np.ascontiguousarray(pos), float(comm_range))
-    pairs = cell_pairs(pos, comm_range)
-    if pairs is None:  # coordinates a grid of cells cannot hold
-        from scipy.spatial import cKDTree
-
-        pairs = cKDTree(pos).query_pairs(comm_range * (1 + _SLACK) + _SLACK,
-                                         output_type="ndarray")
-        pairs = np.sort(pairs.astype(np.int64, copy=False), axis=1)
+    pairs = candidate_pairs(pos, comm_range)
     d = pos[pairs[:, 0]] - pos[pairs[:, 1]]
     pairs = pairs[within(sq_norms(d), comm_range)]
     if len(pairs):
@@ -295,11 +304,11 @@ def split_key(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 __all__ = [
+    "candidate_pairs",
     "cell_pairs",
     "fleet_link_keys",
     "link_key",
     "split_key",
-    "sq_norms",
     "stays_in_range",
     "unit_disk_keys",
     "unit_disk_pairs",

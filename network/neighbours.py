@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from desim.jit import kernel, numba_loaded
-from desim.network.links import _DENSE_MAX, cell_pairs, within
+from desim.network.links import _DENSE_MAX, candidate_pairs, within
 from desim.network.offsets import abs_max, near
 from desim.vectors import sq_norms
 
@@ -48,10 +48,10 @@ def _gather(indptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarra
 def _pairs_within(ref: np.ndarray, r: float) -> np.ndarray:
     """Candidate pairs ``(i, j)``, ``i < j``, of rows of ``ref`` within ``r`` (any order).
 
-    A dense table of all pairs for up to ``_DENSE_MAX`` rows, a grid of cells
-    beyond (:func:`~desim.network.links.cell_pairs`; no KD-tree to import or
-    build), :meth:`scipy.spatial.cKDTree.query_pairs` for coordinates the grid
-    cannot hold. All hold every pair within ``r``; ``r`` carries a slack over the range the
+    A dense table of all pairs for up to ``_DENSE_MAX`` rows, beyond them the
+    candidates of :func:`~desim.network.links.candidate_pairs` (a grid of cells;
+    a KD-tree only for coordinates the grid cannot hold) within ``r``. Both
+    hold every pair within ``r``; ``r`` carries a slack over the range the
     list must cover, so a pair at the very boundary, where the two may
     disagree, is never one the exact predicate of a query accepts.
     """
@@ -61,13 +61,9 @@ def _pairs_within(ref: np.ndarray, r: float) -> np.ndarray:
         d = ref[i] - ref[j]
         keep = sq_norms(d) <= r * r
         return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)
-    pairs = cell_pairs(ref, r)
-    if pairs is not None:
-        d = ref[pairs[:, 0]] - ref[pairs[:, 1]]
-        return pairs[sq_norms(d) <= r * r]
-    from scipy.spatial import cKDTree  # coordinates a grid of cells cannot hold
-
-    return cKDTree(ref).query_pairs(r, output_type="ndarray").astype(np.int64)
+    pairs = candidate_pairs(ref, r)
+    d = ref[pairs[:, 0]] - ref[pairs[:, 1]]
+    return pairs[within(sq_norms(d), r)]
 
 
 @kernel
