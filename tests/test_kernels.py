@@ -12,7 +12,7 @@ from desim.agents.mission.state import SEARCH, STRIKE
 from desim.agents.strike.intercept import _intercept
 from desim.agents.strike.roundabout import _roundabout
 from desim.agents.targets import _advance
-from desim.agents.vehicles.kinematic2d import Kinematic2D, _step
+from desim.agents.vehicles.kinematic2d import ARRAY_SLOTS, Kinematic2D, _step, step_arrays
 from desim.fleet import Fleet
 from desim.network.dyngraph import _sorted_diff
 from desim.network.links import _dense_pairs, link_key, unit_disk_keys, unit_disk_pairs
@@ -61,6 +61,41 @@ def test_kinematic_step_matches_its_source_and_the_array_formula(seed, n):
     np.testing.assert_allclose(p[slots, 1], pos[slots, 1] + V * np.sin(psi) * 0.1, atol=1e-9)
     others = np.setdiff1d(np.arange(n), slots)
     assert np.array_equal(h[others], heading[others])  # only the given slots move
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=seeds, n=st.integers(1, 80), dt=st.sampled_from([0.01, 0.1, 1.0, 2.5]))
+def test_kinematic_step_as_arrays_gives_the_kernels_bits(seed, n, dt):
+    rng = np.random.default_rng(seed)
+    heading, speed, wmax, pos, vel = _fleet_arrays(rng, n)
+    edge = rng.random(n) < 0.3  # headings at the wrap, where the remainder decides
+    heading[edge] = rng.choice([np.pi, -np.pi, np.nextafter(np.pi, 0), 0.0, -0.0], edge.sum())
+    wmax[rng.random(n) < 0.1] = 0.0
+    slots = rng.permutation(n)[: rng.integers(1, n + 1)].astype(np.int64)  # any order
+    accel = rng.normal(0.0, 5.0, (slots.size, 3)) * rng.choice([1e-3, 1.0, 1e3], (slots.size, 1))
+    runs = []
+    for fn in (step_arrays, py(_step), _step):
+        h, p, v = heading.copy(), pos.copy(), vel.copy()
+        fn(h, speed, wmax, p, v, slots, accel, dt)
+        runs.append((h, p, v))
+    for other in runs[1:]:
+        for a, b in zip(runs[0], other, strict=True):
+            assert np.array_equal(a.view(np.int64), b.view(np.int64))  # bit for bit
+
+
+def test_a_large_fleet_steps_as_arrays_before_numba_loads(monkeypatch):
+    import desim.agents.vehicles.kinematic2d as k2d
+
+    calls = []
+    monkeypatch.setattr(k2d, "step_arrays", lambda *a: calls.append(len(a[5])))
+    monkeypatch.setattr(k2d, "numba_loaded", lambda: False)
+    f = Fleet()
+    for i in range(ARRAY_SLOTS):
+        f.spawn(0.0, pos=[10.0 * i, 0.0, 0.0], heading=0.0, speed=10.0, turn_rate_max=0.2)
+    slots = f.live()
+    Kinematic2D().step(f, slots, np.zeros((len(slots), 3)), 0.1)
+    Kinematic2D().step(f, slots[:-1], np.zeros((len(slots) - 1, 3)), 0.1)  # fewer: the loop
+    assert calls == [ARRAY_SLOTS]
 
 
 def test_kinematic_model_turns_on_the_circle_of_its_rate():
