@@ -13,7 +13,9 @@ applies the link changes to its current link set and hands over the links
 that went down; every tree edge among them that the current graph no longer holds, used
 before and broken by the go-ahead time, is traced as ``invariance_violation``
 (``uav`` = receiver, ``other`` = the UAV it heard the message from), once per
-flood and link. No copy crosses a link that is down (the channel drops it,
+flood and link. A link reported down is looked up in the trees of the floods
+still running (a few at a time), so watching an accepted copy costs one
+entry in its tree and nothing else. No copy crosses a link that is down (the channel drops it,
 reason ``out_of_range``), so the message is lost on that link from then on.
 
 Trees are forgotten at the go-ahead time, so memory is bounded by the floods
@@ -33,8 +35,9 @@ from desim.network.timing import LATE, call_at
 if TYPE_CHECKING:  # pragma: no cover
     import networkx as nx
 
-#: A relay tree: link ``(u, v)``, ``u < v`` -> ``(sender, receiver, t_used)``.
-Tree = dict[tuple[int, int], tuple[int, int, float]]
+#: A relay tree: link ``(u, v)``, ``u < v`` -> ``(sender, receiver, t_used, use)``, with
+#: ``use`` the monitor's count of copies watched before this one (the order of use).
+Tree = dict[tuple[int, int], tuple[int, int, float, int]]
 
 
 class Violation:
@@ -69,18 +72,16 @@ class InvarianceMonitor:
         self.env = env
         self.graph = graph
         self.trace = trace
-        #: msg -> (flood, relay tree)
-        self.trees: dict[int, tuple[Any, Tree]] = {}
-        # link (u < v) -> floods whose trees hold it, in the order of use (dict keys:
-        # a flood is accepted over a link at most once, and leaves it in O(1))
-        self._floods_of: dict[tuple[int, int], dict[int, None]] = {}
+        #: msg -> (flood, relay tree, the tree's links already reported down)
+        self.trees: dict[int, tuple[Any, Tree, set[tuple[int, int]]]] = {}
+        self._uses = 0  # copies watched so far
         #: Every violation seen, in order.
         self.violations: list[Violation] = []
 
     def open(self, flood: Any) -> None:
         """Start watching ``flood`` (needs ``msg``, ``origin``, ``mtype``, ``go_ahead``)."""
         msg = flood.msg
-        self.trees[msg] = (flood, {})
+        self.trees[msg] = (flood, {}, set())
         call_at(self.env, flood.go_ahead, lambda _ev: self._close(msg), priority=LATE)
 
     def watch(self, flood: Any, sender: int, receiver: int, t: float) -> None:
@@ -90,19 +91,20 @@ class InvarianceMonitor:
     def watch_many(self, floods: list[Any], senders: list[int], receivers: list[int],
                    t: float) -> None:
         """:meth:`watch` for each ``(floods[k], senders[k], receivers[k])`` in turn."""
-        trees, floods_of = self.trees, self._floods_of
+        trees = self.trees
+        use = self._uses
+        last, tree = None, None
         for flood, sender, receiver in zip(floods, senders, receivers, strict=True):
-            msg = flood.msg
-            entry = trees.get(msg)
-            if entry is None:
+            if flood is not last:  # a batch holds a flood's copies in a row, mostly
+                last = flood
+                entry = trees.get(flood.msg)
+                tree = None if entry is None else entry[1]
+            if tree is None:
                 continue
             link = (sender, receiver) if sender < receiver else (receiver, sender)
-            entry[1][link] = (sender, receiver, t)
-            using = floods_of.get(link)
-            if using is None:
-                floods_of[link] = {msg: None}
-            else:
-                using[msg] = None
+            tree[link] = (sender, receiver, t, use)
+            use += 1
+        self._uses = use
 
     def tree(self, msg: int) -> nx.Graph | None:
         """The relay tree of a running flood (None once its go-ahead time has passed).
@@ -119,22 +121,12 @@ class InvarianceMonitor:
         import networkx as nx
 
         g = nx.Graph()
-        for s, r, t in entry[1].values():
+        for s, r, t, _use in entry[1].values():
             g.add_edge(s, r, sender=s, receiver=r, t_used=t)
         return g
 
     def _close(self, msg: int) -> None:
-        entry = self.trees.pop(msg, None)
-        if entry is None:
-            return
-        floods_of = self._floods_of
-        for link in entry[1]:
-            floods = floods_of.get(link)
-            if floods is None:
-                continue
-            floods.pop(msg, None)
-            if not floods:
-                del floods_of[link]
+        self.trees.pop(msg, None)
 
     def check(self, t: float, down: np.ndarray) -> list[Violation]:
         """Report the tree edges among the links ``down`` (keys of
@@ -147,17 +139,22 @@ class InvarianceMonitor:
             New violations, ordered by link, then by use.
         """
         found: list[Violation] = []
-        if not self._floods_of or len(down) == 0:
+        if not self.trees or len(down) == 0:
             return found
         us, vs = split_key(np.sort(np.asarray(down, dtype=np.int64)))
         graph = self.graph
-        for u, v in zip(us.tolist(), vs.tolist(), strict=True):
-            floods = self._floods_of.pop((u, v), None)
-            if floods is None or (graph is not None and graph.linked(u, v)):
+        running = list(self.trees.values())
+        for link in zip(us.tolist(), vs.tolist(), strict=True):
+            uses = []  # (order of use, flood, tree edge) of the trees holding the link
+            for flood, tree, reported in running:
+                edge = tree.get(link)
+                if edge is not None and link not in reported:
+                    reported.add(link)  # once per flood and link, down for good or not
+                    uses.append((edge[3], flood, edge))
+            if not uses or (graph is not None and graph.linked(*link)):
                 continue
-            for msg in floods:
-                flood, tree = self.trees[msg]
-                sender, receiver, t_used = tree[u, v]
+            uses.sort(key=lambda x: x[0])
+            for _use, flood, (sender, receiver, t_used, _) in uses:
                 if t_used <= t <= flood.go_ahead:
                     found.append(Violation(t, flood, sender, receiver, t_used))
         tr = self.trace
@@ -172,7 +169,7 @@ class InvarianceMonitor:
     @property
     def n_watched(self) -> int:
         """Number of (flood, link) pairs being watched."""
-        return sum(len(f) for f in self._floods_of.values())
+        return sum(len(tree) - len(reported) for _f, tree, reported in self.trees.values())
 
 
 __all__ = ["InvarianceMonitor", "Violation"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+import numpy as np
 import pytest
 
 import desim.network.radio as radio_module
@@ -103,3 +104,28 @@ def test_tree_holds_the_accepted_links_until_the_go_ahead_time():
     assert radio.monitor.n_watched == 3
     env.run(until=2.0)
     assert radio.monitor.tree(msg) is None and radio.monitor.n_watched == 0
+
+
+def test_floods_sharing_a_broken_link_are_reported_in_the_order_they_used_it():
+    import simpy
+
+    from desim.network.flooding import Flood
+    from desim.network.links import link_key
+    from desim.network.messages import Request
+
+    env = simpy.Environment()
+    mon = InvarianceMonitor(env)
+    a, b, c = (Flood(m, Request(origin=1, target=0, go_ahead=9.0), 0.0, 5) for m in (1, 2, 3))
+    for fl in (a, b, c):
+        mon.open(fl)
+    mon.watch_many([c, c], [1, 4], [2, 5], 0.5)  # flood 3 uses 1-2 first, then 2
+    mon.watch_many([b, a], [2, 2], [1, 3], 0.5)  # at the same instant, after it
+    mon.watch(a, 1, 2, 0.7)
+    assert mon.n_watched == 5
+    down = np.array([link_key(np.array([2]), np.array([1]))[0],
+                     link_key(np.array([4]), np.array([5]))[0]])
+    found = mon.check(1.0, down)
+    assert [(v.msg, v.sender, v.receiver, v.t_used) for v in found] == \
+        [(3, 1, 2, 0.5), (2, 2, 1, 0.5), (1, 1, 2, 0.7), (3, 4, 5, 0.5)]
+    assert mon.n_watched == 1  # flood 1's link 2-3
+    assert mon.check(2.0, down) == []  # once per flood and link
