@@ -143,18 +143,20 @@ class InvarianceMonitor:
             return found
         us, vs = split_key(np.sort(np.asarray(down, dtype=np.int64)))
         graph = self.graph
-        running = list(self.trees.values())
-        for link in zip(us.tolist(), vs.tolist(), strict=True):
-            uses = []  # (order of use, flood, tree edge) of the trees holding the link
-            for flood, tree, reported in running:
-                edge = tree.get(link)
-                if edge is not None and link not in reported:
+        links = dict.fromkeys(zip(us.tolist(), vs.tolist(), strict=True))  # by key, once
+        uses: dict[tuple[int, int], list[Any]] = {}  # link -> (use, flood, edge) of its trees
+        for flood, tree, reported in self.trees.values():
+            for link in tree.keys() & links.keys():  # the smaller of the two is walked
+                if link not in reported:
                     reported.add(link)  # once per flood and link, down for good or not
-                    uses.append((edge[3], flood, edge))
-            if not uses or (graph is not None and graph.linked(*link)):
+                    edge = tree[link]
+                    uses.setdefault(link, []).append((edge[3], flood, edge))
+        for link in links:
+            of_link = uses.get(link)
+            if of_link is None or (graph is not None and graph.linked(*link)):
                 continue
-            uses.sort(key=lambda x: x[0])
-            for _use, flood, (sender, receiver, t_used, _) in uses:
+            of_link.sort(key=lambda x: x[0])
+            for _use, flood, (sender, receiver, t_used, _) in of_link:
                 if t_used <= t <= flood.go_ahead:
                     found.append(Violation(t, flood, sender, receiver, t_used))
         tr = self.trace
