@@ -89,8 +89,8 @@ class Scenario:
 
     def with_seed(self, seed: int) -> Scenario:
         """A copy with another seed (validated like the file's), its overrides kept."""
-        return load_document(self._document(), self.source, path=self.path,
-                             overrides={**self.overrides, "scenario.seed": seed})
+        return _validate(self._document(), self.source, path=self.path,
+                         overrides={**self.overrides, "scenario.seed": seed})
 
     def _document(self) -> dict[str, Any]:
         return copy.deepcopy(self._doc)  # type: ignore[attr-defined]
@@ -147,10 +147,16 @@ def load_document(
     path: Path | None = None,
     overrides: dict[str, Any] | None = None,
 ) -> Scenario:
-    """Validate an already-parsed document (see :func:`load`)."""
+    """Validate an already-parsed document (see :func:`load`); ``doc`` is left as it is."""
+    return _validate(copy.deepcopy(doc), source, path=path, overrides=overrides)
+
+
+def _validate(doc: dict[str, Any], source: str, *, path: Path | None = None,
+              overrides: dict[str, Any] | None = None) -> Scenario:
+    """:func:`load_document` of a document nobody else holds (just parsed, or a copy),
+    which the overrides change in place; a copy of it as given is kept."""
     overrides = dict(overrides or {})
     original = copy.deepcopy(doc)
-    doc = copy.deepcopy(doc)
     scen = doc.get("scenario")
     if not isinstance(scen, dict):
         raise ScenarioError(source, "scenario", "a [scenario] table with kind = ...",
@@ -227,7 +233,7 @@ def load(
     if isinstance(source, dict):
         return load_document(source, "<dict>", overrides=overrides)
     if isinstance(source, str) and "\n" in source:
-        return load_document(_parse_toml(source, "<toml>"), "<toml>", overrides=overrides)
+        return _validate(_parse_toml(source, "<toml>"), "<toml>", overrides=overrides)
     if not isinstance(source, str | os.PathLike):
         raise ScenarioError(repr(source)[:60], "", "a path, TOML text or a dict")
     p = Path(source)
@@ -242,7 +248,7 @@ def load(
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise ScenarioError(src, "", "a UTF-8 text file") from None
-    return load_document(_parse_toml(text, src), src, path=p, overrides=overrides)
+    return _validate(_parse_toml(text, src), src, path=p, overrides=overrides)
 
 
 def _parse_toml(text: str, src: str) -> dict[str, Any]:

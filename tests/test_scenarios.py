@@ -180,3 +180,22 @@ def test_another_seed_keeps_the_overrides():
     assert again.si["random_flights"]["count"] == 7
     assert again.si["random_flights"]["measure"] == 60.0
     assert sc.with_seed(5).si == load(TABLE, {**sc.overrides, "scenario.seed": 5}).si
+
+
+def test_a_scenario_keeps_its_document_as_given():
+    """Neither the overrides nor changes to the values a scenario hands out reach the
+    document it was loaded from, nor its copies with other seeds."""
+    flood = SCENARIOS / "flood-grid.toml"
+    sc = load(flood, {"network.hmax": 7})
+    sc.given["uavs"][0]["pos"].append(99.0)  # a builder that changes what it was given
+    sc.given["network"]["hop_delay"] = 1.0
+    again = sc.with_seed(3)
+    assert again.given["uavs"][0]["pos"] == [0.0, 0.0]
+    assert again.si["network"]["hmax"] == 7 and again.given["network"]["hop_delay"] == 0.05
+    doc = {"scenario": {"kind": "broadcast", "duration": 1.0}, "network": {"mode": "global"},
+           "uavs": [{"id": 1, "pos": [0, 0]}]}
+    sc = load(doc, {"network.mode": "limited", "network.comm_range": 10.0})
+    sc.given["uavs"][0]["pos"].append(5)
+    assert doc == {"scenario": {"kind": "broadcast", "duration": 1.0},
+                   "network": {"mode": "global"}, "uavs": [{"id": 1, "pos": [0, 0]}]}
+    assert sc.with_seed(2).given["uavs"][0]["pos"] == [0, 0]
