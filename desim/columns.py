@@ -164,10 +164,14 @@ def equals_text(column: pa.ChunkedArray | pa.Array, value: str) -> np.ndarray:
         off = np.frombuffer(c.buffers()[1], dtype=np.int32, count=n + 1, offset=c.offset * 4)
         buf = c.buffers()[2]
         raw = np.frombuffer(buf, dtype=np.uint8) if buf is not None else np.empty(0, np.uint8)
-        same = np.diff(off) == want.size
-        at = off[:-1][same].astype(np.int64)
-        if want.size and at.size:
-            same[same] = (raw[at[:, None] + np.arange(want.size)] == want).all(axis=1)
+        start = off[:-1]
+        idx = np.flatnonzero((off[1:] - start) == want.size)  # values of the right length
+        at = start[idx]
+        for j, byte in enumerate(want.tolist()):  # then byte by byte, over fewer each time
+            hit = raw[at + j] == byte
+            idx, at = idx[hit], at[hit]
+        same = np.zeros(n, dtype=bool)
+        same[idx] = True
         parts.append(same)
     return np.concatenate(parts) if parts else np.empty(0, dtype=bool)
 
