@@ -14,7 +14,9 @@
    without a trace. The unit is delivered copies (``recv`` rows, the radio's
    ``received``) per second of the whole process, against ``env.timeout``
    events per second of a fresh interpreter that imports SimPy and processes
-   as many timeouts, also timed from start to exit.
+   as many timeouts, also timed from start to exit. Each command runs once
+   untimed first, with bytecode caching on (``PYTHONDONTWRITEBYTECODE``
+   cleared), so that its modules load compiled as from an installed package.
 
 4. With ``--mac``: the cost of the contending channel, ``desim run`` of the grid
    file under ``network.mac = "csma"`` against the ideal channel, whole
@@ -37,6 +39,7 @@ import desim  # noqa: F401  (before NumPy, as `desim run` does: NumPy keeps off 
 # isort: split
 import argparse
 import gc
+import os
 import resource
 import subprocess
 import sys
@@ -235,18 +238,28 @@ env.run()
 """
 
 
-def whole_process(cmd: list[str], repeats: int) -> tuple[float, float]:
+#: The timed processes' environment: bytecode caching on. An installed package has
+#: its modules compiled (``pip install`` writes them); a shell that sets
+#: ``PYTHONDONTWRITEBYTECODE`` would have every process of this checkout compile
+#: the modules edited since their bytecode was last written (some 60 ms here).
+_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def whole_process(cmd: list[str], repeats: int, *, warm: bool = True) -> tuple[float, float]:
     """Smallest wall time and smallest CPU time (user + system), s, of ``repeats``
-    runs of ``cmd``, each from its start to its exit.
+    runs of ``cmd``, each from its start to its exit (after one untimed run that
+    writes the bytecode, unless ``warm`` is false).
 
     The CPU time is the child's own, so it varies less than the wall time on a
     machine shared with other jobs.
     """
+    if warm:
+        subprocess.run(cmd, check=True, cwd=ROOT, env=_ENV, stdout=subprocess.DEVNULL)
     wall = cpu = float("inf")
     for _ in range(repeats):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+        subprocess.run(cmd, check=True, cwd=ROOT, env=_ENV, stdout=subprocess.DEVNULL)
         wall = min(wall, time.perf_counter() - t0)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = min(cpu, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
@@ -294,11 +307,13 @@ def mac_main(repeats: int) -> None:
     py = sys.executable
     times: dict[str, list[tuple[float, float]]] = {"ideal": [], "csma": []}
     with tempfile.TemporaryDirectory() as tmp:
+        cmds = {mac: [py, "-m", "desim", "run", str(GRID), "--set", f"network.mac={mac}",
+                      "--out", f"{tmp}/{mac}", "--quiet"] for mac in times}
+        for cmd in cmds.values():  # untimed: the bytecode, and the kernels' cache
+            subprocess.run(cmd, check=True, cwd=ROOT, env=_ENV, stdout=subprocess.DEVNULL)
         for _ in range(repeats):
-            for mac in times:  # alternating, so a slow spell falls on both
-                cmd = [py, "-m", "desim", "run", str(GRID), "--set", f"network.mac={mac}",
-                       "--out", f"{tmp}/{mac}", "--quiet"]
-                times[mac].append(whole_process(cmd, 1))
+            for mac, cmd in cmds.items():  # alternating, so a slow spell falls on both
+                times[mac].append(whole_process(cmd, 1, warm=False))
     med = {mac: (float(np.median([w for w, _ in ts])), float(np.median([c for _, c in ts])))
            for mac, ts in times.items()}
     for mac, ts in times.items():
