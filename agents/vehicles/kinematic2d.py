@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -37,9 +38,10 @@ class Kinematic2D:
 
         The compiled kernel once Numba is loaded; before, a fleet of
         :data:`ARRAY_SLOTS` or more takes the same step as array expressions
-        (:func:`step_arrays`, the same bits), and a smaller one the kernel's source.
+        (:func:`step_arrays`, the same bits, when NumPy runs the C library's
+        ``sin`` and ``cos``), and a smaller one the kernel's source.
         """
-        if len(slots) >= ARRAY_SLOTS and not numba_loaded():
+        if len(slots) >= ARRAY_SLOTS and not numba_loaded() and _libm_numpy():
             step_arrays(fleet.heading, fleet.speed, fleet.turn_rate_max, fleet.pos, fleet.vel,
                         np.asarray(slots, dtype=np.int64), np.asarray(accel, dtype=np.float64),
                         float(dt))
@@ -70,6 +72,16 @@ def _step(heading, speed, wmax, pos, vel, slots, accel, dt):  # pragma: no cover
         vel[s, 2] = 0.0
         pos[s, 0] += vx * dt
         pos[s, 1] += vy * dt
+
+
+@functools.cache
+def _libm_numpy() -> bool:
+    """Whether NumPy's float64 ``sin`` and ``cos`` are the C library's here: NumPy
+    without its AVX-512 paths (:func:`desim.simd.pinned`; a process that imported
+    NumPy before desim on an AVX-512 CPU keeps the Python loop)."""
+    from desim.simd import pinned
+
+    return pinned()
 
 
 def step_arrays(heading: np.ndarray, speed: np.ndarray, wmax: np.ndarray, pos: np.ndarray,
