@@ -146,6 +146,8 @@ class InvarianceMonitor:
         links = dict.fromkeys(zip(us.tolist(), vs.tolist(), strict=True))  # by key, once
         uses: dict[tuple[int, int], list[Any]] = {}  # link -> (use, flood, edge) of its trees
         for flood, tree, reported in self.trees.values():
+            if not tree:  # a flood nobody accepted yet
+                continue
             for link in tree.keys() & links.keys():  # the smaller of the two is walked
                 if link not in reported:
                     reported.add(link)  # once per flood and link, down for good or not
