@@ -24,12 +24,21 @@
    ratio (the target of at most 3 times, docs/RESULTS.md "Cost of the
    contending MAC").
 
+5. With ``--monitor``: the invariance monitor's own CPU time (watching copies,
+   the checks at the ticks, forgetting floods) on a moving fleet with many
+   floods in flight (UAVs on a turning random walk bouncing in a square, a
+   flood from a random UAV every ``every`` s with its go-ahead ``go`` s later,
+   hmax 5) and on the grid file (the radio alone), with the run's CPU time,
+   the violations and the copies accepted. Run it from two checkouts to
+   compare their monitors.
+
 Run from the repository root::
 
     PYTHONPATH=. python bench/flooding.py            # full size
     PYTHONPATH=. python bench/flooding.py --quick    # a smoke run
     PYTHONPATH=. python bench/flooding.py --grid     # whole processes on the grid file
     PYTHONPATH=. python bench/flooding.py --mac      # CSMA against the ideal channel
+    PYTHONPATH=. python bench/flooding.py --monitor  # the invariance monitor under load
 """
 
 from __future__ import annotations
@@ -47,6 +56,7 @@ import tempfile
 import time
 import tomllib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import simpy
@@ -182,7 +192,87 @@ def walk_memory(n: int = 100, hours: float = 1.0, dt: float = 1.0, side: float =
     }
 
 
-def grid_radio(path: Path, *, traced: bool, out: Path | None = None) -> dict:
+def moving_floods(n: int, go: float, every: float, *, duration: float = 120.0,
+                  dt: float = 0.1, side: float = 3000.0, seed: int = 2) -> dict:
+    """A moving fleet flooded often (section 5 above): CPU seconds of the run and
+    of the radio's tick hook, violations and accepted copies."""
+    rng = np.random.default_rng(seed)
+    env, fleet = simpy.Environment(), Fleet(capacity=n)
+    for i in range(n):
+        fleet.spawn(0.0, id=i + 1, pos=[*rng.uniform(0, side, 2), 0.0],
+                    heading=rng.uniform(0, 2 * np.pi), speed=20.0)
+    radio = Radio(env, fleet, comm_range=400.0, hop_delay=0.05, hmax=5, seed=seed)
+    spent = timed_monitor(radio.monitor)
+
+    def ticks():
+        k = 0
+        while True:
+            yield env.timeout(dt)
+            k += 1
+            live = fleet.live()
+            p = fleet.pos[live] + fleet.vel[live] * dt
+            v = fleet.vel[live].copy()
+            for ax in (0, 1):
+                low, high = p[:, ax] < 0, p[:, ax] > side
+                p[low, ax] = -p[low, ax]
+                p[high, ax] = 2 * side - p[high, ax]
+                v[low | high, ax] *= -1
+            turn = rng.normal(0.0, 0.05, len(live))
+            c, s = np.cos(turn), np.sin(turn)
+            v[:, 0], v[:, 1] = c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]
+            fleet.pos[live], fleet.vel[live] = p, v
+            fleet.t_tick = k * dt
+            radio.on_tick(fleet.t_tick)
+
+    def floods():
+        while True:
+            yield env.timeout(every)
+            o = int(rng.integers(1, n + 1))
+            radio.broadcast(o, Request(origin=o, target=0, go_ahead=env.now + go))
+
+    env.process(ticks())
+    env.process(floods())
+    t0 = clock()
+    env.run(until=duration)
+    return {"run_s": clock() - t0, "monitor_s": spent[0],
+            "violations": len(radio.monitor.violations), "accepted": radio.stats()["accepted"]}
+
+
+def timed_monitor(monitor: Any) -> list[float]:
+    """Add the CPU time of ``monitor``'s watching, checks and forgetting to the
+    one-element list returned (its methods wrapped on the instance)."""
+    spent = [0.0]
+    for name in ("watch_many", "check", "_close"):
+        method = getattr(monitor, name)
+
+        def timed(*args: Any, _method: Any = method) -> Any:
+            t0 = clock()
+            try:
+                return _method(*args)
+            finally:
+                spent[0] += clock() - t0
+
+        setattr(monitor, name, timed)
+    return spent
+
+
+def monitor_main(repeats: int) -> None:
+    """The invariance monitor under load (section 5), best of ``repeats`` per case."""
+    for n, go, every in ((200, 5.0, 0.5), (200, 20.0, 0.1), (400, 5.0, 0.05), (100, 60.0, 0.1)):
+        runs = [moving_floods(n, go, every) for _ in range(repeats)]
+        best = min(runs, key=lambda r: r["run_s"])
+        print(f"{n} UAVs, a flood every {every} s, go-ahead {go} s: monitor "
+              f"{min(r['monitor_s'] for r in runs):.3f} s of a {best['run_s']:.2f} s run (CPU, "
+              f"best of {repeats}); {best['violations']:,} violations, "
+              f"{best['accepted']:,} copies accepted")
+    grid = [grid_radio(GRID, traced=False, timed=True) for _ in range(repeats)]
+    print(f"grid file, the radio alone, no trace: monitor "
+          f"{min(g['monitor_s'] for g in grid):.3f} s of a {min(g['wall'] for g in grid):.2f} s "
+          f"run (CPU, best of {repeats}); {grid[0]['accepted']:,} copies accepted")
+
+
+def grid_radio(path: Path, *, traced: bool, out: Path | None = None,
+               timed: bool = False) -> dict:
     """The radio alone on a broadcast file's UAVs, network and broadcasts.
 
     No world and no ticks: the UAVs of the grid file do not move, so no link
@@ -190,7 +280,8 @@ def grid_radio(path: Path, *, traced: bool, out: Path | None = None) -> dict:
     every ``send``, ``recv``, ``relay`` and ``drop`` is traced and the trace
     written to ``out / "trace.parquet"``. Returns :meth:`Radio.stats` with
     ``trace_rows`` and ``wall``, the CPU seconds from the first event to the
-    trace written.
+    trace written, and with ``timed`` ``monitor_s``, the invariance monitor's
+    share of them (:func:`timed_monitor`).
     """
     doc = tomllib.loads(path.read_text())  # metres and seconds, the file's units
     env, fleet = simpy.Environment(), Fleet(capacity=len(doc["uavs"]))
@@ -200,6 +291,7 @@ def grid_radio(path: Path, *, traced: bool, out: Path | None = None) -> dict:
     trace = Trace() if traced else None
     radio = Radio(env, fleet, comm_range=net["comm_range"], hop_delay=net["hop_delay"],
                   hmax=net["hmax"], loss=net["loss"], trace=trace, seed=doc["scenario"]["seed"])
+    spent = timed_monitor(radio.monitor) if timed else None
 
     def flood(b: dict):
         yield env.timeout(b["t"])
@@ -215,6 +307,8 @@ def grid_radio(path: Path, *, traced: bool, out: Path | None = None) -> dict:
     stats = radio.stats()
     stats["trace_rows"] = len(trace) if trace is not None else 0
     stats["wall"] = clock() - t0  # the run and the trace's writing, CPU s
+    if spent is not None:
+        stats["monitor_s"] = spent[0]
     return stats
 
 
@@ -331,6 +425,8 @@ def main(argv: list[str] | None = None) -> None:
                     help="whole processes on scenarios/files/flood-grid.toml")
     ap.add_argument("--mac", action="store_true",
                     help="CSMA against the ideal channel on the grid file, whole processes")
+    ap.add_argument("--monitor", action="store_true",
+                    help="the invariance monitor on a moving fleet with many floods in flight")
     ap.add_argument("--grid-child", choices=("traced", "untraced"), help=argparse.SUPPRESS)
     ap.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -342,6 +438,9 @@ def main(argv: list[str] | None = None) -> None:
         return
     if args.mac:
         mac_main(args.repeats)
+        return
+    if args.monitor:
+        monitor_main(args.repeats)
         return
     n_raw = 20_000 if args.quick else 1_000_000
     floods = 10 if args.quick else 200
