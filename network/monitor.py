@@ -13,10 +13,12 @@ applies the link changes to its current link set and hands over the links
 that went down; every tree edge among them that the current graph no longer holds, used
 before and broken by the go-ahead time, is traced as ``invariance_violation``
 (``uav`` = receiver, ``other`` = the UAV it heard the message from), once per
-flood and link. A link reported down is looked up in the trees of the floods
-still running (a few at a time), so watching an accepted copy costs one
-entry in its tree and nothing else. No copy crosses a link that is down (the channel drops it,
-reason ``out_of_range``), so the message is lost on that link from then on.
+flood and link. The links a tick reports down are looked up in the trees of
+the floods still running, so watching an accepted copy costs one entry in its
+tree and nothing else, and a flood's end nothing; a moving fleet with hundreds
+of floods in flight pays for it at its ticks instead (docs/RESULTS.md, "Network
+layer"). No copy crosses a link that is down (the channel drops it, reason
+``out_of_range``), so the message is lost on that link from then on.
 
 Trees are forgotten at the go-ahead time, so memory is bounded by the floods
 still in progress.

@@ -93,7 +93,7 @@ def step_arrays(heading: np.ndarray, speed: np.ndarray, wmax: np.ndarray, pos: n
     values and Python's ``%``, as the kernel's ``math`` calls do; ``minimum`` and
     ``maximum`` keep the first operand on a tie, as ``min`` and ``max`` do. For a
     large fleet in a process that has not loaded Numba (a short broadcast run of
-    900 hovering UAVs: 0.2 ms a tick against 4 ms for the Python loop).
+    900 hovering UAVs: 0.1 ms a tick against 3 ms for the Python loop).
     """
     psi = heading[slots]
     v = speed[slots]
