@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import os
 import sys
 import tempfile
@@ -59,6 +60,23 @@ def _load() -> str:
         return "n/a"
 
 
+def _gaps(tasks: list[dict]) -> list[float]:
+    """Idle seconds of each Dask worker between the end of one task and the start of
+    its next, from the task stream (``dask.distributed.get_task_stream``): what the
+    scheduler adds per run once the workers are up."""
+    by_worker: dict[str, list[tuple[float, float]]] = {}
+    for task in tasks:
+        spans = [(a["start"], a["stop"]) for a in task["startstops"] if a["action"] == "compute"]
+        if spans:
+            by_worker.setdefault(task["worker"], []).append((min(a for a, _ in spans),
+                                                             max(b for _, b in spans)))
+    gaps = []
+    for spans in by_worker.values():
+        spans.sort()
+        gaps += [max(0.0, nxt[0] - cur[1]) for cur, nxt in itertools.pairwise(spans)]
+    return gaps
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
@@ -77,16 +95,19 @@ def main() -> None:
         n = sw.n_jobs
         settings = [("local", 1), ("local", 2)] + ([("dask", 2)] if args.dask else [])
         times, busy, rows = {}, {}, []
+        gaps: list[float] = []
         for where, workers in settings:
             out = Path(tmp) / f"{where}-{workers}"
             t0 = time.perf_counter()
             if where == "dask":
-                from dask.distributed import Client, LocalCluster
+                from dask.distributed import Client, LocalCluster, get_task_stream
 
                 with LocalCluster(n_workers=workers, threads_per_worker=1,
                                   dashboard_address=None) as cluster, Client(cluster) as client:
                     t0 = time.perf_counter()  # cluster start-up not counted
-                    rep = run_sweep(sw, out, scheduler=client)
+                    with get_task_stream(client) as stream:
+                        rep = run_sweep(sw, out, scheduler=client)
+                    gaps = _gaps(stream.data)
             else:
                 rep = run_sweep(sw, out, workers=workers)
             times[(where, workers)] = time.perf_counter() - t0
@@ -113,6 +134,12 @@ def main() -> None:
         print(f"| {label} | {workers} | {t:.1f} | {t1 / t:.2f} | {t1 / t / workers:.2f} | "
               f"{busy[(where, workers)] / (t * workers):.0%} | {over * 1e3:.0f} ms = "
               f"{over / per_run:.1%} |")
+    if gaps:
+        mean_gap = sum(gaps) / len(gaps)
+        print(f"\nDask, between two runs on a worker (task stream, {len(gaps)} gaps): "
+              f"mean {mean_gap * 1e3:.1f} ms, largest {max(gaps) * 1e3:.1f} ms = "
+              f"{mean_gap / per_run:.1%} of a mean run; the overhead column also holds each "
+              "worker's first import of desim and the idle tail of the last runs")
     print(f"\nload average before / after: {load0} / {_load()}")
 
 
