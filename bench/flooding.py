@@ -148,6 +148,25 @@ def flood_run(n: int, floods: int, *, traced: bool, seed: int = 1) -> tuple[floa
     return wall, stats
 
 
+def walk_step(fleet: Fleet, rng: np.random.Generator, dt: float, side: float,
+              sigma_turn: float) -> None:
+    """Move the live UAVs ``dt`` s straight on, bouncing off the walls of the square
+    ``[0, side]^2`` (m), then turn each velocity by a normal angle of deviation
+    ``sigma_turn`` (rad): one tick of the benches' random walk."""
+    live = fleet.live()
+    p = fleet.pos[live] + fleet.vel[live] * dt
+    v = fleet.vel[live].copy()
+    for ax in (0, 1):
+        low, high = p[:, ax] < 0, p[:, ax] > side
+        p[low, ax] = -p[low, ax]
+        p[high, ax] = 2 * side - p[high, ax]
+        v[low | high, ax] *= -1
+    turn = rng.normal(0.0, sigma_turn, len(live))
+    c, s = np.cos(turn), np.sin(turn)
+    v[:, 0], v[:, 1] = c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]
+    fleet.pos[live], fleet.vel[live] = p, v
+
+
 def walk_memory(n: int = 100, hours: float = 1.0, dt: float = 1.0, side: float = 3000.0,
                 comm_range: float = 400.0, speed: float = 20.0, seed: int = 2) -> dict:
     """Dynamic-graph memory for a random walk bouncing in a square, one update per tick."""
@@ -163,18 +182,7 @@ def walk_memory(n: int = 100, hours: float = 1.0, dt: float = 1.0, side: float =
     for k in range(ticks + 1):
         graph.update(k * dt)
         links_per_tick += graph.n_links
-        live = fleet.live()
-        p = fleet.pos[live] + fleet.vel[live] * dt
-        v = fleet.vel[live].copy()
-        for ax in (0, 1):
-            low, high = p[:, ax] < 0, p[:, ax] > side
-            p[low, ax] = -p[low, ax]
-            p[high, ax] = 2 * side - p[high, ax]
-            v[low | high, ax] *= -1
-        turn = rng.normal(0.0, 0.2, len(live))
-        c, s = np.cos(turn), np.sin(turn)
-        v[:, 0], v[:, 1] = c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]
-        fleet.pos[live], fleet.vel[live] = p, v
+        walk_step(fleet, rng, dt, side, 0.2)
         fleet.t_tick = (k + 1) * dt
     wall = clock() - t0
     changes = graph.n_changes
@@ -209,18 +217,7 @@ def moving_floods(n: int, go: float, every: float, *, duration: float = 120.0,
         while True:
             yield env.timeout(dt)
             k += 1
-            live = fleet.live()
-            p = fleet.pos[live] + fleet.vel[live] * dt
-            v = fleet.vel[live].copy()
-            for ax in (0, 1):
-                low, high = p[:, ax] < 0, p[:, ax] > side
-                p[low, ax] = -p[low, ax]
-                p[high, ax] = 2 * side - p[high, ax]
-                v[low | high, ax] *= -1
-            turn = rng.normal(0.0, 0.05, len(live))
-            c, s = np.cos(turn), np.sin(turn)
-            v[:, 0], v[:, 1] = c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]
-            fleet.pos[live], fleet.vel[live] = p, v
+            walk_step(fleet, rng, dt, side, 0.05)
             fleet.t_tick = k * dt
             radio.on_tick(fleet.t_tick)
 
