@@ -22,7 +22,8 @@
    file under ``network.mac = "csma"`` against the ideal channel, whole
    processes alternating (``--repeats`` rounds), wall and CPU medians and their
    ratio (the target of at most 3 times, docs/RESULTS.md "Cost of the
-   contending MAC").
+   contending MAC"); then the same two runs in this process, warm, as a sweep
+   worker runs them.
 
 5. With ``--monitor``: the invariance monitor's own CPU time (watching copies,
    the checks at the ticks, forgetting floods) on a moving fleet with many
@@ -412,6 +413,31 @@ def mac_main(repeats: int) -> None:
               + " s; CPU " + ", ".join(f"{c:.2f}" for _, c in ts) + " s")
     print(f"CSMA / ideal, medians: {med['csma'][0] / med['ideal'][0]:.2f} (wall), "
           f"{med['csma'][1] / med['ideal'][1]:.2f} (CPU); target: at most 3")
+    warm = warm_runs(repeats)
+    print("in one warm process (a sweep worker's case: imports and Numba's set-up paid "
+          "before), CPU s per run: " + "; ".join(
+              f"{mac} " + ", ".join(f"{c:.2f}" for c in ts) for mac, ts in warm.items())
+          + f"; CSMA / ideal, medians: "
+          f"{float(np.median(warm['csma'])) / float(np.median(warm['ideal'])):.2f}")
+
+
+def warm_runs(repeats: int) -> dict[str, list[float]]:
+    """CPU seconds of ``Scenario.run`` of the grid file under each channel in this
+    process, alternating, after one untimed run of each (trace and run folder
+    written)."""
+    from desim.scenarios import load
+
+    times: dict[str, list[float]] = {"ideal": [], "csma": []}
+    scenarios = {mac: load(GRID, {"network.mac": mac}) for mac in times}
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeats + 1):
+            for mac, sc in scenarios.items():
+                gc.collect()
+                t0 = clock()
+                sc.run(out=f"{tmp}/{mac}-{k}")
+                if k:  # the first round loads what the runs need
+                    times[mac].append(clock() - t0)
+    return times
 
 
 def main(argv: list[str] | None = None) -> None:
