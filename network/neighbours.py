@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from desim.jit import kernel, numba_loaded
-from desim.network.links import _DENSE_MAX, candidate_pairs, within
+from desim.network.links import _DENSE_MAX, unit_disk_pairs, within
 from desim.network.offsets import abs_max, near
 from desim.vectors import sq_norms
 
@@ -48,10 +48,10 @@ def _gather(indptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarra
 def _pairs_within(ref: np.ndarray, r: float) -> np.ndarray:
     """Candidate pairs ``(i, j)``, ``i < j``, of rows of ``ref`` within ``r`` (any order).
 
-    A dense table of all pairs for up to ``_DENSE_MAX`` rows, beyond them the
-    candidates of :func:`~desim.network.links.candidate_pairs` (a grid of cells;
-    a KD-tree only for coordinates the grid cannot hold) within ``r``. Both
-    hold every pair within ``r``; ``r`` carries a slack over the range the
+    A dense table of all pairs for up to ``_DENSE_MAX`` rows (as arrays, so a list
+    built before Numba loads costs no interpreted loop), beyond them the radio's
+    own :func:`~desim.network.links.unit_disk_pairs`. Both hold every pair within
+    ``r``; ``r`` carries a slack over the range the
     list must cover, so a pair at the very boundary, where the two may
     disagree, is never one the exact predicate of a query accepts.
     """
@@ -61,9 +61,7 @@ def _pairs_within(ref: np.ndarray, r: float) -> np.ndarray:
         d = ref[i] - ref[j]
         keep = sq_norms(d) <= r * r
         return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)
-    pairs = candidate_pairs(ref, r)
-    d = ref[pairs[:, 0]] - ref[pairs[:, 1]]
-    return pairs[within(sq_norms(d), r)]
+    return unit_disk_pairs(ref, r)
 
 
 @kernel
