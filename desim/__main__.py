@@ -1,7 +1,5 @@
 """``python -m desim`` runs the command line."""
 
-import sys
+from desim.cli import entry
 
-from desim.cli import main
-
-sys.exit(main())
+entry()

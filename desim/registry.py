@@ -45,6 +45,17 @@ from typing import Any, Generic, TypeVar
 T = TypeVar("T")
 
 
+#: Whether a name resolved to a plugin's object (an entry point or a reference) in
+#: this process, so that code from outside desim ran (:func:`plugins_loaded`).
+_plugins_loaded = False
+
+
+def plugins_loaded() -> bool:
+    """Whether any registry has resolved a name to an entry point's or a reference's
+    object in this process (plugin code was imported)."""
+    return _plugins_loaded
+
+
 class UnknownNameError(LookupError):
     """A name a registry cannot resolve; ``str()`` is one line saying why."""
 
@@ -192,6 +203,8 @@ class Registry(Generic[T]):
             except Exception as exc:
                 raise UnknownNameError(f"{name}: the entry point {ep.value} of {self.group} "
                                   f"does not load ({type(exc).__name__}: {exc})") from None
+        global _plugins_loaded
+        _plugins_loaded = True
         reason = self._check(obj) if self._check else None
         if reason:
             raise UnknownNameError(f"{name}: not a usable {self.what} ({reason})")
@@ -240,4 +253,4 @@ class Registry(Generic[T]):
         return f"Registry({self.what!r}, {self.group!r}, builtin={list(self.builtin_names())})"
 
 
-__all__ = ["Registry", "UnknownNameError", "import_reference", "is_reference"]
+__all__ = ["Registry", "UnknownNameError", "import_reference", "is_reference", "plugins_loaded"]

@@ -2,6 +2,18 @@
 
 Exit status: 0 success, 2 bad input (one message, no traceback), 1 an
 unexpected error.
+
+**Ending the process.** After a command that ran in this process alone
+(:data:`QUICK_EXIT`), the ``desim`` script (:func:`entry`) skips the
+interpreter's teardown, which frees every object and module one by one: with
+Numba and SciPy loaded that is 0.2-0.3 s, a sixth of a mission's whole
+``desim run``. As at a normal exit, the output streams are flushed and the
+exit handlers (:mod:`atexit`) run first; then the process ends
+(:func:`os._exit`). Every file desim writes is closed before its command
+returns. The normal exit is kept when another thread or a child process is
+still alive, or when a plugin's code was imported (an entry point or a
+``"package.module:Name"`` reference), whose open files only the teardown would
+flush. :func:`main`, called from Python, returns as before.
 """
 
 from __future__ import annotations
@@ -11,7 +23,7 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from desim.version import __version__
 
@@ -378,18 +390,70 @@ def _show_warning(message: Warning | str, category: type[Warning], filename: str
     print(f"desim: warning: {one_line(str(message))}", file=sys.stderr)
 
 
+#: Commands that leave nothing running when they return (no worker, server or
+#: child process), after which :func:`entry` may end the process at once.
+QUICK_EXIT = frozenset({"compile", "plot", "plot-run", "results", "run", "trace", "validate"})
+
+_command: str | None = None  # the command :func:`main` ran last in this process
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``desim`` console script; returns the exit status."""
+    """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    global _command
     argv = list(sys.argv[1:] if argv is None else argv)
+    _command = None
     if argv[:1] == ["worker"] and not {"-h", "--help"} & set(argv[1:2]):
         # everything after `worker` is `dask worker`'s, options first or not
         return _cmd_worker(argparse.Namespace(dask_args=argv[1:]))
     args = _parser().parse_args(argv)
     import warnings
 
+    _command = args.command
     with warnings.catch_warnings():  # (restores the caller's display on return)
         warnings.showwarning = _show_warning
         return _run_command(args)
+
+
+def entry() -> NoReturn:
+    """The ``desim`` console script and ``python -m desim``: :func:`main`, then the
+    process ends, at once after a :data:`QUICK_EXIT` command (module notes)."""
+    code = main()
+    if _command in QUICK_EXIT:
+        quick_exit(code)
+    sys.exit(code)
+
+
+def _alone() -> bool:
+    """Whether nothing but this thread runs and no plugin code was imported."""
+    import threading
+
+    from desim.registry import plugins_loaded
+
+    if threading.active_count() > 1 or plugins_loaded():
+        return False
+    mp = sys.modules.get("multiprocessing")
+    return mp is None or not mp.active_children()
+
+
+def quick_exit(code: int) -> NoReturn:
+    """End the process with status ``code`` without the interpreter's teardown:
+    flush the output streams, run the exit handlers, then :func:`os._exit`. Falls
+    back to :func:`sys.exit` when :func:`_alone` says something else may still need
+    the teardown, or when a stream cannot be flushed (a closed pipe)."""
+    import atexit
+    import os
+
+    if not _alone():
+        sys.exit(code)
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        atexit._run_exitfuncs()  # as at a normal exit (coverage, logging, finalizers)
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):  # nowhere to write: the normal path reports it
+        sys.exit(code)
+    os._exit(code)
 
 
 def _run_command(args: argparse.Namespace) -> int:
@@ -414,4 +478,4 @@ def _run_command(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()
