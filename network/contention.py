@@ -59,6 +59,7 @@ from typing import Any
 
 import numpy as np
 import simpy
+from simpy.events import NORMAL, Event
 
 from desim.network.channel import _REASON_JSON, Channel, Reception
 from desim.network.faults import Faults, SeedLike, as_generator
@@ -66,7 +67,7 @@ from desim.network.links import link_key
 from desim.network.mac import Aloha, Csma, frame_bytes
 from desim.network.offsets import hits, receivers, sq_dists
 from desim.network.pathloss import dbm_to_mw, mw_to_db
-from desim.network.timing import call_at
+from desim.network.timing import exact_delay
 from desim.trace import encode
 
 _NS = 1_000_000_000
@@ -88,19 +89,37 @@ def _overlaps_json(n: int) -> str:
 class Frame:
     """One copy on its way through the MAC: queued, then on the air ``[start, end)`` ns."""
 
-    __slots__ = ("copy", "end", "heard", "nbytes", "overlaps", "slot", "start", "uid")
+    __slots__ = ("copy", "end", "heard", "nbytes", "overlaps", "slot", "start", "tail", "uid")
 
     def __init__(self, copy: Any, slot: int, uid: int, nbytes: int) -> None:
         self.copy = copy
         self.slot = slot
         self.uid = uid
         self.nbytes = nbytes
+        #: The copy's last columns of a trace row: ``msg, origin, mtype, hops_left``.
+        self.tail = (int(copy.msg), int(copy.origin), copy.mtype, int(copy.hops_left))
         self.start = -1
         self.end = -1
         #: Copies of this message its sender decoded before the frame went on the air.
         self.heard = 1
         #: Frames on the air during part of this one.
         self.overlaps: list[Frame] = []
+
+
+class _Access(Event):
+    """One step of a frame's access (``step(frame)``: carrier sense, going on the air,
+    the end of its airtime), due ``delay`` s from now. Scheduled as a
+    :class:`simpy.Timeout` of that delay is (ordinary priority, at once), so events
+    are taken in the same order; it runs only if its frame still heads its
+    sender's queue then (module notes)."""
+
+    def __init__(self, channel: ContentionChannel, delay: float, step: Any, fr: Frame) -> None:
+        self.env = env = channel.env
+        self.callbacks = [channel._fire]
+        self._value = fr
+        self._ok = True
+        self.step = step
+        env.schedule(self, NORMAL, delay)
 
 
 class ContentionChannel(Channel):
@@ -158,6 +177,7 @@ class ContentionChannel(Channel):
         self._queues: dict[int, deque[Frame]] = {}
         self._cw: dict[int, int] = {}
         self._on_air: list[Frame] = []
+        self._one = np.empty(1, dtype=np.int64)  # a frame's sender, for the compiled calls
         #: Counters: frames put on the air, backoffs drawn, carrier sensed busy,
         #: copies lost to collisions, copies that captured, airtime, s.
         self.n_frames = 0
@@ -200,20 +220,20 @@ class ContentionChannel(Channel):
     def _now_ns(self) -> int:
         return _ns(self.env.now)
 
-    def _at(self, t_ns: int, fn: Any, fr: Frame) -> None:
-        """Call ``fn(fr)`` at ``t_ns`` if ``fr`` still heads its sender's queue then."""
-        call_at(self.env, max(t_ns / _NS, self.env.now),
-                lambda _ev: fn(fr) if self._heads(fr) else None)
+    def _at(self, t_ns: int, step: Any, fr: Frame) -> None:
+        """Call ``step(fr)`` at ``t_ns`` if ``fr`` still heads its sender's queue then."""
+        now = self.env.now
+        _Access(self, exact_delay(now, max(t_ns / _NS, now)), step, fr)
 
-    def _heads(self, fr: Frame) -> bool:
+    def _fire(self, ev: _Access) -> None:
+        fr = ev._value
         q = self._queues.get(fr.slot)
-        return q is not None and q[0] is fr
+        if q is not None and q[0] is fr:
+            ev.step(fr)
 
-    def _row(self, kind: str, fr: Frame, data: str, t: float | None = None) -> None:
+    def _row(self, kind: str, fr: Frame, data: str) -> None:
         if self.trace is not None:
-            c = fr.copy
-            self.trace.extend([(float(self.env.now if t is None else t), kind, fr.uid, -1, -1,
-                                int(c.msg), int(c.origin), c.mtype, int(c.hops_left), data)])
+            self.trace.extend([(float(self.env.now), kind, fr.uid, -1, -1, *fr.tail, data)])
 
     def _begin(self, slot: int) -> None:
         """Start the access procedure for the frame at the head of ``slot``'s queue."""
@@ -237,31 +257,45 @@ class ContentionChannel(Channel):
             k = 1
         self.n_backoffs += 1
         fr = self._queues[slot][0]
+        now = self.env.now
         if self.trace is not None:  # encode's text, written out (two ints and a bool)
-            self._row("backoff", fr,
-                      f'{{"busy":{"true" if busy else "false"},"cw":{cw},"slots":{k}}}')
-        self._at(self._now_ns() + k * self._slot_ns, self._sense, fr)
+            self.trace.extend([(float(now), "backoff", fr.uid, -1, -1, *fr.tail,
+                                f'{{"busy":{"true" if busy else "false"},"cw":{cw},'
+                                f'"slots":{k}}}')])
+        t = (round(now * _NS) + k * self._slot_ns) / _NS
+        _Access(self, exact_delay(now, max(t, now)), self._sense, fr)
 
     def _sense(self, fr: Frame) -> None:
         slot = fr.slot
         if not self._sender_ok(slot):
             return
-        now = self._now_ns()
-        air = [g for g in self._on_air if g.start < now < g.end and g.slot != slot]
-        if air and (not self.limited or self._heard(fr, air)):
+        now = _ns(self.env.now)
+        if self._cs_mw is None:  # the senders on the air, heard within range
+            air = [g.slot for g in self._on_air if g.start < now < g.end and g.slot != slot]
+            busy = bool(air) and (not self.limited or self._in_range(slot, air))
+        else:
+            frames = [g for g in self._on_air if g.start < now < g.end and g.slot != slot]
+            busy = bool(frames) and self._heard(fr, frames)
+        if busy:
             self.n_busy += 1
             self._cw[slot] = self.access.widen(self._cw[slot])
             self._backoff(slot, busy=True)
             return
         self._start(fr, checked=True)
 
+    def _in_range(self, slot: int, senders: list[int]) -> bool:
+        """Whether one of ``senders`` (slots) is within range of ``slot`` now (one
+        compiled call)."""
+        one = self._one
+        one[0] = slot
+        return bool(hits(self.fleet, self.env.now, one, np.array(senders, dtype=np.int64),
+                         self.comm_range)[0])
+
     def _heard(self, fr: Frame, air: list[Frame]) -> bool:
-        """Whether ``fr``'s sender senses the frames ``air`` (on the air now): one of
-        their senders within range, or with an energy threshold their summed power."""
+        """Whether ``fr``'s sender senses the frames ``air`` (on the air now) by the
+        energy threshold: their summed power over the links' frozen shadowing."""
         t, slot = self.env.now, fr.slot
         others = np.array([g.slot for g in air], dtype=np.int64)
-        if self._cs_mw is None:  # one compiled call each
-            return bool(hits(self.fleet, t, np.array([slot]), others, self.comm_range)[0])
         d2 = sq_dists(self.fleet, t, np.array([slot]), others)[0]
         keys = link_key(np.full(len(air), fr.uid, dtype=np.int64),
                         np.array([g.uid for g in air], dtype=np.int64))
@@ -323,13 +357,14 @@ class ContentionChannel(Channel):
             else:
                 del self._queues[slot]
             return
-        now = self._now_ns()
+        t = self.env.now
+        now = _ns(t)
         fr.start = now
         airtime = self._airtime_ns.get(fr.nbytes)
         if airtime is None:
             airtime = self._airtime_ns[fr.nbytes] = max(1, round(8 * fr.nbytes / self.bitrate
                                                                  * _NS))
-        fr.end = now + airtime
+        fr.end = end = now + airtime
         on_air = [g for g in self._on_air if g.end > now]
         for g in on_air:
             g.overlaps.append(fr)
@@ -337,11 +372,11 @@ class ContentionChannel(Channel):
         on_air.append(fr)
         self._on_air = on_air
         self.n_frames += 1
-        self.airtime += (fr.end - fr.start) / _NS
+        self.airtime += airtime / _NS
         if self.trace is not None:  # encode's text, written out (an int, a finite float)
-            self._row("transmit", fr, f'{{"bytes":{fr.nbytes},"end":{fr.end / _NS!r}}}')
-        call_at(self.env, max(fr.end / _NS, self.env.now),
-                lambda _ev: self._end(fr) if self._heads(fr) else None)
+            self.trace.extend([(float(t), "transmit", fr.uid, -1, -1, *fr.tail,
+                                f'{{"bytes":{fr.nbytes},"end":{end / _NS!r}}}')])
+        _Access(self, exact_delay(t, max(end / _NS, t)), self._end, fr)
 
     def _end(self, fr: Frame) -> None:
         if fr in self._on_air:  # a frame that started at this instant may have let it go
