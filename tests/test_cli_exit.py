@@ -73,13 +73,17 @@ def test_the_exit_status_is_kept(tmp_path):
 
 def test_a_live_thread_keeps_the_normal_exit(tmp_path):
     """A non-daemon thread still running when the command returns is waited for, as
-    Python does: ending at once would kill it before it writes its file."""
+    Python does: ending at once would kill it before it writes its file. (It runs
+    until the main thread has ended, which Python's exit marks before it joins the
+    other threads, so it is alive when the command returns however long that takes.)"""
     done = tmp_path / "thread-done"
     before = f"""
     import threading, time
     def work():
-        time.sleep(0.5)
-        open({str(done)!r}, "w").write("done")
+        while threading.main_thread().is_alive():
+            time.sleep(0.01)
+        with open({str(done)!r}, "w") as f:
+            f.write("done")
     threading.Thread(target=work).start()
     """
     p = _python(_entry(["validate", FLOOD], before), tmp_path)
