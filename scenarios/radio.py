@@ -88,6 +88,31 @@ FIELDS = {
 RELAY_DEFAULTS = {"relay_p": 0.5, "relay_counter": 3}
 
 
+#: The link budget's terms in dB and how each enters the margin at ``d0``,
+#: ``P_tx - PL(d0) - N0 - threshold``.
+_BUDGET_SIGNS = {"tx_power_dbm": 1.0, "ref_loss_db": -1.0, "noise_dbm": -1.0,
+                 "snr_threshold_db": -1.0}
+
+
+def budget_key(net: Mapping[str, Any]) -> str:
+    """The key to name when a link budget falls short: of the budget's terms given,
+    the one that lowers the margin the most below its default's (dB); when none
+    does, ``tx_power_dbm`` if given, else ``snr_threshold_db``.
+
+    >>> budget_key({"tx_power_dbm": 20.0, "ref_loss_db": None, "noise_dbm": None,
+    ...             "snr_threshold_db": 500.0})
+    'snr_threshold_db'
+    """
+    key, worst = None, 0.0
+    for k, sign in _BUDGET_SIGNS.items():
+        v = net.get(k)
+        if v is not None and sign * (v - LOG_DISTANCE_DEFAULTS[k]) < worst:
+            key, worst = k, sign * (v - LOG_DISTANCE_DEFAULTS[k])
+    if key is None:
+        key = "tx_power_dbm" if net.get("tx_power_dbm") is not None else "snr_threshold_db"
+    return key
+
+
 def validate(c: Checked, src: str) -> None:
     """Refuse model keys the chosen models do not take, and link budgets with no link."""
     net = c.given["network"]
@@ -109,7 +134,7 @@ def validate(c: Checked, src: str) -> None:
         try:
             make_link(c.si["network"], None)
         except ValueError as exc:
-            key = "tx_power_dbm" if net["tx_power_dbm"] is not None else "snr_threshold_db"
+            key = budget_key(net)
             raise ScenarioError(src, f"network.{key}", f"a link budget with a link at some "
                                 f"distance ({exc})", net[key]) from None
     for k, (_f, macs) in MAC_KEYS.items():
@@ -177,7 +202,7 @@ def warn_unreachable(c: Checked, src: str, positions: np.ndarray, moving: bool) 
     if nearest <= reach:
         return
     given = c.given["network"]
-    key = "tx_power_dbm" if given["tx_power_dbm"] is not None else "snr_threshold_db"
+    key = budget_key(given)
     what = (f"a link budget whose reach ({reach:.6g} m) covers the nearest spacing of the "
             f"UAVs ({nearest:.6g} m)")
     if not moving:

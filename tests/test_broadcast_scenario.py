@@ -149,10 +149,24 @@ def test_bad_log_distance_and_csma_keys(edit, key):
         load_document(d, "bad.toml")
 
 
+@pytest.mark.parametrize(("key", "value"), [
+    ("tx_power_dbm", -300.0), ("ref_loss_db", 400.0), ("noise_dbm", 200.0),
+    ("snr_threshold_db", 500.0),
+])
+def test_a_budget_with_no_link_names_the_key_that_broke_it(key, value):
+    """Whichever term of the budget makes every link impossible is the key named, as
+    a ``--set`` of it would expect, while the file's other terms stay as written."""
+    d = _csma_doc()
+    d["network"][key] = value
+    with pytest.raises(ScenarioError, match="no link at any distance") as ei:
+        load_document(d, "bad.toml")
+    assert str(ei.value).startswith(f"bad.toml: network.{key} = ")
+
+
 def test_a_budget_that_reaches_no_neighbour_is_an_error_when_static_a_warning_when_moving():
     d = _csma_doc()
     d["network"].update(snr_threshold_db=60.0, shadowing_db=0.0)  # reach 3.2 m < 80 m
-    with pytest.raises(ScenarioError, match=r"network\.tx_power_dbm.*nearest spacing"):
+    with pytest.raises(ScenarioError, match=r"network\.snr_threshold_db.*nearest spacing"):
         load_document(d, "bad.toml")
     for u in d["uavs"]:
         u["speed"] = 10.0
