@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from desim import jit
 from desim.agents.vehicles import Kinematic2D, Kinematic3D
 from desim.errors import ScenarioError
 from desim.network.messages import MESSAGE_TYPES, make_message
@@ -120,6 +121,24 @@ def _validate(c: Checked, src: str) -> None:
                                   moving=any(u["speed"] > 0 for u in uavs))
 
 
+#: Frames (UAVs x floods) from which a broadcast over a contending MAC loads Numba
+#: before its run. Each UAV sends each flood's copy at most once, so a study has
+#: at most that many frames. Each frame makes a few compiled calls (its receivers,
+#: carrier sense, the links' invariance), which as Python cost about 0.3 ms a
+#: frame against about 10 us compiled; some 2,000 frames then cost what Numba's
+#: import and set-up do (about 0.55 s), and larger studies would only lose the
+#: interpreted budget of :mod:`desim.jit` before it loads Numba anyway
+#: (docs/RESULTS.md, "Cost of the contending MAC"). Smaller ones keep to it.
+COMPILED_FRAMES = 2000
+
+
+def compiled_from_start(si: dict[str, Any]) -> bool:
+    """Whether a broadcast study (its SI values) should load Numba before it runs: a
+    contending MAC and at least :data:`COMPILED_FRAMES` frames at most."""
+    return (si["network"]["mac"] != "ideal"
+            and len(si["uavs"]) * len(si["broadcasts"]) >= COMPILED_FRAMES)
+
+
 def _message(mtype: str, origin: int, go_ahead: float, hmax: int | None, target: int):
     extra: dict[str, Any] = {"target": target}
     if mtype == "proposal":
@@ -149,6 +168,8 @@ def build(sc: Scenario) -> Built:
     )
     world.add_hook(lambda w, t: radio.on_tick(t))
     add_behaviours(world, si, sc.source)
+    if compiled_from_start(si):
+        jit.load()
 
     def flood(b: dict[str, Any]):
         yield world.env.timeout(b["t"])

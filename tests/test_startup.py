@@ -206,3 +206,27 @@ def test_a_kernel_calling_an_imported_kernel_that_calls_its_neighbour_compiles(t
                          env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")})
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split() == ["5.0"]
+
+
+def test_a_large_contended_broadcast_loads_numba_before_its_run_a_small_one_never(tmp_path):
+    """The grid's 900 UAVs x 40 floods under CSMA would spend the interpreted budget
+    and then load Numba anyway: it is loaded when the world is built. The 25 UAVs x
+    2 floods of flood-csma.toml run interpreted to the end; the ideal grid needs no
+    kernel."""
+    from desim.scenarios import load
+    from desim.scenarios.broadcast import COMPILED_FRAMES, compiled_from_start
+
+    files = ROOT / "scenarios" / "files"
+    grid, small = files / "flood-grid.toml", files / "flood-csma.toml"
+    assert compiled_from_start(load(grid, {"network.mac": "csma"}).si)
+    assert compiled_from_start(load(grid, {"network.mac": "aloha"}).si)
+    assert not compiled_from_start(load(grid).si)
+    sc = load(small)
+    assert len(sc.si["uavs"]) * len(sc.si["broadcasts"]) < COMPILED_FRAMES
+    assert not compiled_from_start(sc.si)
+    build = (f"from desim.scenarios import load\n"
+             f"sc = load({str(grid)!r}, {{'network.mac': 'csma'}})\nsc.kind.build(sc)")
+    assert _imported(build, ("numba",), ROOT) == {"numba": True}
+    run = (f"import desim\n"
+           f"desim.load({str(small)!r}).run(out={str(tmp_path / 'run')!r})")
+    assert _imported(run, ("numba",), ROOT) == {"numba": False}
