@@ -134,8 +134,10 @@ COMPILED_FRAMES = 2000
 
 def compiled_from_start(si: dict[str, Any]) -> bool:
     """Whether a broadcast study (its SI values) should load Numba before it runs: a
-    contending MAC and at least :data:`COMPILED_FRAMES` frames at most."""
-    return (si["network"]["mac"] != "ideal"
+    contending MAC over a range-limited network (in global mode a frame makes no
+    compiled call) and at least :data:`COMPILED_FRAMES` frames at most."""
+    net = si["network"]
+    return (net["mac"] != "ideal" and net["mode"] == "limited"
             and len(si["uavs"]) * len(si["broadcasts"]) >= COMPILED_FRAMES)
 
 

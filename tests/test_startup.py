@@ -221,6 +221,8 @@ def test_a_large_contended_broadcast_loads_numba_before_its_run_a_small_one_neve
     assert compiled_from_start(load(grid, {"network.mac": "csma"}).si)
     assert compiled_from_start(load(grid, {"network.mac": "aloha"}).si)
     assert not compiled_from_start(load(grid).si)
+    assert not compiled_from_start(load(grid, {"network.mac": "csma", "network.mode": "global",
+                                               "network.comm_range": None}).si)
     sc = load(small)
     assert len(sc.si["uavs"]) * len(sc.si["broadcasts"]) < COMPILED_FRAMES
     assert not compiled_from_start(sc.si)
