@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from desim import jit
 from desim.agents.vehicles import Kinematic2D, Kinematic3D
 from desim.errors import ScenarioError
+from desim.jit import load as load_numba
 from desim.network.messages import MESSAGE_TYPES, make_message
 from desim.network.radio import Radio
 from desim.scenarios import budget
@@ -171,7 +171,7 @@ def build(sc: Scenario) -> Built:
     world.add_hook(lambda w, t: radio.on_tick(t))
     add_behaviours(world, si, sc.source)
     if compiled_from_start(si):
-        jit.load()
+        load_numba()
 
     def flood(b: dict[str, Any]):
         yield world.env.timeout(b["t"])
