@@ -257,19 +257,16 @@ class ContentionChannel(Channel):
             k = 1
         self.n_backoffs += 1
         fr = self._queues[slot][0]
-        now = self.env.now
         if self.trace is not None:  # encode's text, written out (two ints and a bool)
-            self.trace.extend([(float(now), "backoff", fr.uid, -1, -1, *fr.tail,
-                                f'{{"busy":{"true" if busy else "false"},"cw":{cw},'
-                                f'"slots":{k}}}')])
-        t = (round(now * _NS) + k * self._slot_ns) / _NS
-        _Access(self, exact_delay(now, max(t, now)), self._sense, fr)
+            self._row("backoff", fr,
+                      f'{{"busy":{"true" if busy else "false"},"cw":{cw},"slots":{k}}}')
+        self._at(self._now_ns() + k * self._slot_ns, self._sense, fr)
 
     def _sense(self, fr: Frame) -> None:
         slot = fr.slot
         if not self._sender_ok(slot):
             return
-        now = _ns(self.env.now)
+        now = self._now_ns()
         if self._cs_mw is None:  # the senders on the air, heard within range
             air = [g.slot for g in self._on_air if g.start < now < g.end and g.slot != slot]
             busy = bool(air) and (not self.limited or self._in_range(slot, air))
@@ -357,8 +354,7 @@ class ContentionChannel(Channel):
             else:
                 del self._queues[slot]
             return
-        t = self.env.now
-        now = _ns(t)
+        now = self._now_ns()
         fr.start = now
         airtime = self._airtime_ns.get(fr.nbytes)
         if airtime is None:
@@ -374,9 +370,8 @@ class ContentionChannel(Channel):
         self.n_frames += 1
         self.airtime += airtime / _NS
         if self.trace is not None:  # encode's text, written out (an int, a finite float)
-            self.trace.extend([(float(t), "transmit", fr.uid, -1, -1, *fr.tail,
-                                f'{{"bytes":{fr.nbytes},"end":{end / _NS!r}}}')])
-        _Access(self, exact_delay(t, max(end / _NS, t)), self._end, fr)
+            self._row("transmit", fr, f'{{"bytes":{fr.nbytes},"end":{end / _NS!r}}}')
+        self._at(end, self._end, fr)
 
     def _end(self, fr: Frame) -> None:
         if fr in self._on_air:  # a frame that started at this instant may have let it go

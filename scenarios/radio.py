@@ -106,8 +106,9 @@ def budget_key(net: Mapping[str, Any]) -> str:
     key, worst = None, 0.0
     for k, sign in _BUDGET_SIGNS.items():
         v = net.get(k)
-        if v is not None and sign * (v - LOG_DISTANCE_DEFAULTS[k]) < worst:
-            key, worst = k, sign * (v - LOG_DISTANCE_DEFAULTS[k])
+        change = 0.0 if v is None else sign * (v - LOG_DISTANCE_DEFAULTS[k])
+        if change < worst:
+            key, worst = k, change
     if key is None:
         key = "tx_power_dbm" if net.get("tx_power_dbm") is not None else "snr_threshold_db"
     return key
