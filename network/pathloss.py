@@ -38,6 +38,7 @@ Two models, chosen by name (``network.link``):
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -142,6 +143,11 @@ class LogDistance:
                 f"{self.snr_threshold_db:g} = {self.margin_db:g} dB")
         self.range = self.distance_at(self.margin_db)
         self.reach = self.distance_at(self.margin_db + SHADOW_CLIP * self.shadowing_db)
+        if not math.isfinite(self.reach):
+            raise ValueError(
+                f"no finite range: d0 * 10^((margin + {SHADOW_CLIP:g} sigma) / (10 n)) = "
+                f"{self.ref_distance:g} * 10^(({self.margin_db:g} + {SHADOW_CLIP:g} * "
+                f"{self.shadowing_db:g}) / (10 * {self.exponent:g})) overflows")
         #: The strongest power a copy can arrive with (at ``d0``, shadowing at its clip), dBm.
         self.strongest_dbm = (self.tx_power_dbm - self.ref_loss_db
                               + SHADOW_CLIP * self.shadowing_db)
@@ -152,8 +158,12 @@ class LogDistance:
             self._salt = np.uint64(as_generator(seed).integers(0, 2**63, dtype=np.int64))
 
     def distance_at(self, loss_beyond_d0_db: float) -> float:
-        """Distance at which the path loss exceeds ``PL(d0)`` by ``loss_beyond_d0_db`` (m)."""
-        return self.ref_distance * 10.0 ** (loss_beyond_d0_db / (10.0 * self.exponent))
+        """Distance at which the path loss exceeds ``PL(d0)`` by ``loss_beyond_d0_db`` (m);
+        ``inf`` past the largest float."""
+        try:
+            return self.ref_distance * 10.0 ** (loss_beyond_d0_db / (10.0 * self.exponent))
+        except OverflowError:
+            return math.inf
 
     def shadowing(self, keys: np.ndarray) -> np.ndarray:
         """Shadowing ``X`` (dB) of the links with :func:`~desim.network.links.link_key` ``keys``."""

@@ -85,6 +85,9 @@ class Estimate:
         True when ``scenario.duration`` is only an upper bound (missions): the
         run is then watched while it goes (:func:`guard`) rather than refused
         for its duration.
+    worst : float
+        For a bounded run, the UAV-ticks its whole upper bound of duration would
+        take (``desim validate`` shows it beside the limit the run is held to).
     """
 
     work: float
@@ -92,6 +95,7 @@ class Estimate:
     work_key: str
     memory_key: str
     bounded: bool = False
+    worst: float = 0.0
 
 
 def parse_size(text: str, what: str) -> float:

@@ -17,9 +17,9 @@ import numpy as np
 
 from desim.errors import ScenarioError
 from desim.network.links import unit_disk_pairs
-from desim.network.mac import MACS, Aloha, Csma
+from desim.network.mac import FLOOD_HEADER_BYTES, MAC_HEADER_BYTES, MACS, Aloha, Csma
 from desim.network.pathloss import LINK_MODELS, LogDistance
-from desim.scenarios.schema import Checked, Field
+from desim.scenarios.schema import SI_LIMITS, Checked, Field
 
 #: Keys of ``network.link = "log_distance"`` and their defaults (file units).
 LOG_DISTANCE = {
@@ -31,7 +31,7 @@ LOG_DISTANCE = {
     "ref_distance": Field("length", None, positive=True,
                           doc="reference distance d0 (log_distance; 1 m)"),
     "noise_dbm": Field("float", None, doc="noise floor, dBm (log_distance; -95)"),
-    "shadowing_db": Field("float", None, nonnegative=True,
+    "shadowing_db": Field("float", None, nonnegative=True, maximum=100.0,
                           doc="std. dev. of the per-link log-normal shadowing, dB "
                               "(log_distance; 0)"),
     "snr_threshold_db": Field("float", None,
@@ -88,6 +88,14 @@ FIELDS = {
 RELAY_DEFAULTS = {"relay_p": 0.5, "relay_counter": 3}
 
 
+#: Largest magnitude of a level (dB, dBm): beyond any radio, and far from where a
+#: power in mW (``10^(dBm / 10)``, shadowing at its clip added) or a sum of them
+#: overflows. ``README``, "Reliability".
+LEVEL_LIMIT_DB = 1000.0
+#: The keys that are levels, dB or dBm.
+LEVEL_KEYS = ("tx_power_dbm", "ref_loss_db", "noise_dbm", "snr_threshold_db", "capture_db",
+              "cs_threshold_dbm")
+
 #: The link budget's terms in dB and how each enters the margin at ``d0``,
 #: ``P_tx - PL(d0) - N0 - threshold``.
 _BUDGET_SIGNS = {"tx_power_dbm": 1.0, "ref_loss_db": -1.0, "noise_dbm": -1.0,
@@ -114,6 +122,36 @@ def budget_key(net: Mapping[str, Any]) -> str:
     return key
 
 
+#: The link model's keys, in the order :func:`range_key` tries them.
+_RANGE_KEYS = ("tx_power_dbm", "noise_dbm", "ref_loss_db", "snr_threshold_db", "shadowing_db",
+               "path_loss_exponent", "ref_distance")
+
+
+def _margin_db(net: Mapping[str, Any]) -> float:
+    """The link margin at ``d0`` of a [network] (SI values, defaults for keys not given), dB."""
+    d = LOG_DISTANCE_DEFAULTS
+    return (_value(net, "tx_power_dbm", d) - _value(net, "ref_loss_db", d)
+            - _value(net, "noise_dbm", d) - _value(net, "snr_threshold_db", d))
+
+
+def range_key(net: Mapping[str, Any]) -> str:
+    """The key to name when a link budget's range overflows (a [network] of SI values):
+    the first given key, in the order of :data:`_RANGE_KEYS`, whose default alone
+    gives a finite range; else the first given.
+
+    >>> range_key({"link": "log_distance", "tx_power_dbm": 1e9, "path_loss_exponent": 3.5})
+    'tx_power_dbm'
+    """
+    given = [k for k in _RANGE_KEYS if net.get(k) is not None]
+    for k in given:
+        try:
+            make_link({**net, k: None}, None)
+        except ValueError:
+            continue
+        return k
+    return given[0] if given else "tx_power_dbm"
+
+
 def validate(c: Checked, src: str) -> None:
     """Refuse model keys the chosen models do not take, and link budgets with no link."""
     net = c.given["network"]
@@ -125,6 +163,10 @@ def validate(c: Checked, src: str) -> None:
                                     'no link-model key with network.link = "unit_disk" '
                                     '(set link = "log_distance")', net[k])
     else:
+        for k in LEVEL_KEYS:
+            if net[k] is not None and abs(net[k]) > LEVEL_LIMIT_DB:
+                raise ScenarioError(src, f"network.{k}", f"a level of magnitude at most "
+                                    f"{LEVEL_LIMIT_DB:g} dB", net[k])
         if net["comm_range"] is not None:
             raise ScenarioError(src, "network.comm_range", "no comm_range with network.link = "
                                 '"log_distance" (the range follows from the link budget)',
@@ -135,9 +177,11 @@ def validate(c: Checked, src: str) -> None:
         try:
             make_link(c.si["network"], None)
         except ValueError as exc:
-            key = budget_key(net)
-            raise ScenarioError(src, f"network.{key}", f"a link budget with a link at some "
-                                f"distance ({exc})", net[key]) from None
+            if _margin_db(c.si["network"]) < 0:
+                key, what = budget_key(net), "a link budget with a link at some distance"
+            else:  # a margin so large, or an exponent so small, that no float holds the range
+                key, what = range_key(c.si["network"]), "a link budget with a finite range"
+            raise ScenarioError(src, f"network.{key}", f"{what} ({exc})", net[key]) from None
     for k, (_f, macs) in MAC_KEYS.items():
         if net[k] is not None and mac not in macs:
             raise ScenarioError(src, f"network.{k}",
@@ -174,12 +218,32 @@ def validate(c: Checked, src: str) -> None:
     if mac == "aloha" and net["slot"] is not None and not net["slotted"]:
         raise ScenarioError(src, "network.slot", "no slot with pure ALOHA (set slotted = true)",
                             net["slot"])
+    if mac != "ideal":
+        _check_airtime(c, src)
     if mac == "csma":
         try:
             make_access(c.si["network"])
         except ValueError as exc:
             raise ScenarioError(src, "network.cw_max", f"a window at least cw ({exc})",
                                 net["cw_max"]) from None
+
+
+def _check_airtime(c: Checked, src: str) -> None:
+    """Refuse a bit rate at which even the smallest frame's airtime is beyond any time a
+    run can hold, and warn when it outlasts the run."""
+    net = c.given["network"]
+    bitrate = _value(c.si["network"], "bitrate", MAC_DEFAULTS)
+    nbytes = MAC_HEADER_BYTES + FLOOD_HEADER_BYTES
+    airtime = 8 * nbytes / bitrate  # s; finite: the bit rate is a positive finite number
+    if airtime > SI_LIMITS["time"]:
+        raise ScenarioError(src, "network.bitrate", f"a bit rate at which the smallest frame "
+                            f"({nbytes} bytes) is on the air at most {SI_LIMITS['time']:g} s "
+                            f"(it takes {airtime:.6g} s)", net["bitrate"])
+    duration = c.si.get("scenario", {}).get("duration")
+    if duration is not None and airtime > duration:
+        warnings.warn(f"{src}: network.bitrate = {bitrate:g}: the smallest frame ({nbytes} "
+                      f"bytes) is on the air {airtime:.6g} s, longer than the run "
+                      f"({duration:g} s): no copy is received", stacklevel=3)
 
 
 def warn_unreachable(c: Checked, src: str, positions: np.ndarray, moving: bool) -> None:

@@ -401,10 +401,11 @@ def _estimate(sc: Scenario) -> budget.Estimate:
         swarm = inspect.signature(solve_global).parameters["swarm"].default
         work = co["pso_iterations"] * swarm * m * n  # particle evaluations, each O(m n)
     key = "random.uavs" if rnd["uavs"] is not None else "uavs"
+    worst = n * budget.ticks(sc.si["scenario"]["duration"], sc.dt)
     return budget.Estimate(
         work=work, memory=budget.memory(n + m, 100 * (n + m), 0.0),
         work_key="coalition.pso_iterations" if work else "scenario.duration",
-        memory_key=key, bounded=not work)
+        memory_key=key, bounded=not work, worst=worst)
 
 
 KIND = register(Kind("search_prosecute", SCHEMA, build, _validate,

@@ -1,7 +1,7 @@
 """Mutations of the shipped scenario and sweep files, for the fuzz test and ``bench/fuzz.py``.
 
 :func:`mutant` draws (with hypothesis) one mutation of one shipped file: a value
-swapped for another type, NaN, +-inf, a huge or negative number, an empty
+swapped for another type, NaN, +-inf, a huge, tiny or negative number, an empty
 string or list, a key dropped, a key given twice, an array emptied, a list one
 element longer or shorter. :func:`outcome` writes it to a folder and runs the
 command line on it as a user would (``desim validate``, then ``desim run`` or
@@ -37,8 +37,9 @@ LIMITS = ["--max-work", f"{WORK:g}", "--max-memory", f"{MEMORY // 2**20}M"]
 SWEEP_RUNS = 8
 
 REPLACEMENTS = [
-    math.nan, math.inf, -math.inf, 1e308, -1e308, 1e300, 10**30, -(10**30), 0, -1, -0.5,
-    0.0, 1, 2**63 - 1, True, False, "", "x", "rca9", [], [1, 2], ["a"], {}, {"k": 1},
+    math.nan, math.inf, -math.inf, 1e308, -1e308, 1e300, 1e9, 1e-300, 10**30, -(10**30),
+    0, -1, -0.5, 0.0, 1, 2**63 - 1, True, False, "", "x", "rca9", [], [1, 2], ["a"], {},
+    {"k": 1},
     "../../escape", "a\u0000b",
 ]
 

@@ -163,6 +163,60 @@ def test_a_budget_with_no_link_names_the_key_that_broke_it(key, value):
     assert str(ei.value).startswith(f"bad.toml: network.{key} = ")
 
 
+@pytest.mark.parametrize(("edit", "key"), [
+    ({"path_loss_exponent": 0.01}, "path_loss_exponent"),
+    ({"path_loss_exponent": 0.3, "tx_power_dbm": 1000.0}, "tx_power_dbm"),
+    ({"path_loss_exponent": 0.3, "noise_dbm": -1000.0}, "noise_dbm"),
+])
+def test_a_budget_whose_range_overflows_names_the_key_that_did_it(edit, key):
+    """A range past the largest float (a margin in the hundreds of dB over a small
+    exponent) is refused naming the first given key whose default gives a range."""
+    d = _csma_doc()
+    d["network"].update(edit)
+    with pytest.raises(ScenarioError, match="a link budget with a finite range") as ei:
+        load_document(d, "bad.toml")
+    assert str(ei.value).startswith(f"bad.toml: network.{key} = ")
+
+
+@pytest.mark.parametrize(("key", "value", "says"), [
+    ("tx_power_dbm", 1e9, "a level of magnitude at most 1000 dB"),
+    ("noise_dbm", -1001.0, "a level of magnitude at most 1000 dB"),
+    ("capture_db", 5000.0, "a level of magnitude at most 1000 dB"),
+    ("cs_threshold_dbm", -1e308, "a level of magnitude at most 1000 dB"),
+    ("shadowing_db", 101.0, "at most 100"),
+])
+def test_levels_beyond_any_radio_are_refused(key, value, says):
+    """Powers in mW overflow past some 3000 dBm (and SINRs become nan): levels are
+    bounded at 1000 dB, the shadowing's deviation at 100 dB; 1000 itself runs."""
+    d = _csma_doc()
+    d["network"][key] = value
+    with pytest.raises(ScenarioError, match=says) as ei:
+        load_document(d, "bad.toml")
+    assert str(ei.value).startswith(f"bad.toml: network.{key} = ")
+    d["network"].update(tx_power_dbm=1000.0, noise_dbm=-1000.0)
+    d["network"].pop(key if key not in ("tx_power_dbm", "noise_dbm") else "capture_db", None)
+    d["scenario"]["duration"] = 0.5
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow in the powers, no nan in a SINR
+        summary = run(load_document(d, "loud.toml")).summary
+    assert summary["mac_frames"] > 0
+
+
+def test_a_bit_rate_no_frame_fits_is_refused_and_one_no_frame_ends_in_warns():
+    d = _csma_doc()
+    d["network"]["bitrate"] = 1e-300  # 47 bytes take 3.8e302 s: no time a run holds
+    with pytest.raises(ScenarioError, match=r"network\.bitrate = 1e-300: .*smallest frame"):
+        load_document(copy.deepcopy(d), "bad.toml")
+    d["network"]["bitrate"] = 10.0  # 37.6 s for the smallest frame, the run lasts less
+    with pytest.warns(UserWarning, match=r"network\.bitrate = 10: .*37\.6 s.*no copy"):
+        sc = load_document(copy.deepcopy(d), "slow.toml")
+    assert run(sc).summary["mac_frames"] > 0
+    d["network"]["bitrate"] = 1e5
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_document(d, "fine.toml")
+
+
 def test_a_budget_that_reaches_no_neighbour_is_an_error_when_static_a_warning_when_moving():
     d = _csma_doc()
     d["network"].update(snr_threshold_db=60.0, shadowing_db=0.0)  # reach 3.2 m < 80 m

@@ -45,6 +45,17 @@ def test_no_link_at_any_distance_is_refused():
         _link(tx_power_dbm=-60.0)
 
 
+def test_a_range_past_the_largest_float_is_refused():
+    """``d0 10^(margin / 10 n)`` overflows with a tiny exponent: refused, not a
+    traceback from the power; the same margin over a normal exponent is a range."""
+    with pytest.raises(ValueError, match="no finite range"):
+        _link(exponent=0.01)
+    with pytest.raises(ValueError, match="no finite range"):  # the reach, by the shadowing
+        _link(exponent=0.1, tx_power_dbm=180.0, shadowing_db=50.0)
+    assert _link(exponent=0.1, tx_power_dbm=180.0).range == pytest.approx(1e225)
+    assert _link().distance_at(1e6) == np.inf
+
+
 def test_shadowing_is_per_link_frozen_symmetric_and_truncated():
     link = _link(shadowing_db=6.0, seed=np.random.default_rng(3))
     keys = link_key(np.arange(1, 2001), np.arange(2001, 4001))

@@ -148,6 +148,11 @@ def test_a_mission_with_a_huge_duration_runs_and_is_bounded(tmp_path, capsys):
                    "--max-work", "5e3", "--out", str(tmp_path / "s"),
                    names=("scenario.duration", "UAV-ticks"))
     assert "at t =" in err
+    assert main(["validate", str(MISSION), "--set", "scenario.duration=1e12",
+                 "--max-work", "5e3"]) == 0
+    out = capsys.readouterr().out
+    # the plan says where the watch stops it: 4 UAVs x (1e13 + 1) ticks, the limit 5e3
+    assert "stopped at 5e+03 UAV-ticks if it gets there" in out and "allow 4e+13" in out
 
 
 def test_the_limits_can_be_raised(capsys):

@@ -215,10 +215,18 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     if _is_sweep_file(args.scenario):
         return _validate_sweep(args)
     sc = _load(args)
-    est = budget.check(sc, _limits(args))
+    limits = _limits(args)
+    est = budget.check(sc, limits)
     print(f"{args.scenario}: valid {sc.kind.name} scenario (values in SI units)")
-    work = (f"up to {est.work:.3g} UAV-ticks" if not est.bounded
-            else "bounded while it runs (scenario.duration is an upper bound)")
+    limit = limits.work
+    if not est.bounded:
+        work = f"up to {est.work:.3g} UAV-ticks"
+    elif est.worst > limit:  # the whole upper bound would take longer than the limit
+        work = (f"bounded while it runs: stopped at {limit:.3g} UAV-ticks if it gets there "
+                f"(scenario.duration, an upper bound, would allow {est.worst:.3g})")
+    else:
+        work = (f"bounded while it runs: up to {est.worst:.3g} UAV-ticks "
+                "(scenario.duration is an upper bound)")
     print(f"  plan: about {budget.human_bytes(est.memory)} of memory, {work}")
     for sec, vals in sc.si.items():
         if isinstance(vals, list):
