@@ -23,7 +23,7 @@ with the ideal radio, in ``--workers`` processes. Reported per cell: mission
 time (mean and 95 % CI), missions that destroyed every target, collisions and
 aborts per mission, and the measured hop delays: for every copy received, its
 ``recv`` time minus the time its sender queued the frame (``send`` row of the
-sender and message), mean, median and 90th percentile.
+sender and message: ``desim.analysis.hop_delays``), mean, median and 90th percentile.
 
 Usage::
 
@@ -47,6 +47,8 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+
+from desim.analysis import hop_delays
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSION = ROOT / "scenarios" / "files" / "search-prosecute-10x10.toml"
@@ -72,16 +74,6 @@ def mean_frame_bytes() -> float:
     return float(np.mean([json.loads(d)["bytes"] for d in tx["data"]]))
 
 
-def hop_delays(trace) -> np.ndarray:
-    """Per received copy: its ``recv`` time minus its sender's ``send`` of the message, s."""
-    send = trace[trace["kind"] == "send"][["uav", "msg", "t"]]
-    send = send.groupby(["uav", "msg"], as_index=False)["t"].min()
-    recv = trace[trace["kind"] == "recv"][["other", "msg", "t"]]
-    joined = recv.merge(send, left_on=["other", "msg"], right_on=["uav", "msg"],
-                        suffixes=("", "_sent"))
-    return (joined["t"] - joined["t_sent"]).to_numpy()
-
-
 def one(case: tuple[str, float, int, int, float]) -> dict:
     """One mission: (mac, hop delay, hmax, seed, bitrate)."""
     mac, hop, hmax, seed, bitrate = case
@@ -94,7 +86,7 @@ def one(case: tuple[str, float, int, int, float]) -> dict:
     return {"mac": mac, "hop": hop, "hmax": hmax, "seed": seed,
             "mission_time": s["mission_time"], "complete": s["percent_completed"] == 100.0,
             "collisions": s.get("mac_collisions", 0), "aborts": s["aborts"],
-            "delays": hop_delays(run.trace).tolist()}
+            "delays": hop_delays(run.trace)["delay"].tolist()}
 
 
 def _pooled_means(pool: ProcessPoolExecutor, cases: list[tuple[float, float]],

@@ -91,6 +91,75 @@ def test_flood_chain_depths_and_counts(flood):
     assert acc.sort_values("uav")[["uav", "depth"]].values.tolist() == [[2, 1], [3, 2], [4, 3]]
 
 
+@pytest.fixture(scope="module")
+def csma(tmp_path_factory):
+    out = tmp_path_factory.mktemp("csma") / "r"
+    run(load(SCENARIOS / "flood-csma.toml"), out)
+    return out
+
+
+def test_the_channel_table_agrees_with_the_radios_counters(csma):
+    """The rows, counted by the analysis, and the radio's own counters (summary.json)
+    are two records of one run: they must agree to the copy."""
+    r = analysis.load(csma)
+    ch = analysis.channel(r.trace)
+    s = r.summary
+    every = ch.loc["all"]
+    assert every["frames"] == s["mac_frames"] and every["backoffs"] == s["mac_backoffs"]
+    assert every["busy"] == s["mac_busy"] and every["collisions"] == s["mac_collisions"]
+    assert every["captures"] == s["mac_captures"] > 0
+    assert every["transmitting"] == s["dropped_transmitting"]
+    assert every["suppressed"] == s["mac_suppressed"]
+    assert every["airtime_s"] == pytest.approx(s["mac_airtime_s"], abs=1e-4)
+    assert every["copies"] == analysis.messages(r.trace).loc["all", "received"]
+    # no copy arrives sooner than a frame's airtime (111 bytes at 1 Mbit/s), and
+    # the pooled delays are ordered as statistics are
+    hd = analysis.hop_delays(r.trace)
+    assert hd["delay"].min() >= 8 * 111 / 1e6 - 1e-9
+    assert every["delay_median"] <= every["delay_p90"] <= every["delay_max"]
+    assert every["delay_max"] == hd["delay"].max()
+
+
+def test_hop_delays_under_the_ideal_radio_are_the_hop_delay(flood):
+    tr = analysis.load(flood).trace
+    hd = analysis.hop_delays(tr)
+    # the chain U1-U2-U3-U4: each relay's copy also reaches the UAV it came from
+    assert len(hd) == analysis.messages(tr).loc["all", "received"] == 5
+    assert hd["delay"].tolist() == pytest.approx([0.1] * 5)  # flood.toml: 0.1 s per hop
+    assert hd["sender"].tolist() == [1, 2, 2, 3, 3] and hd["uav"].tolist() == [2, 1, 3, 2, 4]
+    assert analysis.channel(tr).empty
+
+
+def test_channel_rows_by_hand():
+    """Two frames of two types: the counts, the airtime (end - start) and the delays."""
+    tr = Trace()
+    tr.event(1.0, "send", uav=1, msg=1, origin=1, mtype="request")
+    tr.event(1.0, "backoff", uav=1, msg=1, origin=1, mtype="request",
+             data={"busy": False, "cw": 8, "slots": 3})
+    tr.event(1.25, "backoff", uav=1, msg=1, origin=1, mtype="request",
+             data={"busy": True, "cw": 16, "slots": 2})
+    tr.event(1.5, "transmit", uav=1, msg=1, origin=1, mtype="request",
+             data={"bytes": 100, "end": 1.75})
+    tr.event(1.75, "recv", uav=2, other=1, msg=1, origin=1, mtype="request")
+    tr.event(1.75, "collision", uav=3, other=1, msg=1, origin=1, mtype="request",
+             data={"overlaps": 1})
+    tr.event(2.0, "send", uav=2, msg=2, origin=2, mtype="decision")
+    tr.event(2.0, "transmit", uav=2, msg=2, origin=2, mtype="decision",
+             data={"bytes": 50, "end": 2.5})
+    tr.event(2.5, "drop", uav=1, other=2, msg=2, origin=2, mtype="decision",
+             data={"reason": "transmitting"})
+    tr.event(2.5, "recv", uav=3, other=2, msg=2, origin=2, mtype="decision")
+    ch = analysis.channel(tr.to_pandas())
+    assert ch.index.tolist() == ["decision", "request", "all"]
+    assert ch["frames"].tolist() == [1, 1, 2]
+    assert ch["airtime_s"].tolist() == [0.5, 0.25, 0.75]
+    assert ch["backoffs"].tolist() == [0, 2, 2] and ch["busy"].tolist() == [0, 1, 1]
+    assert ch["collisions"].tolist() == [0, 1, 1] and ch["transmitting"].tolist() == [1, 0, 1]
+    assert ch["copies"].tolist() == [1, 1, 2]
+    assert ch["delay_mean"].tolist() == [0.5, 0.75, 0.625]
+    assert ch.loc["all", "delay_max"] == 0.75
+
+
 def test_violations_are_rows():
     tr = Trace()
     tr.event(2.0, "invariance_violation", uav=3, other=2, msg=7, origin=1, mtype="request",
@@ -109,6 +178,16 @@ def test_trace_cli_report(ex451, capsys):
     assert "4 formed (2 alone), 4 destroyed their target" in out
     assert "drop_ttl" in out
     assert "invariance violations: 0" in out
+    assert "channel (" not in out  # the ideal radio: no channel section
+
+
+def test_trace_cli_report_of_a_contended_run(csma, capsys):
+    assert main(["trace", str(csma)]) == 0
+    out = capsys.readouterr().out
+    section = out[out.index("channel ("):out.index("first reception depth")]
+    assert "collisions" in section and "delay_p90" in section
+    s = analysis.load(csma).summary
+    assert f"{s['mac_frames']}" in section.splitlines()[-2]
 
 
 def test_trace_cli_of_a_non_run_folder_exits_2(tmp_path, capsys):

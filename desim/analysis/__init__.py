@@ -15,6 +15,9 @@ DataFrame of ``trace.parquet``) and return one DataFrame each:
 * :func:`relay_depth` -- histogram of the hop depth at which each UAV first
   received each message;
 * :func:`violations` -- the invariance violations, one row each;
+* :func:`channel` -- a contended channel's work and losses per message type
+  (frames, airtime, backoffs, busy senses, collisions, captures) and the hop
+  delays it gave; :func:`hop_delays` each received copy's delay;
 * :func:`report` and :func:`flood_tree` -- what ``desim trace`` prints.
 
 A copy received with ``hops_left`` has made ``hmax - hops_left`` hops, with a
@@ -28,6 +31,7 @@ from __future__ import annotations
 
 import os
 
+from desim.analysis.channel import CHANNEL_KINDS, HOP_DELAY_COLUMNS, channel, hop_delays
 from desim.analysis.coalitions import COALITION_COLUMNS, coalitions
 from desim.analysis.floods import (
     DELIVERY_COLUMNS,
@@ -61,6 +65,7 @@ def load(run_dir: str | os.PathLike[str]) -> Run:
     return Run.read(run_dir)
 
 
-__all__ = ["COALITION_COLUMNS", "DELIVERY_COLUMNS", "NETWORK_KINDS", "Run", "TraceError",
-           "accepted_depth", "coalitions", "deliveries", "drops", "flood_tree", "is_run_dir",
-           "load", "message_hmax", "messages", "relay_depth", "report", "violations"]
+__all__ = ["CHANNEL_KINDS", "COALITION_COLUMNS", "DELIVERY_COLUMNS", "HOP_DELAY_COLUMNS",
+           "NETWORK_KINDS", "Run", "TraceError", "accepted_depth", "channel", "coalitions",
+           "deliveries", "drops", "flood_tree", "hop_delays", "is_run_dir", "load",
+           "message_hmax", "messages", "relay_depth", "report", "violations"]

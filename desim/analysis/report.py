@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
+from desim.analysis.channel import channel
 from desim.analysis.coalitions import coalitions
 from desim.analysis.floods import deliveries, drops, message_hmax, messages, relay_depth, violations
 from desim.analysis.rows import NETWORK_KINDS
@@ -13,7 +14,8 @@ from desim.runfolder import Run
 def report(run: Run) -> str:
     """The analysis of a run as compact text tables.
 
-    Sections: coalitions, messages, relay depth, invariance violations.
+    Sections: coalitions, messages, the contended channel (only under a contending
+    MAC), relay depth, invariance violations.
     """
     tr = run.trace
     s = run.summary
@@ -38,6 +40,11 @@ def report(run: Run) -> str:
     msgs = messages(tr)
     parts.append("\nmessages (copies per type; drops by reason):")
     parts.append(msgs.to_string() if len(msgs) > 1 else "  (none)")
+    ch = channel(tr)
+    if len(ch):
+        parts.append("\nchannel (frames on the air, access and losses; hop delay s: from "
+                     "the sender's send to the copy's arrival):")
+        parts.append(ch.to_string(float_format=lambda v: f"{v:.4g}"))
     depth = relay_depth(tr)
     parts.append("\nfirst reception depth (hops: UAVs reached):")
     if len(depth):
