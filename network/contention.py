@@ -89,13 +89,16 @@ def _overlaps_json(n: int) -> str:
 class Frame:
     """One copy on its way through the MAC: queued, then on the air ``[start, end)`` ns."""
 
-    __slots__ = ("copy", "end", "heard", "nbytes", "overlaps", "slot", "start", "tail", "uid")
+    __slots__ = ("copy", "end", "heard", "nbytes", "overlaps", "queued", "slot", "start", "tail",
+                 "uid")
 
-    def __init__(self, copy: Any, slot: int, uid: int, nbytes: int) -> None:
+    def __init__(self, copy: Any, slot: int, uid: int, nbytes: int, queued: float) -> None:
         self.copy = copy
         self.slot = slot
         self.uid = uid
         self.nbytes = nbytes
+        #: When its sender queued it (the ``send`` row's time), s.
+        self.queued = queued
         #: The copy's last columns of a trace row: ``msg, origin, mtype, hops_left``.
         self.tail = (int(copy.msg), int(copy.origin), copy.mtype, int(copy.hops_left))
         self.start = -1
@@ -186,6 +189,10 @@ class ContentionChannel(Channel):
         self.n_collisions = 0
         self.n_captures = 0
         self.airtime = 0.0
+        #: Per frame with a copy received: its hop delay (from queued to its end, s) and
+        #: the copies received (:meth:`hop_delays`).
+        self._delays: list[float] = []
+        self._delay_copies: list[int] = []
         faults.on_failure(self._on_failure)
 
     # -- queueing --------------------------------------------------------------
@@ -210,7 +217,7 @@ class ContentionChannel(Channel):
             nbytes = self._nbytes.get(c.msg)
             if nbytes is None:  # every copy of a message has its size
                 nbytes = self._nbytes[c.msg] = frame_bytes(c)
-            fr = Frame(c, slot, uids[k], nbytes)
+            fr = Frame(c, slot, uids[k], nbytes, t)
             q.append(fr)
             if self.counter is not None and fr.uid != fr.copy.origin:
                 self._pending[slot, int(fr.copy.msg)] = fr
@@ -385,6 +392,14 @@ class ContentionChannel(Channel):
         else:
             del self._queues[fr.slot]
 
+    def hop_delays(self) -> np.ndarray:
+        """The hop delay of every copy received so far, in the order of the ``recv``
+        rows: the time from its sender queuing the frame to the frame's end (the
+        backoffs, the queueing behind the sender's earlier frames, the airtime), s.
+        What :func:`desim.analysis.hop_delays` reads back from the trace."""
+        return np.repeat(np.array(self._delays, dtype=np.float64),
+                         np.array(self._delay_copies, dtype=np.int64))
+
     # -- reception --------------------------------------------------------------
     def _receive(self, fr: Frame) -> None:
         """Decide every copy of frame ``fr`` at its end (module notes, rules 1-5).
@@ -460,6 +475,9 @@ class ContentionChannel(Channel):
                 waiting = pending.get((r, msg))
                 if waiting is not None:
                     waiting.heard += 1
+        if n_ok:
+            self._delays.append(t - fr.queued)
+            self._delay_copies.append(n_ok)
         self.n_received += n_ok
         self.n_collisions += n_col
         self.n_captures += len(captured)

@@ -293,13 +293,19 @@ class Radio:
         """Counters of a contending MAC (empty with the fixed hop delay): frames on
         the air, backoffs drawn, carrier sensed busy, copies lost to collisions,
         copies that captured, total airtime (s), relay frames the counter-based
-        scheme cancelled."""
+        scheme cancelled; and the hop delays of the copies received (from the
+        sender queuing the frame to its end), mean, 90th percentile and largest,
+        s (``nan`` when no copy was received)."""
         c = self.channel
         if not hasattr(c, "n_frames"):
             return {}
+        d = c.hop_delays()
         return {"frames": c.n_frames, "backoffs": c.n_backoffs, "busy": c.n_busy,
                 "collisions": c.n_collisions, "captures": c.n_captures,
-                "airtime_s": c.airtime, "suppressed": c.n_suppressed}
+                "airtime_s": c.airtime, "suppressed": c.n_suppressed,
+                "hop_delay_mean_s": float(d.mean()) if len(d) else float("nan"),
+                "hop_delay_p90_s": float(np.quantile(d, 0.9)) if len(d) else float("nan"),
+                "hop_delay_max_s": float(d.max()) if len(d) else float("nan")}
 
 
 __all__ = ["Radio"]

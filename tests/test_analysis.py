@@ -118,6 +118,9 @@ def test_the_channel_table_agrees_with_the_radios_counters(csma):
     assert hd["delay"].min() >= 8 * 111 / 1e6 - 1e-9
     assert every["delay_median"] <= every["delay_p90"] <= every["delay_max"]
     assert every["delay_max"] == hd["delay"].max()
+    # the radio's own record of the delays (the summary's) is the same to the bit
+    assert (every["delay_mean"], every["delay_p90"], every["delay_max"]) == (
+        s["mac_hop_delay_mean_s"], s["mac_hop_delay_p90_s"], s["mac_hop_delay_max_s"])
 
 
 def test_hop_delays_under_the_ideal_radio_are_the_hop_delay(flood):

@@ -21,6 +21,13 @@ def test_csma_mission_counts_its_frames_and_repeats_exactly(tmp_path):
     assert s["mac_frames"] == kinds["transmit"] > 0
     assert s["mac_collisions"] == kinds.get("collision", 0)
     assert s["mac_backoffs"] == kinds["backoff"]
+    # the measured hop delays, pooled over the mission's message types, are those the
+    # trace gives (every recv minus its sender's send), to the bit
+    from desim.analysis import channel, hop_delays
+
+    d = hop_delays(a.to_pandas())["delay"]
+    assert s["mac_hop_delay_max_s"] == d.max() > 8 * 47 / 1e6
+    assert s["mac_hop_delay_mean_s"] == channel(a.to_pandas()).loc["all", "delay_mean"]
 
 
 def test_the_thesis_radio_adds_no_mac_entries():
