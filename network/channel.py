@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import simpy
 
+from desim.network.adjacency import StaticLinks
 from desim.network.faults import Faults
 from desim.network.links import link_key, stays_in_range, within
 from desim.network.neighbours import NeighbourIndex
@@ -125,6 +126,10 @@ class Channel:
         ``comm_range`` is ignored: the model's :attr:`range` is the range of the
         invariance prediction, its :attr:`reach` that of the neighbour queries,
         and a copy is received when the model decodes it.
+    static : bool
+        The fleet does not move: the links of ``comm_range`` are computed once
+        (:mod:`desim.network.adjacency`) for the one-sender queries, with the
+        same answers.
     """
 
     def __init__(
@@ -138,6 +143,7 @@ class Channel:
         trace: Any = None,
         on_receive: Callable[[Reception], None] | None = None,
         link: Any = None,
+        static: bool = False,
     ) -> None:
         if link is not None and mode == "limited":
             comm_range = link.range
@@ -158,6 +164,8 @@ class Channel:
         self.link = link if link is not None and link.name != "unit_disk" else None
         reach = self.link.reach if self.link is not None else comm_range
         self.index = NeighbourIndex(fleet, reach) if self.limited else None
+        #: The links of a fleet at rest, computed once (``static``), else None.
+        self.static = StaticLinks(fleet, comm_range) if static and self.limited else None
         self._due: dict[float, list[Wave]] = {}
         #: Counters: transmissions, transmissions by a message's origin, copies
         #: delivered, copies dropped, and drops by reason (kept with or without a trace).
@@ -230,6 +238,9 @@ class Channel:
         duration = (max(until - t, 0.0) if one
                     else np.maximum(np.asarray(until, dtype=np.float64) - t, 0.0))
         if one and isinstance(a, int):  # one sender: one compiled call, the same values
+            st = self.static
+            if st is not None and st.current():  # at rest: the offsets stay, so the link
+                return st.linked(a, b)
             return stays(f, t, a, b, duration, self.comm_range)
         dp = (f.offsets_at(t, a, b) if isinstance(a, int)  # one sender: one lookup
               else f.positions_at(t, b) - f.positions_at(t, a))

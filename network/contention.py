@@ -74,6 +74,10 @@ _NS = 1_000_000_000
 _OK, _FAILED, _OUT, _LOST, _HALF, _COLLIDED = 0, 1, 2, 3, 4, 5
 _REASONS = {_FAILED: "failed", _OUT: "out_of_range", _LOST: "lost", _HALF: "transmitting"}
 _HALF_JSON = encode({"reason": "transmitting"})
+#: 32-bit outputs of the MAC stream drawn at once for the backoffs (ContentionChannel._draw),
+#: and the largest window they serve (NumPy draws below 2^32 from 32-bit outputs).
+_BITS_BLOCK = 256
+_BITS_CW_MAX = 1 << 32
 
 
 def _ns(t: float) -> int:
@@ -130,8 +134,10 @@ class ContentionChannel(Channel):
 
     Parameters
     ----------
-    env, fleet, comm_range, mode, faults, trace, link
-        As for :class:`~desim.network.channel.Channel`.
+    env, fleet, comm_range, mode, faults, trace, link, static
+        As for :class:`~desim.network.channel.Channel`; with ``static``, a frame's
+        receivers over the unit disk and carrier sense by range come from the links
+        computed once, without a compiled call.
     access : desim.network.mac.Csma or desim.network.mac.Aloha
     bitrate : float, bit/s
     capture_db : float, dB
@@ -155,9 +161,9 @@ class ContentionChannel(Channel):
                  mode: str = "limited", faults: Faults, access: Csma | Aloha,
                  bitrate: float, capture_db: float = 10.0, seed: SeedLike = None,
                  trace: Any = None, link: Any = None, counter: int | None = None,
-                 cs_threshold_dbm: float | None = None) -> None:
+                 cs_threshold_dbm: float | None = None, static: bool = False) -> None:
         super().__init__(env, fleet, comm_range=comm_range, mode=mode, faults=faults,
-                         trace=trace, link=link)
+                         trace=trace, link=link, static=static)
         if not (np.isfinite(bitrate) and bitrate > 0):
             raise ValueError(f"bitrate must be > 0 bit/s, got {bitrate}")
         self.access = access
@@ -176,6 +182,11 @@ class ContentionChannel(Channel):
         self.bitrate = float(bitrate)
         self.capture_db = float(capture_db)
         self.rng = as_generator(seed)
+        #: The stream's next 32-bit outputs, drawn ahead in blocks (:meth:`_draw`);
+        #: only while no window exceeds 2^32 slots, where NumPy draws 32 bits.
+        self._bits: list[int] = []
+        self._bits_at = 0
+        self._bits_ok = isinstance(access, Csma) and access.cw_max <= _BITS_CW_MAX
         self._slot_ns = max(1, _ns(access.slot))
         self._queues: dict[int, deque[Frame]] = {}
         self._cw: dict[int, int] = {}
@@ -259,7 +270,7 @@ class ContentionChannel(Channel):
 
     def _backoff(self, slot: int, *, busy: bool) -> None:
         cw = self._cw[slot]
-        k = self.rng.integers(cw).item()
+        k = self._draw(cw) if self._bits_ok else self.rng.integers(cw).item()
         if busy and cw == 1:  # 0 slots would sense the same busy instant again, for ever
             k = 1
         self.n_backoffs += 1
@@ -268,6 +279,38 @@ class ContentionChannel(Channel):
             self._row("backoff", fr,
                       f'{{"busy":{"true" if busy else "false"},"cw":{cw},"slots":{k}}}')
         self._at(self._now_ns() + k * self._slot_ns, self._sense, fr)
+
+    def _draw(self, cw: int) -> int:
+        """``self.rng.integers(cw)``: the same integer of ``[0, cw)`` from the same
+        stream, for ``cw <= 2^32``.
+
+        NumPy draws it by Lemire's method on the generator's 32-bit outputs
+        (``m = x * cw``; when the low 32 bits of ``m`` fall under ``2^32 mod cw``, a
+        new ``x``; the draw is ``m >> 32``; ``cw = 1`` takes no output). Here the
+        outputs come from blocks of ``integers(0, 2^32, size=n, dtype=uint64)``,
+        which are the same 32-bit outputs in the same order, and the arithmetic is
+        Python's, at a fraction of a scalar ``integers`` call's cost. The generator
+        is then ahead of the draws by the rest of a block (nothing else draws from
+        it). Tested against ``integers`` over windows up to ``2^32``.
+        """
+        if cw == 1:
+            return 0
+        m = self._next_bits() * cw
+        low = m & 0xFFFFFFFF
+        if low < cw:
+            threshold = (0x100000000 - cw) % cw
+            while low < threshold:
+                m = self._next_bits() * cw
+                low = m & 0xFFFFFFFF
+        return m >> 32
+
+    def _next_bits(self) -> int:
+        at = self._bits_at
+        if at == len(self._bits):
+            self._bits = self.rng.integers(0, 1 << 32, size=_BITS_BLOCK, dtype=np.uint64).tolist()
+            at = 0
+        self._bits_at = at + 1
+        return self._bits[at]
 
     def _sense(self, fr: Frame) -> None:
         slot = fr.slot
@@ -290,6 +333,9 @@ class ContentionChannel(Channel):
     def _in_range(self, slot: int, senders: list[int]) -> bool:
         """Whether one of ``senders`` (slots) is within range of ``slot`` now (one
         compiled call)."""
+        st = self.static
+        if st is not None and st.current():
+            return st.any_linked(slot, senders)
         one = self._one
         one[0] = slot
         return bool(hits(self.fleet, self.env.now, one, np.array(senders, dtype=np.int64),
@@ -417,6 +463,14 @@ class ContentionChannel(Channel):
         link = self.link
         sending = bool(f.alive[s]) and int(f.ids[s]) == fr.uid
         if self.limited and link is None and sending:  # the unit disk: rules 1, 3, 4 at once
+            st = self.static
+            if st is not None and st.current():  # a fleet at rest: the links kept
+                nbrs, d2 = st.neighbours(s)
+                if not len(nbrs):
+                    return
+                codes = st.codes(nbrs, {g.slot for g in fr.overlaps}, f.alive, f.failed)
+                self._decide(fr, t, nbrs, f.ids[nbrs], codes, d2, None)
+                return
             over = np.array([g.slot for g in fr.overlaps], dtype=np.int64)
             nbrs, d2, codes = receivers(f, t, s, self.index.candidates(s, t), self.comm_range,
                                         over)

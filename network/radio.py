@@ -103,6 +103,12 @@ class Radio:
         :class:`~desim.network.contention.ContentionChannel`).
     relay_seed : None, int or numpy.random.Generator
         The draws of ``relay_p``.
+    static : bool
+        The fleet does not move during the run (every velocity zero, nothing to
+        change one): the channel computes its links once
+        (:class:`~desim.network.adjacency.StaticLinks`) and :meth:`on_tick` checks
+        that every velocity is still zero. The answers, and so the trace, are those
+        without it.
     """
 
     def __init__(
@@ -128,6 +134,7 @@ class Radio:
         relay_p: float = 1.0,
         relay_counter: int | None = None,
         relay_seed: SeedLike = None,
+        static: bool = False,
     ) -> None:
         self.env = env
         self.fleet = fleet
@@ -139,7 +146,8 @@ class Radio:
             raise ValueError("the counter-based scheme needs a contending MAC (access)")
         if access is None:
             self.channel = Channel(env, fleet, comm_range=comm_range, mode=mode,
-                                   faults=self.faults, trace=copies, link=link)
+                                   faults=self.faults, trace=copies, link=link,
+                                   static=static)
         else:
             from desim.network.contention import ContentionChannel
 
@@ -147,7 +155,7 @@ class Radio:
                 env, fleet, comm_range=comm_range, mode=mode, faults=self.faults,
                 trace=copies, link=link, access=access, bitrate=bitrate,
                 capture_db=capture_db, seed=mac_seed, counter=relay_counter,
-                cs_threshold_dbm=cs_threshold_dbm)
+                cs_threshold_dbm=cs_threshold_dbm, static=static)
         self.graph = DynamicGraph(fleet, comm_range=self.channel.comm_range, mode=mode)
         self.monitor = InvarianceMonitor(env, graph=self.graph, trace=trace)
         self.log = RelayLog(env)
@@ -192,6 +200,8 @@ class Radio:
             Violations found at this tick.
         """
         t = self.env.now if t is None else float(t)
+        if self.channel.static is not None:
+            self.channel.static.check_at_rest(t)
         _up, down = self.graph.update(t)
         return self.monitor.check(t, down)
 

@@ -132,11 +132,21 @@ def _validate(c: Checked, src: str) -> None:
 COMPILED_FRAMES = 2000
 
 
+def at_rest(si: dict[str, Any]) -> bool:
+    """Whether a broadcast study's fleet never moves (its SI values): every UAV's speed
+    is zero and no behaviour flies one. Its radio then computes its links once
+    (:class:`~desim.network.adjacency.StaticLinks`)."""
+    return not si["behaviours"] and all(u["speed"] == 0 for u in si["uavs"])
+
+
 def compiled_from_start(si: dict[str, Any]) -> bool:
     """Whether a broadcast study (its SI values) should load Numba before it runs: a
     contending MAC over a range-limited network (in global mode a frame makes no
-    compiled call) and at least :data:`COMPILED_FRAMES` frames at most."""
+    compiled call; nor does it over the unit disk with a fleet at rest, whose links
+    are computed once) and at least :data:`COMPILED_FRAMES` frames at most."""
     net = si["network"]
+    if net["link"] == "unit_disk" and at_rest(si):
+        return False
     return (net["mac"] != "ideal" and net["mode"] == "limited"
             and len(si["uavs"]) * len(si["broadcasts"]) >= COMPILED_FRAMES)
 
@@ -165,7 +175,7 @@ def build(sc: Scenario) -> Built:
         comm_range=net["comm_range"] if net["comm_range"] is not None else math.inf,
         hop_delay=net["hop_delay"], hmax=net["hmax"], loss=net["loss"],
         failures=[(f["uav"], f["t"]) for f in si["failures"]],
-        seed=world.rng.get("network"), trace=world.trace,
+        seed=world.rng.get("network"), trace=world.trace, static=at_rest(si),
         **radio_models.radio_options(net, world),
     )
     world.add_hook(lambda w, t: radio.on_tick(t))

@@ -8,6 +8,8 @@ import json
 import numpy as np
 import pytest
 import simpy
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from desim.fleet import Fleet
 from desim.network.mac import Aloha, Csma
@@ -240,3 +242,32 @@ def test_a_one_slot_window_on_a_busy_channel_waits_a_slot_per_sense():
     assert tx.uav.tolist() == [1, 2] and tx.t.iloc[1] == pytest.approx(AIRTIME)
     st = radio.mac_stats()
     assert st["busy"] == 2 and st["collisions"] == 0 and radio.stats()["received"] == 4
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2**63), windows=st.lists(
+    st.one_of(st.sampled_from([1, 2, 3, 32, 1024, 2**31, 2**32 - 1, 2**32]),
+              st.integers(1, 2**32)), min_size=1, max_size=400))
+def test_the_backoff_draw_is_numpys_integers_from_the_same_stream(seed, windows):
+    """The channel draws ``integers(cw)`` from 32-bit outputs taken in blocks (Lemire's
+    method, as NumPy does): the same values, window after window, as the scalar calls,
+    across blocks and with windows near 2^32 (where rejection is frequent)."""
+    from desim.network.contention import ContentionChannel
+
+    env, fleet = simpy.Environment(), Fleet()
+    fleet.spawn(0.0, id=1, pos=[0.0, 0.0, 0.0])
+    ch = ContentionChannel(env, fleet, comm_range=10.0, faults=Radio(env, fleet).faults,
+                           access=Csma(cw=1, cw_max=2**32, slot=1e-5), bitrate=1e6,
+                           seed=np.random.default_rng(seed))
+    assert ch._bits_ok
+    ref = np.random.default_rng(seed)
+    assert [ch._draw(cw) for cw in windows] == [ref.integers(cw).item() for cw in windows]
+
+
+def test_a_window_beyond_2_32_slots_draws_with_integers():
+    from desim.network.contention import ContentionChannel
+
+    env, fleet = simpy.Environment(), Fleet()
+    ch = ContentionChannel(env, fleet, comm_range=10.0, faults=Radio(env, fleet).faults,
+                           access=Csma(cw=4, cw_max=2**33, slot=1e-5), bitrate=1e6, seed=1)
+    assert not ch._bits_ok

@@ -209,26 +209,31 @@ def test_a_kernel_calling_an_imported_kernel_that_calls_its_neighbour_compiles(t
 
 
 def test_a_large_contended_broadcast_loads_numba_before_its_run_a_small_one_never(tmp_path):
-    """The grid's 900 UAVs x 40 floods under CSMA would spend the interpreted budget
-    and then load Numba anyway: it is loaded when the world is built. The 25 UAVs x
-    2 floods of flood-csma.toml run interpreted to the end; the ideal grid needs no
-    kernel."""
+    """The grid's 900 UAVs x 40 floods under CSMA, flying, would spend the interpreted
+    budget and then load Numba anyway: it is loaded when the world is built. At rest
+    (the file as shipped) its frames make no compiled call. The 25 UAVs x 2 floods
+    of flood-csma.toml run interpreted to the end; the ideal grid needs no kernel."""
     from desim.scenarios import load
     from desim.scenarios.broadcast import COMPILED_FRAMES, compiled_from_start
 
     files = ROOT / "scenarios" / "files"
     grid, small = files / "flood-grid.toml", files / "flood-csma.toml"
-    assert compiled_from_start(load(grid, {"network.mac": "csma"}).si)
-    assert compiled_from_start(load(grid, {"network.mac": "aloha"}).si)
+    moving = tmp_path / "moving.toml"  # the grid with its UAVs flying at 0.1 m/s
+    moving.write_text(grid.read_text().replace("] },", "], speed = 0.1 },"))
+    assert compiled_from_start(load(moving, {"network.mac": "csma"}).si)
+    assert compiled_from_start(load(moving, {"network.mac": "aloha"}).si)
+    # at rest over the unit disk, a frame makes no compiled call: its links are kept
+    assert not compiled_from_start(load(grid, {"network.mac": "csma"}).si)
     assert not compiled_from_start(load(grid).si)
-    assert not compiled_from_start(load(grid, {"network.mac": "csma", "network.mode": "global",
-                                               "network.comm_range": None}).si)
+    assert not compiled_from_start(load(moving, {"network.mac": "csma", "network.mode": "global",
+                                                 "network.comm_range": None}).si)
     sc = load(small)
     assert len(sc.si["uavs"]) * len(sc.si["broadcasts"]) < COMPILED_FRAMES
     assert not compiled_from_start(sc.si)
-    build = (f"from desim.scenarios import load\n"
-             f"sc = load({str(grid)!r}, {{'network.mac': 'csma'}})\nsc.kind.build(sc)")
-    assert _imported(build, ("numba",), ROOT) == {"numba": True}
+    build = ("from desim.scenarios import load\n"
+             "sc = load({!r}, {{'network.mac': 'csma'}})\nsc.kind.build(sc)")
+    assert _imported(build.format(str(moving)), ("numba",), ROOT) == {"numba": True}
+    assert _imported(build.format(str(grid)), ("numba",), ROOT) == {"numba": False}
     run = (f"import desim\n"
            f"desim.load({str(small)!r}).run(out={str(tmp_path / 'run')!r})")
     assert _imported(run, ("numba",), ROOT) == {"numba": False}
