@@ -48,9 +48,12 @@ class StaticLinks:
     def __init__(self, fleet: Any, comm_range: float) -> None:
         self.fleet = fleet
         self.comm_range = float(comm_range)
-        #: The fleet's membership the links were computed for (None: not yet).
-        self._members: tuple[int, int] | None = None
+        #: The fleet's membership the links were computed for (its count of spawns
+        #: and removals and its ``alive`` array; None: not yet).
+        self._changes: int | None = None
+        self._alive: Any = None
         self._nbrs: list[np.ndarray] = []
+        self._lists: list[list[int]] = []
         self._d2: list[np.ndarray] = []
         self._sets: list[frozenset[int]] = []
         self._none = np.empty(0, dtype=np.int64)
@@ -60,13 +63,12 @@ class StaticLinks:
         """Whether the links hold now: computed for this membership (computing them at
         the first call). False after a spawn or a removal, and from then on."""
         f = self.fleet
-        members = (f.changes, id(f.alive))
-        if self._members == members:
+        if f.changes == self._changes and f.alive is self._alive:
             return True
-        if self._members is not None:
+        if self._changes is not None:
             return False
         self._build()
-        self._members = members
+        self._changes, self._alive = f.changes, f.alive
         return True
 
     def _build(self) -> None:
@@ -89,7 +91,8 @@ class StaticLinks:
         bounds = np.searchsorted(src, np.arange(n_slots + 1))
         self._nbrs = [dst[bounds[s]:bounds[s + 1]] for s in range(n_slots)]
         self._d2 = [both[bounds[s]:bounds[s + 1]] for s in range(n_slots)]
-        self._sets = [frozenset(a.tolist()) for a in self._nbrs]
+        self._lists = [a.tolist() for a in self._nbrs]
+        self._sets = [frozenset(a) for a in self._lists]
 
     def neighbours(self, slot: int) -> tuple[np.ndarray, np.ndarray]:
         """The slots linked to ``slot`` (ascending, without it) and their squared
@@ -97,6 +100,10 @@ class StaticLinks:
         if 0 <= slot < len(self._nbrs):
             return self._nbrs[slot], self._d2[slot]
         return self._none, self._none_d2
+
+    def neighbour_list(self, slot: int) -> list[int]:
+        """The slots linked to ``slot``, ascending, as a list."""
+        return self._lists[slot] if 0 <= slot < len(self._lists) else []
 
     def any_linked(self, slot: int, others: list[int]) -> bool:
         """Whether one of ``others`` (slots) is linked to ``slot``."""

@@ -74,6 +74,9 @@ _NS = 1_000_000_000
 _OK, _FAILED, _OUT, _LOST, _HALF, _COLLIDED = 0, 1, 2, 3, 4, 5
 _REASONS = {_FAILED: "failed", _OUT: "out_of_range", _LOST: "lost", _HALF: "transmitting"}
 _HALF_JSON = encode({"reason": "transmitting"})
+#: Per reception code (0-5): the kind of its row and, but for a collision, its text.
+_CODE_KIND = ("recv", "drop", "drop", "drop", "drop", "collision")
+_CODE_TEXT = ("{}", _REASON_JSON[_FAILED], _REASON_JSON[_OUT], _REASON_JSON[_LOST], _HALF_JSON)
 #: 32-bit outputs of the MAC stream drawn at once for the backoffs (ContentionChannel._draw),
 #: and the largest window they serve (NumPy draws below 2^32 from 32-bit outputs).
 _BITS_BLOCK = 256
@@ -191,6 +194,12 @@ class ContentionChannel(Channel):
         self._queues: dict[int, deque[Frame]] = {}
         self._cw: dict[int, int] = {}
         self._on_air: list[Frame] = []
+        #: Per sender slot, its latest frame put on the air, unless cut (carrier sense
+        #: over a fleet at rest looks up the sensing node's neighbours here).
+        self._air: dict[int, Frame] = {}
+        #: Zeros for the receptions' transmission indices (a frame is one transmission).
+        self._zeros = np.zeros(64, dtype=np.int64)
+        self._zeros.setflags(write=False)
         self._one = np.empty(1, dtype=np.int64)  # a frame's sender, for the compiled calls
         #: Counters: frames put on the air, backoffs drawn, carrier sensed busy,
         #: copies lost to collisions, copies that captured, airtime, s.
@@ -317,7 +326,16 @@ class ContentionChannel(Channel):
         if not self._sender_ok(slot):
             return
         now = self._now_ns()
-        if self._cs_mw is None:  # the senders on the air, heard within range
+        st = self.static
+        if self._cs_mw is None and st is not None and st.current():  # a fleet at rest:
+            busy = False  # a neighbour's latest frame on the air now (one at a time each)
+            air = self._air
+            for q in st.neighbour_list(slot):
+                g = air.get(q)
+                if g is not None and g.start < now < g.end:
+                    busy = True
+                    break
+        elif self._cs_mw is None:  # the senders on the air, heard within range
             air = [g.slot for g in self._on_air if g.start < now < g.end and g.slot != slot]
             busy = bool(air) and (not self.limited or self._in_range(slot, air))
         else:
@@ -369,6 +387,8 @@ class ContentionChannel(Channel):
             g = q.popleft()
             if g.start >= 0 and g.end > now:  # on the air: it stops now
                 self._on_air = [h for h in self._on_air if h is not g]
+                if self._air.get(slot) is g:
+                    del self._air[slot]
                 self.airtime -= (g.end - now) / _NS
                 g.overlaps = []
             self.n_dropped += 1
@@ -420,6 +440,7 @@ class ContentionChannel(Channel):
         fr.overlaps = on_air.copy()
         on_air.append(fr)
         self._on_air = on_air
+        self._air[slot] = fr
         self.n_frames += 1
         self.airtime += airtime / _NS
         if self.trace is not None:  # encode's text, written out (an int, a finite float)
@@ -512,20 +533,22 @@ class ContentionChannel(Channel):
         rules 1-4; ``present``: whether each receiver flies, by default unless its
         code says it does not): counters, rows, and the copies handed over."""
         n = len(status)
-        if present is None:
-            present = [code != _OUT for code in status]
         if self.faults.loss > 0.0:  # rule 5
             idx = [i for i, code in enumerate(status) if code == _OK]
             for i, lost in zip(idx, self.faults.lost(len(idx)).tolist(), strict=True):
                 if lost:
                     status[i] = _LOST
-        ok = [i for i, code in enumerate(status) if code == _OK]
-        n_ok = len(ok)
-        n_col = status.count(_COLLIDED)
-        captured = [i for i in captured if status[i] == _OK]
+        n_ok = status.count(_OK)
+        if n_ok == n:  # every copy received (None: all of them)
+            ok, n_col = None, 0
+        else:
+            ok = [i for i, code in enumerate(status) if code == _OK]
+            n_col = status.count(_COLLIDED)
+        if captured:
+            captured = [i for i in captured if status[i] == _OK]
         if self._pending and n_ok:
             pending, msg = self._pending, int(fr.copy.msg)
-            for r in nbrs[ok].tolist():
+            for r in (nbrs if ok is None else nbrs[ok]).tolist():
                 waiting = pending.get((r, msg))
                 if waiting is not None:
                     waiting.heard += 1
@@ -544,10 +567,15 @@ class ContentionChannel(Channel):
         if self.trace is not None:
             self._trace(fr, t, ids, status, set(captured), present, d2, sinr)
         if n_ok and self.on_receive is not None:
-            if n_ok < n:
+            if ok is not None:
                 nbrs, ids = nbrs[ok], ids[ok]
-            self.on_receive(Reception(t, [fr.copy], [fr.uid], np.zeros(n_ok, dtype=np.int64),
-                                      nbrs, ids, np.full(n_ok, fr.slot, dtype=np.int64)))
+            if n_ok > len(self._zeros):
+                self._zeros = np.zeros(2 * n_ok, dtype=np.int64)
+                self._zeros.setflags(write=False)
+            senders = np.empty(n_ok, dtype=np.int64)
+            senders.fill(fr.slot)
+            self.on_receive(Reception(t, [fr.copy], [fr.uid], self._zeros[:n_ok], nbrs, ids,
+                                      senders))
 
     def _overlapped(self, fr: Frame, nbrs: np.ndarray, ids: np.ndarray,
                     d2: np.ndarray | None, keys: np.ndarray | None, status: list[int],
@@ -592,13 +620,22 @@ class ContentionChannel(Channel):
         return collided, captured, dict(zip(rest, sinr_r.tolist(), strict=True))
 
     def _trace(self, fr: Frame, t: float, ids: np.ndarray, status: list[int],
-               captured: set[int], present: list[bool], d2: np.ndarray | None,
+               captured: set[int], present: list[bool] | None, d2: np.ndarray | None,
                sinr: dict[int, float] | None) -> None:
+        n_over = len(fr.overlaps)
+        t = float(t)
+        if sinr is None and not (present and _OUT in status and d2 is not None):
+            # no SINR, no distance to give: each code's row is one kind and one text
+            msg, origin, mtype, hl = fr.tail
+            texts = [*_CODE_TEXT[:_COLLIDED], _overlaps_json(n_over)]
+            s = fr.uid
+            self.trace.extend([(t, _CODE_KIND[code], uid, s, -1, msg, origin, mtype, hl,
+                                texts[code]) for uid, code in zip(ids.tolist(), status,
+                                                                  strict=True)])
+            return
         c = fr.copy
         msg, origin, mtype, hl = int(c.msg), int(c.origin), c.mtype, int(c.hops_left)
-        n_over = len(fr.overlaps)
         rows = []
-        t = float(t)
         for i, (uid, code) in enumerate(zip(ids.tolist(), status, strict=True)):
             if code == _OK:
                 if i in captured:
@@ -614,7 +651,7 @@ class ContentionChannel(Channel):
                     text = encode({"overlaps": n_over, "sinr_db": sinr[i]})
                 rows.append((t, "collision", uid, fr.uid, -1, msg, origin, mtype, hl, text))
                 continue
-            if code == _OUT and present[i] and d2 is not None:
+            if code == _OUT and present is not None and present[i] and d2 is not None:
                 text = encode({"reason": "out_of_range", "distance": math.sqrt(d2[i])})
             elif code == _HALF:
                 text = _HALF_JSON

@@ -46,7 +46,7 @@ from desim.network.channel import Channel, Reception
 from desim.network.messages import Delivery, Message
 from desim.network.relaylog import RelayLog
 from desim.network.timing import arrival, deadline
-from desim.trace import encode, one_or_each
+from desim.trace import BLOCK_ROWS, encode, one_or_each
 
 
 class Flood:
@@ -363,7 +363,13 @@ class Flooding:
         for c in dict.fromkeys(codes):  # counters in the order their first copy met them
             if c != _RELAY:
                 drops[_REASON_OF[c]] += codes.count(c)
-        if self.trace is not None:
+        if self.trace is not None and n < BLOCK_ROWS:  # the rows block() would make of it
+            sender, msg, origin, mtype = (int(copy.sender), int(flood.msg), int(flood.origin),
+                                          flood.mtype)
+            self.trace.extend([(t, _KIND[c], u, sender, -1, msg, origin, mtype,
+                                hl - 1 if c == _RELAY else hl, _DATA[c])
+                               for u, c in zip(uids, codes, strict=True)])
+        elif self.trace is not None:
             one = codes[0] if codes.count(codes[0]) == n else -1
             self.trace.block(n, t, _KIND[one] if one >= 0 else [_KIND[c] for c in codes],
                              rec.ids, int(copy.sender), -1, int(flood.msg), int(flood.origin),
