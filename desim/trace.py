@@ -541,8 +541,16 @@ class Trace:
 
 def _rows_table(rows: list[tuple[Any, ...]]) -> pa.Table:
     """The table of row tuples, a column per pass, as ``pa.table`` would build it
-    without importing pandas (:mod:`desim.columns`)."""
-    return arrow_table([list(map(itemgetter(i), rows)) for i in range(len(SCHEMA))], SCHEMA)
+    without importing pandas (:mod:`desim.columns`); a number column straight into
+    its array, without a list of its values."""
+    n = len(rows)
+    return arrow_table([np.fromiter(map(itemgetter(i), rows), dtype=_NUMBERS[f.type], count=n)
+                        if f.type in _NUMBERS else list(map(itemgetter(i), rows))
+                        for i, f in enumerate(SCHEMA)], SCHEMA)
+
+
+#: The trace's number columns' Arrow types and the NumPy types that hold them.
+_NUMBERS = {pa.float64(): np.float64, pa.int64(): np.int64}
 
 
 def write_table(table: pa.Table, path: str | os.PathLike[str]) -> None:

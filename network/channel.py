@@ -230,6 +230,10 @@ class Channel:
         -------
         ndarray of bool
         """
+        st = self.static
+        if (st is not None and isinstance(a, int) and isinstance(until, float)
+                and isinstance(b, np.ndarray) and st.current()):
+            return st.linked(a, b)  # at rest: the offsets stay what they are, so the link
         b = np.asarray(b, dtype=np.int64)
         if not self.limited:
             return np.ones(len(b), dtype=bool)
@@ -238,9 +242,6 @@ class Channel:
         duration = (max(until - t, 0.0) if one
                     else np.maximum(np.asarray(until, dtype=np.float64) - t, 0.0))
         if one and isinstance(a, int):  # one sender: one compiled call, the same values
-            st = self.static
-            if st is not None and st.current():  # at rest: the offsets stay, so the link
-                return st.linked(a, b)
             return stays(f, t, a, b, duration, self.comm_range)
         dp = (f.offsets_at(t, a, b) if isinstance(a, int)  # one sender: one lookup
               else f.positions_at(t, b) - f.positions_at(t, a))
