@@ -50,7 +50,9 @@ kernel runs compiled. As in renting before buying, a long run loses at most
 that budget, and a short one (a flood study of a few UAVs, some hundred
 ticks) never pays Numba's fixed cost. A scenario that can tell it will run long
 loads Numba before its run instead (:func:`load`; a broadcast over a
-contending MAC of many frames, ``desim.scenarios.broadcast.COMPILED_FRAMES``).
+contending MAC of many frames, ``desim.scenarios.broadcast.COMPILED_FRAMES``,
+unless its fleet is at rest over the unit disk, when its frames make no
+compiled call).
 Any other kernel loads Numba on its first call.
 
 **Cold caches.** The first time a process has to compile a kernel (its cache
