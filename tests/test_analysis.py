@@ -17,25 +17,27 @@ from desim.trace import Trace
 from tests.conftest import SCENARIOS
 
 
+def _run_folder(factory, name: str, over: dict | None = None):
+    """The run folder of the shipped file ``name`` (with ``over``), made once per module."""
+    out = factory.mktemp(name.removesuffix(".toml")) / "r"
+    run(load(SCENARIOS / name, over), out)
+    return out
+
+
 @pytest.fixture(scope="module")
 def ex451(tmp_path_factory):
-    out = tmp_path_factory.mktemp("ex451") / "r"
-    run(load(SCENARIOS / "ex-4.5.1.toml"), out)
-    return out
+    return _run_folder(tmp_path_factory, "ex-4.5.1.toml")
 
 
 @pytest.fixture(scope="module")
 def limited(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sp") / "r"
-    run(load(SCENARIOS / "search-prosecute-10x10.toml", {"scenario.duration": 30.0}), out)
-    return out
+    return _run_folder(tmp_path_factory, "search-prosecute-10x10.toml",
+                       {"scenario.duration": 30.0})
 
 
 @pytest.fixture(scope="module")
 def flood(tmp_path_factory):
-    out = tmp_path_factory.mktemp("flood") / "r"
-    run(load(SCENARIOS / "flood.toml"), out)
-    return out
+    return _run_folder(tmp_path_factory, "flood.toml")
 
 
 def test_ex451_has_four_coalitions_that_destroy_every_target(ex451):
@@ -93,9 +95,7 @@ def test_flood_chain_depths_and_counts(flood):
 
 @pytest.fixture(scope="module")
 def csma(tmp_path_factory):
-    out = tmp_path_factory.mktemp("csma") / "r"
-    run(load(SCENARIOS / "flood-csma.toml"), out)
-    return out
+    return _run_folder(tmp_path_factory, "flood-csma.toml")
 
 
 def test_the_channel_table_agrees_with_the_radios_counters(csma):
