@@ -171,6 +171,11 @@ def _validate(c: Checked, src: str) -> None:
     g = c.given
     net, uav, rnd = g["network"], g["uav"], g["random"]
     radio_models.validate(c, src)
+    dt = c.si["scenario"]["dt"]
+    if c.si["network"]["update_every"] < dt:  # a flood per update: below a tick, without end
+        raise ScenarioError(src, "network.update_every", f"a period of at least scenario.dt "
+                            f"({dt:g} s): a target moves once a tick, so updates sent "
+                            "faster repeat its position", net["update_every"])
     if net["mode"] == "limited" and net["comm_range"] is None and net["link"] == "unit_disk":
         raise ScenarioError(src, "network.comm_range",
                             'a positive length (network.mode = "limited" needs it)')

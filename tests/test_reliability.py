@@ -139,6 +139,18 @@ def test_streams_and_random_uavs_of_a_billion(tmp_path, capsys):
              "random.uavs=1000000000", names=("random.uavs",))
 
 
+@pytest.mark.parametrize("period", ["1e-300", "1e-6", "0.05"])
+def test_target_updates_faster_than_a_tick_are_refused(tmp_path, capsys, period):
+    """Each target update is a flood, scheduled between ticks, where the work guard does
+    not look: a period of 1e-6 s never reached the next tick. A target moves once a
+    tick, so a period below scenario.dt (0.1 s here) is refused; the tick itself runs."""
+    avoid = SCENARIOS / "search-prosecute-avoid.toml"
+    _refused(capsys, "run", str(avoid), "--set", f"network.update_every={period}",
+             "--out", str(tmp_path / "r"), names=("network.update_every", "scenario.dt"))
+    code, err = _run(capsys, "validate", str(avoid), "--set", "network.update_every=0.1")
+    assert code == 0, err
+
+
 def test_a_mission_with_a_huge_duration_runs_and_is_bounded(tmp_path, capsys):
     code, err = _run(capsys, "run", str(MISSION), "--quiet", "--set",
                      "scenario.duration=1e12", "--out", str(tmp_path / "r"))
