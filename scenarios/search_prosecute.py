@@ -176,6 +176,10 @@ def _validate(c: Checked, src: str) -> None:
         raise ScenarioError(src, "network.update_every", f"a period of at least scenario.dt "
                             f"({dt:g} s): a target moves once a tick, so updates sent "
                             "faster repeat its position", net["update_every"])
+    if c.si["network"]["retry"] < dt:  # with no window nor decision time, a request per retry
+        raise ScenarioError(src, "network.retry", f"a period of at least scenario.dt "
+                            f"({dt:g} s): a leader asks again at most once a tick",
+                            net["retry"])
     if net["mode"] == "limited" and net["comm_range"] is None and net["link"] == "unit_disk":
         raise ScenarioError(src, "network.comm_range",
                             'a positive length (network.mode = "limited" needs it)')

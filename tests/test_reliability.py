@@ -151,6 +151,14 @@ def test_target_updates_faster_than_a_tick_are_refused(tmp_path, capsys, period)
     assert code == 0, err
 
 
+def test_retries_faster_than_a_tick_are_refused(tmp_path, capsys):
+    """With no window and no decision time, a leader asks again every ``retry`` s after
+    an infeasible request: at 1e-300 s the run never reached its next tick."""
+    _refused(capsys, "run", str(MISSION), "--set", "network.window=0", "--set",
+             "network.retry=1e-300", "--out", str(tmp_path / "r"),
+             names=("network.retry", "scenario.dt"))
+
+
 def test_a_mission_with_a_huge_duration_runs_and_is_bounded(tmp_path, capsys):
     code, err = _run(capsys, "run", str(MISSION), "--quiet", "--set",
                      "scenario.duration=1e12", "--out", str(tmp_path / "r"))
