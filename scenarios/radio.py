@@ -96,6 +96,16 @@ LEVEL_LIMIT_DB = 1000.0
 LEVEL_KEYS = ("tx_power_dbm", "ref_loss_db", "noise_dbm", "snr_threshold_db", "capture_db",
               "cs_threshold_dbm")
 
+#: The shortest slot, s: frame times are whole nanoseconds.
+SLOT_MIN = 1e-9
+#: Slots the smallest frame may last at most under CSMA, a hundred times what any
+#: radio has (802.11 at 1 Mbit/s: 19 slots of 20 us). A node that found the channel
+#: busy backs off a few slots and senses again, so a frame on the air costs each
+#: waiting node about (its airtime / slot) / cw events: the mission of
+#: ``search-prosecute-avoid.toml`` under CSMA ran 2.3 s with 20 us slots, 11 s with
+#: 40 ns (9,400 slots), 58 s with 10 ns and minutes with 1 ns.
+SLOTS_PER_FRAME_MAX = 1e4
+
 #: The link budget's terms in dB and how each enters the margin at ``d0``,
 #: ``P_tx - PL(d0) - N0 - threshold``.
 _BUDGET_SIGNS = {"tx_power_dbm": 1.0, "ref_loss_db": -1.0, "noise_dbm": -1.0,
@@ -239,6 +249,16 @@ def _check_airtime(c: Checked, src: str) -> None:
         raise ScenarioError(src, "network.bitrate", f"a bit rate at which the smallest frame "
                             f"({nbytes} bytes) is on the air at most {SI_LIMITS['time']:g} s "
                             f"(it takes {airtime:.6g} s)", net["bitrate"])
+    slot = _value(c.si["network"], "slot", MAC_DEFAULTS)
+    if net["slot"] is not None and slot < SLOT_MIN:
+        raise ScenarioError(src, "network.slot", f"a slot of at least {SLOT_MIN:g} s (frame "
+                            "times are whole nanoseconds)", net["slot"])
+    if net["mac"] == "csma" and airtime > SLOTS_PER_FRAME_MAX * slot:
+        raise ScenarioError(src, "network.slot", f"a slot of at least "
+                            f"{airtime / SLOTS_PER_FRAME_MAX:.6g} s, 1/{SLOTS_PER_FRAME_MAX:g} "
+                            f"of the smallest frame's airtime ({airtime:.6g} s): a node waiting "
+                            "for the channel senses it once a slot or so while a frame is on "
+                            "the air", net["slot"] if net["slot"] is not None else slot)
     duration = c.si.get("scenario", {}).get("duration")
     if duration is not None and airtime > duration:
         warnings.warn(f"{src}: network.bitrate = {bitrate:g}: the smallest frame ({nbytes} "

@@ -217,6 +217,23 @@ def test_a_bit_rate_no_frame_fits_is_refused_and_one_no_frame_ends_in_warns():
         load_document(d, "fine.toml")
 
 
+@pytest.mark.parametrize(("slot", "says"), [
+    (1e-300, r"a slot of at least 1e-09 s \(frame times are whole nanoseconds\)"),
+    (3e-8, r"a slot of at least 3\.76e-08 s, 1/10000 of the smallest frame's airtime"),
+])
+def test_slots_a_frame_would_last_too_many_of_are_refused(slot, says):
+    """Under CSMA a waiting node senses about once a slot while a frame is on the air:
+    a slot far below the airtime (47 bytes at 1 Mbit/s, 376 us) turns a run into
+    sensing, and one below the nanosecond grid is not a time a run holds."""
+    d = _csma_doc()
+    d["network"]["slot"] = slot
+    with pytest.raises(ScenarioError, match=says) as ei:
+        load_document(d, "bad.toml")
+    assert str(ei.value).startswith("bad.toml: network.slot = ")
+    d["network"]["slot"] = 4e-8  # 9,400 slots: accepted
+    load_document(d, "fine.toml")
+
+
 def test_a_budget_that_reaches_no_neighbour_is_an_error_when_static_a_warning_when_moving():
     d = _csma_doc()
     d["network"].update(snr_threshold_db=60.0, shadowing_db=0.0)  # reach 3.2 m < 80 m
