@@ -207,11 +207,12 @@ def test_a_bit_rate_no_frame_fits_is_refused_and_one_no_frame_ends_in_warns():
     d["network"]["bitrate"] = 1e-300  # 47 bytes take 3.8e302 s: no time a run holds
     with pytest.raises(ScenarioError, match=r"network\.bitrate = 1e-300: .*smallest frame"):
         load_document(copy.deepcopy(d), "bad.toml")
-    d["network"]["bitrate"] = 10.0  # 37.6 s for the smallest frame, the run lasts less
-    with pytest.warns(UserWarning, match=r"network\.bitrate = 10: .*37\.6 s.*no copy"):
+    # 3.76 s for the smallest frame (3,760 slots of 1 ms), the run lasts 2 s
+    d["network"].update(bitrate=100.0, slot=1e-3)
+    with pytest.warns(UserWarning, match=r"network\.bitrate = 100: .*3\.76 s.*no copy"):
         sc = load_document(copy.deepcopy(d), "slow.toml")
     assert run(sc).summary["mac_frames"] > 0
-    d["network"]["bitrate"] = 1e5
+    d["network"].update(bitrate=1e5, slot=20e-6)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         load_document(d, "fine.toml")
