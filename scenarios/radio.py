@@ -253,13 +253,18 @@ def _check_airtime(c: Checked, src: str) -> None:
     if net["slot"] is not None and slot < SLOT_MIN:
         raise ScenarioError(src, "network.slot", f"a slot of at least {SLOT_MIN:g} s (frame "
                             "times are whole nanoseconds)", net["slot"])
+    if net["mac"] == "csma" and airtime > SLOTS_PER_FRAME_MAX * slot and net["slot"] is None:
+        raise ScenarioError(src, "network.bitrate", f"a bit rate at which the smallest frame "
+                            f"({nbytes} bytes) lasts at most {SLOTS_PER_FRAME_MAX:g} slots of "
+                            f"{slot:g} s (at least {8 * nbytes / (SLOTS_PER_FRAME_MAX * slot):g} "
+                            "bit/s): a node waiting for the channel senses it once a slot or so "
+                            "while a frame is on the air", net["bitrate"])
     if net["mac"] == "csma" and airtime > SLOTS_PER_FRAME_MAX * slot:
         raise ScenarioError(src, "network.slot", f"a slot of at least "
                             f"{airtime / SLOTS_PER_FRAME_MAX:.6g} s, 1/{SLOTS_PER_FRAME_MAX:g} "
                             f"of the smallest frame's airtime ({airtime:.6g} s at "
                             f"{bitrate:g} bit/s): a node waiting for the channel senses it "
-                            "once a slot or so while a frame is on the air",
-                            net["slot"] if net["slot"] is not None else slot)
+                            "once a slot or so while a frame is on the air", net["slot"])
     duration = c.si.get("scenario", {}).get("duration")
     if duration is not None and airtime > duration:
         warnings.warn(f"{src}: network.bitrate = {bitrate:g}: the smallest frame ({nbytes} "

@@ -232,7 +232,11 @@ def test_slots_a_frame_would_last_too_many_of_are_refused(slot, says):
         load_document(d, "bad.toml")
     assert str(ei.value).startswith("bad.toml: network.slot = ")
     d["network"]["slot"] = 4e-8  # 9,400 slots: accepted
-    load_document(d, "fine.toml")
+    load_document(copy.deepcopy(d), "fine.toml")
+    del d["network"]["slot"]  # the default slot (20 us): the bit rate is what broke it
+    d["network"]["bitrate"] = 10.0
+    with pytest.raises(ScenarioError, match=r"network\.bitrate = 10: .*at least 1880 bit/s"):
+        load_document(d, "slow.toml")
 
 
 def test_a_budget_that_reaches_no_neighbour_is_an_error_when_static_a_warning_when_moving():
