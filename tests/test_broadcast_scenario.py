@@ -235,7 +235,7 @@ def test_slots_a_frame_would_last_too_many_of_are_refused(slot, says):
     load_document(copy.deepcopy(d), "fine.toml")
     del d["network"]["slot"]  # the default slot (20 us): the bit rate is what broke it
     d["network"]["bitrate"] = 10.0
-    with pytest.raises(ScenarioError, match=r"network\.bitrate = 10: .*at least 1880 bit/s"):
+    with pytest.raises(ScenarioError, match=r"network\.bitrate = 10\.0: .*at least 1880 bit/s"):
         load_document(d, "slow.toml")
 
 
