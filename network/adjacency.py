@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from desim.network.links import candidate_pairs, within
+from desim.network.links import unit_disk_pairs
 from desim.vectors import sq_norms
 
 
@@ -76,13 +76,8 @@ class StaticLinks:
         live = f.live()
         pos = np.asarray(f.pos[live], dtype=np.float64)
         n_slots = len(f.alive)
-        if len(live) >= 2:
-            pairs = candidate_pairs(pos, self.comm_range)
-            d2 = sq_norms(pos[pairs[:, 1]] - pos[pairs[:, 0]])
-            keep = within(d2, self.comm_range)
-            pairs, d2 = pairs[keep], d2[keep]
-        else:
-            pairs, d2 = np.empty((0, 2), dtype=np.int64), np.empty(0)
+        pairs = unit_disk_pairs(pos, self.comm_range)  # the radio's own link test
+        d2 = sq_norms(pos[pairs[:, 1]] - pos[pairs[:, 0]])
         src = live[np.concatenate([pairs[:, 0], pairs[:, 1]])]
         dst = live[np.concatenate([pairs[:, 1], pairs[:, 0]])]
         both = np.concatenate([d2, d2])

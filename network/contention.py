@@ -350,10 +350,7 @@ class ContentionChannel(Channel):
 
     def _in_range(self, slot: int, senders: list[int]) -> bool:
         """Whether one of ``senders`` (slots) is within range of ``slot`` now (one
-        compiled call)."""
-        st = self.static
-        if st is not None and st.current():
-            return st.any_linked(slot, senders)
+        compiled call; a fleet at rest looks its neighbours up in :meth:`_sense`)."""
         one = self._one
         one[0] = slot
         return bool(hits(self.fleet, self.env.now, one, np.array(senders, dtype=np.int64),
@@ -633,8 +630,7 @@ class ContentionChannel(Channel):
                                 texts[code]) for uid, code in zip(ids.tolist(), status,
                                                                   strict=True)])
             return
-        c = fr.copy
-        msg, origin, mtype, hl = int(c.msg), int(c.origin), c.mtype, int(c.hops_left)
+        msg, origin, mtype, hl = fr.tail
         rows = []
         for i, (uid, code) in enumerate(zip(ids.tolist(), status, strict=True)):
             if code == _OK:

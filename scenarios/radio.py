@@ -240,7 +240,9 @@ def validate(c: Checked, src: str) -> None:
 
 def _check_airtime(c: Checked, src: str) -> None:
     """Refuse a bit rate at which even the smallest frame's airtime is beyond any time a
-    run can hold, and warn when it outlasts the run."""
+    run can hold, a slot below the nanosecond grid and, under CSMA, a slot that frame
+    lasts more than :data:`SLOTS_PER_FRAME_MAX` of (naming the bit rate when the slot
+    is the default); warn when the frame outlasts the run."""
     net = c.given["network"]
     bitrate = _value(c.si["network"], "bitrate", MAC_DEFAULTS)
     nbytes = MAC_HEADER_BYTES + FLOOD_HEADER_BYTES
@@ -253,18 +255,19 @@ def _check_airtime(c: Checked, src: str) -> None:
     if net["slot"] is not None and slot < SLOT_MIN:
         raise ScenarioError(src, "network.slot", f"a slot of at least {SLOT_MIN:g} s (frame "
                             "times are whole nanoseconds)", net["slot"])
-    if net["mac"] == "csma" and airtime > SLOTS_PER_FRAME_MAX * slot and net["slot"] is None:
-        raise ScenarioError(src, "network.bitrate", f"a bit rate at which the smallest frame "
-                            f"({nbytes} bytes) lasts at most {SLOTS_PER_FRAME_MAX:g} slots of "
-                            f"{slot:g} s (at least {8 * nbytes / (SLOTS_PER_FRAME_MAX * slot):g} "
-                            "bit/s): a node waiting for the channel senses it once a slot or so "
-                            "while a frame is on the air", net["bitrate"])
     if net["mac"] == "csma" and airtime > SLOTS_PER_FRAME_MAX * slot:
+        why = ("a node waiting for the channel senses it once a slot or so while a frame is "
+               "on the air")
+        if net["slot"] is None:
+            raise ScenarioError(src, "network.bitrate", f"a bit rate at which the smallest "
+                                f"frame ({nbytes} bytes) lasts at most {SLOTS_PER_FRAME_MAX:g} "
+                                f"slots of {slot:g} s (at least "
+                                f"{8 * nbytes / (SLOTS_PER_FRAME_MAX * slot):g} bit/s): {why}",
+                                net["bitrate"])
         raise ScenarioError(src, "network.slot", f"a slot of at least "
                             f"{airtime / SLOTS_PER_FRAME_MAX:.6g} s, 1/{SLOTS_PER_FRAME_MAX:g} "
                             f"of the smallest frame's airtime ({airtime:.6g} s at "
-                            f"{bitrate:g} bit/s): a node waiting for the channel senses it "
-                            "once a slot or so while a frame is on the air", net["slot"])
+                            f"{bitrate:g} bit/s): {why}", net["slot"])
     duration = c.si.get("scenario", {}).get("duration")
     if duration is not None and airtime > duration:
         warnings.warn(f"{src}: network.bitrate = {bitrate:g}: the smallest frame ({nbytes} "

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from desim.analysis.floods import messages
 from desim.analysis.rows import col
 
 #: The rows a contending channel writes beyond those of every radio.
@@ -79,10 +80,9 @@ def channel(trace: pd.DataFrame) -> pd.DataFrame:
     table["busy"] = bo[busy].groupby("mtype").size()
     for kind, name in (("collision", "collisions"), ("capture", "captures")):
         table[name] = trace[trace["kind"] == kind].groupby("mtype").size()
-    dropped = trace[trace["kind"] == "drop"]
-    reason = pd.Series(col(dropped, "reason", ""), index=dropped.index, dtype=object)
+    drops = messages(trace)  # the drop reasons, per type
     for r in ("transmitting", "suppressed"):
-        table[r] = dropped[reason == r].groupby("mtype").size()
+        table[r] = drops.get(f"drop_{r}", 0)
     counts = [c for c in table.columns if c != "airtime_s"]
     table[counts] = table[counts].fillna(0).astype("int64")
     table["airtime_s"] = table["airtime_s"].fillna(0.0)
